@@ -1,0 +1,350 @@
+//! The envelope: framing, checksum, bincode encoding with a size limit, atomic writes.
+
+use crate::{ArtifactKind, Payload};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Write;
+use std::path::Path as FsPath;
+
+/// The first eight bytes of every artifact file.
+pub const MAGIC: [u8; 8] = *b"RESEQ\x00AR";
+/// The envelope and payload layout this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+/// Largest artifact file this build will read or decode (16 GiB).
+pub const MAX_ARTIFACT_BYTES: u64 = 16 << 30;
+
+const PREFIX_LEN: usize = 8 + 4 + 1 + 8;
+const DIGEST_LEN: usize = 32;
+
+/// The blake3 hash of an artifact file (all bytes before the trailing hash).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Digest(pub [u8; 32]);
+
+impl fmt::Display for Digest {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for b in self.0 {
+            write!(f, "{b:02x}")?;
+        }
+        Ok(())
+    }
+}
+
+/// An input artifact a stage read, by kind and digest.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputRef {
+    pub kind: ArtifactKind,
+    /// Hex blake3 digest of the input artifact file.
+    pub digest: String,
+}
+
+/// What every artifact records about how it was made.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Header {
+    pub kind: ArtifactKind,
+    /// The crate that produced the artifact, and its version.
+    pub producer: String,
+    pub producer_version: String,
+    /// The settings the stage ran with, as `name -> value` (sorted, so bytes are stable).
+    pub settings: BTreeMap<String, String>,
+    /// Digests of the artifacts the stage read.
+    pub inputs: Vec<InputRef>,
+}
+
+impl Header {
+    pub fn new(kind: ArtifactKind, producer: &str, producer_version: &str) -> Header {
+        Header {
+            kind,
+            producer: producer.to_owned(),
+            producer_version: producer_version.to_owned(),
+            settings: BTreeMap::new(),
+            inputs: Vec::new(),
+        }
+    }
+
+    pub fn setting(mut self, name: &str, value: impl fmt::Display) -> Header {
+        self.settings.insert(name.to_owned(), value.to_string());
+        self
+    }
+
+    pub fn input(mut self, kind: ArtifactKind, digest: Digest) -> Header {
+        self.inputs.push(InputRef { kind, digest: digest.to_string() });
+        self
+    }
+}
+
+/// What went wrong with an artifact file.
+#[derive(Debug, thiserror::Error)]
+pub enum Problem {
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("file is {size} bytes, over the {limit}-byte limit for artifacts")]
+    TooLarge { size: u64, limit: u64 },
+    #[error("not a reseq artifact (the file does not start with reseq's magic bytes)")]
+    NotAnArtifact,
+    #[error("written in artifact format version {found}, newer than the version {supported} this reseq reads; re-run the stage with this reseq or upgrade it")]
+    NewerVersion { found: u32, supported: u32 },
+    #[error("written in artifact format version {found}, which this reseq no longer reads (it reads {supported})")]
+    OlderVersion { found: u32, supported: u32 },
+    #[error("unknown artifact kind code {0}")]
+    UnknownKind(u8),
+    #[error("holds a {found} artifact, expected a {expected} artifact")]
+    WrongKind { found: ArtifactKind, expected: ArtifactKind },
+    #[error("truncated: {found} bytes, the envelope announces {expected}")]
+    Truncated { found: u64, expected: u64 },
+    #[error("corrupted: the checksum does not match the contents")]
+    Corrupted,
+    #[error("cannot decode the contents: {0}")]
+    Decode(String),
+    #[error("header says {header} but the envelope says {envelope}")]
+    KindMismatch { header: ArtifactKind, envelope: ArtifactKind },
+    #[error("inconsistent {kind} payload: {message}")]
+    Invalid { kind: ArtifactKind, message: String },
+    #[error("cannot encode: {0}")]
+    Encode(String),
+}
+
+/// An artifact error with the file it concerns.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {problem}")]
+pub struct ArtifactError {
+    pub path: String,
+    pub problem: Problem,
+}
+
+fn err(path: &str, problem: Problem) -> ArtifactError {
+    ArtifactError { path: path.to_owned(), problem }
+}
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<{ MAX_ARTIFACT_BYTES as usize }>()
+}
+
+/// Encodes a payload into artifact bytes; returns the bytes and their digest.
+pub fn encode<P: Payload>(header: &Header, payload: &P) -> Result<(Vec<u8>, Digest), Problem> {
+    if header.kind != P::KIND {
+        return Err(Problem::KindMismatch { header: header.kind, envelope: P::KIND });
+    }
+    let body = bincode::serde::encode_to_vec((header, payload), config())
+        .map_err(|e| Problem::Encode(e.to_string()))?;
+    let mut bytes = Vec::with_capacity(PREFIX_LEN + body.len() + DIGEST_LEN);
+    bytes.extend_from_slice(&MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.push(P::KIND as u8);
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    let digest = Digest(*blake3::hash(&bytes).as_bytes());
+    bytes.extend_from_slice(&digest.0);
+    Ok((bytes, digest))
+}
+
+/// Reads only the kind of artifact held in `bytes`, checking magic and version.
+fn check_prefix(bytes: &[u8]) -> Result<(ArtifactKind, usize), Problem> {
+    if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
+        return Err(Problem::NotAnArtifact);
+    }
+    if bytes.len() < PREFIX_LEN {
+        return Err(Problem::Truncated { found: bytes.len() as u64, expected: PREFIX_LEN as u64 });
+    }
+    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if version > FORMAT_VERSION {
+        return Err(Problem::NewerVersion { found: version, supported: FORMAT_VERSION });
+    }
+    if version < FORMAT_VERSION {
+        return Err(Problem::OlderVersion { found: version, supported: FORMAT_VERSION });
+    }
+    let kind = ArtifactKind::from_u8(bytes[12]).ok_or(Problem::UnknownKind(bytes[12]))?;
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&bytes[13..21]);
+    let body_len = u64::from_le_bytes(len);
+    let expected = (PREFIX_LEN as u64).saturating_add(body_len).saturating_add(DIGEST_LEN as u64);
+    if bytes.len() as u64 != expected {
+        return Err(Problem::Truncated { found: bytes.len() as u64, expected });
+    }
+    Ok((kind, body_len as usize))
+}
+
+/// Decodes artifact bytes of any kind far enough to return the header and digest.
+pub fn read_header(bytes: &[u8]) -> Result<(Header, Digest), Problem> {
+    let (kind, _) = check_prefix(bytes)?;
+    let digest = verify_checksum(bytes)?;
+    let body = &bytes[PREFIX_LEN..bytes.len() - DIGEST_LEN];
+    let (header, _): (Header, usize) = bincode::serde::decode_from_slice(body, config())
+        .map_err(|e| Problem::Decode(e.to_string()))?;
+    if header.kind != kind {
+        return Err(Problem::KindMismatch { header: header.kind, envelope: kind });
+    }
+    Ok((header, digest))
+}
+
+fn verify_checksum(bytes: &[u8]) -> Result<Digest, Problem> {
+    let split = bytes.len() - DIGEST_LEN;
+    let digest = *blake3::hash(&bytes[..split]).as_bytes();
+    if digest[..] != bytes[split..] {
+        return Err(Problem::Corrupted);
+    }
+    Ok(Digest(digest))
+}
+
+/// Decodes artifact bytes that must hold a `P`.
+pub fn decode<P: Payload>(bytes: &[u8]) -> Result<(Header, P, Digest), Problem> {
+    let (kind, _) = check_prefix(bytes)?;
+    if kind != P::KIND {
+        return Err(Problem::WrongKind { found: kind, expected: P::KIND });
+    }
+    let digest = verify_checksum(bytes)?;
+    let body = &bytes[PREFIX_LEN..bytes.len() - DIGEST_LEN];
+    let ((header, payload), used): ((Header, P), usize) =
+        bincode::serde::decode_from_slice(body, config())
+            .map_err(|e| Problem::Decode(e.to_string()))?;
+    if used != body.len() {
+        return Err(Problem::Decode(format!(
+            "{} unexpected bytes after the payload",
+            body.len() - used
+        )));
+    }
+    if header.kind != kind {
+        return Err(Problem::KindMismatch { header: header.kind, envelope: kind });
+    }
+    payload.validate().map_err(|message| Problem::Invalid { kind, message })?;
+    Ok((header, payload, digest))
+}
+
+/// Reads a whole file, refusing files over `MAX_ARTIFACT_BYTES` before allocating.
+pub fn read_bytes(path: &FsPath) -> Result<Vec<u8>, ArtifactError> {
+    let name = path.display().to_string();
+    let size = std::fs::metadata(path).map_err(|e| err(&name, e.into()))?.len();
+    if size > MAX_ARTIFACT_BYTES {
+        return Err(err(&name, Problem::TooLarge { size, limit: MAX_ARTIFACT_BYTES }));
+    }
+    std::fs::read(path).map_err(|e| err(&name, e.into()))
+}
+
+/// Reads an artifact file that must hold a `P`.
+pub fn read<P: Payload>(path: &FsPath) -> Result<(Header, P, Digest), ArtifactError> {
+    let bytes = read_bytes(path)?;
+    decode(&bytes).map_err(|p| err(&path.display().to_string(), p))
+}
+
+/// Reads the header of an artifact file of any kind (for `inspect` and cache checks).
+pub fn read_any_header(path: &FsPath) -> Result<(Header, Digest), ArtifactError> {
+    let bytes = read_bytes(path)?;
+    read_header(&bytes).map_err(|p| err(&path.display().to_string(), p))
+}
+
+/// Writes an artifact atomically; returns its digest.
+pub fn write<P: Payload>(
+    path: &FsPath,
+    header: &Header,
+    payload: &P,
+) -> Result<Digest, ArtifactError> {
+    let name = path.display().to_string();
+    let (bytes, digest) = encode(header, payload).map_err(|p| err(&name, p))?;
+    write_atomic_bytes(path, &bytes)?;
+    Ok(digest)
+}
+
+/// Writes `bytes` to `path` so that `path` holds either its previous contents or all of
+/// `bytes`, never a part: a temporary file in the same folder, fsync, rename, fsync folder.
+pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactError> {
+    let name = path.display().to_string();
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let io = |e: std::io::Error| err(&name, e.into());
+    let mut tmp =
+        tempfile::Builder::new().prefix(".reseq-").suffix(".tmp").tempfile_in(&dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    // Make the rename itself durable; failure to open a directory is not fatal on every OS.
+    if let Ok(d) = std::fs::File::open(&dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{GlobalDof, Tangent};
+
+    fn sample() -> (Header, Tangent) {
+        let header = Header::new(ArtifactKind::Tangent, "test", "0").setting("global", "exclude");
+        let t = Tangent {
+            frames: 2,
+            dim: 3,
+            values: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            global: GlobalDof::Exclude,
+        };
+        (header, t)
+    }
+
+    #[test]
+    fn round_trip_and_stable_digest() {
+        let (h, t) = sample();
+        let (bytes, d1) = encode(&h, &t).unwrap();
+        let (bytes2, d2) = encode(&h, &t).unwrap();
+        assert_eq!(bytes, bytes2);
+        assert_eq!(d1, d2);
+        let (h2, t2, d3) = decode::<Tangent>(&bytes).unwrap();
+        assert_eq!((h2, t2, d3), (h, t, d1));
+    }
+
+    #[test]
+    fn wrong_kind_truncated_corrupted_newer() {
+        let (h, t) = sample();
+        let (bytes, _) = encode(&h, &t).unwrap();
+        assert!(matches!(decode::<crate::Motion>(&bytes), Err(Problem::WrongKind { .. })));
+        assert!(matches!(
+            decode::<Tangent>(&bytes[..bytes.len() - 1]),
+            Err(Problem::Truncated { .. })
+        ));
+        let mut flipped = bytes.clone();
+        flipped[PREFIX_LEN + 3] ^= 0x10;
+        assert!(matches!(decode::<Tangent>(&flipped), Err(Problem::Corrupted)));
+        let mut newer = bytes.clone();
+        newer[8] = 2;
+        assert!(matches!(decode::<Tangent>(&newer), Err(Problem::NewerVersion { found: 2, .. })));
+        assert!(matches!(decode::<Tangent>(b"hello"), Err(Problem::NotAnArtifact)));
+    }
+
+    #[test]
+    fn huge_length_prefix_is_an_error_not_an_abort() {
+        // A body whose first Vec length claims 2^60 elements, with a valid checksum.
+        let mut body = Vec::new();
+        body.push(2u8); // kind
+        body.push(0xff); // varint u64 marker in bincode standard config
+        body.extend_from_slice(&(1u64 << 60).to_le_bytes());
+        let mut bytes = Vec::new();
+        bytes.extend_from_slice(&MAGIC);
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.push(ArtifactKind::Tangent as u8);
+        bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&body);
+        let digest = *blake3::hash(&bytes).as_bytes();
+        bytes.extend_from_slice(&digest);
+        assert!(matches!(decode::<Tangent>(&bytes), Err(Problem::Decode(_))));
+    }
+
+    #[test]
+    fn invalid_payload_is_rejected() {
+        let (h, mut t) = sample();
+        t.frames = 3;
+        let (bytes, _) = encode(&h, &t).unwrap();
+        assert!(matches!(decode::<Tangent>(&bytes), Err(Problem::Invalid { .. })));
+    }
+
+    #[test]
+    fn atomic_write_replaces_whole_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.art");
+        let (h, t) = sample();
+        write(&p, &h, &t).unwrap();
+        let (_, back, _) = read::<Tangent>(&p).unwrap();
+        assert_eq!(back, t);
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(leftovers.len(), 1);
+    }
+}

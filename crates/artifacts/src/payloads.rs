@@ -1,0 +1,426 @@
+//! The payload of each artifact kind. Matrices are dense and row major.
+//!
+//! Frame numbering: every payload numbers frames 0..n of the [`Motion`] it descends from
+//! (after the lead-in is dropped and `--every` applied). A [`Graph`] that kept only the
+//! largest component has fewer nodes; its `frames` maps node index -> motion frame, and every
+//! later payload (Geodesics, Embedding) is indexed by node and carries the same map.
+
+use crate::{ArtifactKind, GlobalDof, Method, Metric, Payload, StVariant};
+use serde::{Deserialize, Serialize};
+
+/// One BVH channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Channel {
+    Xposition,
+    Yposition,
+    Zposition,
+    Xrotation,
+    Yrotation,
+    Zrotation,
+}
+
+impl Channel {
+    /// The canonical BVH spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Xposition => "Xposition",
+            Channel::Yposition => "Yposition",
+            Channel::Zposition => "Zposition",
+            Channel::Xrotation => "Xrotation",
+            Channel::Yrotation => "Yrotation",
+            Channel::Zrotation => "Zrotation",
+        }
+    }
+
+    pub fn is_rotation(self) -> bool {
+        matches!(self, Channel::Xrotation | Channel::Yrotation | Channel::Zrotation)
+    }
+
+    /// 0 for X, 1 for Y, 2 for Z.
+    pub fn axis(self) -> usize {
+        match self {
+            Channel::Xposition | Channel::Xrotation => 0,
+            Channel::Yposition | Channel::Yrotation => 1,
+            Channel::Zposition | Channel::Zrotation => 2,
+        }
+    }
+}
+
+/// One joint of the hierarchy, in file order (a parent always precedes its children).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Joint {
+    pub name: String,
+    pub parent: Option<usize>,
+    pub offset: [f64; 3],
+    pub channels: Vec<Channel>,
+    /// Offset of the End Site, for a leaf joint.
+    pub end_site: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Skeleton {
+    pub joints: Vec<Joint>,
+}
+
+impl Skeleton {
+    /// Total number of channels of one motion row.
+    pub fn channel_count(&self) -> usize {
+        self.joints.iter().map(|j| j.channels.len()).sum()
+    }
+
+    /// Index of the first channel of each joint in a motion row.
+    pub fn channel_offsets(&self) -> Vec<usize> {
+        let mut offsets = Vec::with_capacity(self.joints.len());
+        let mut at = 0;
+        for j in &self.joints {
+            offsets.push(at);
+            at += j.channels.len();
+        }
+        offsets
+    }
+
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if self.joints.is_empty() {
+            return Err("skeleton has no joints".into());
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            match j.parent {
+                None if i != 0 => return Err(format!("joint {i} ({}) has no parent", j.name)),
+                Some(p) if p >= i => {
+                    return Err(format!("joint {i} ({}) has parent {p} after it", j.name))
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A parsed clip (or several clips of one skeleton taken as one frame set).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Motion {
+    /// File name(s) the motion was read from, for messages and reports.
+    pub sources: Vec<String>,
+    pub skeleton: Skeleton,
+    /// Seconds per kept frame (after any override and `every`).
+    pub frame_time: f64,
+    /// Number of frames kept.
+    pub frames: usize,
+    /// Raw channel values, `frames x skeleton.channel_count()`, exactly as in the source text.
+    pub channels: Vec<f64>,
+    /// Per frame and joint the joint's local rotation, `frames x joints`, sign continuous.
+    pub rotations: Vec<[f64; 4]>,
+    /// The root translation of each frame in file units.
+    pub root_positions: Vec<[f64; 3]>,
+    /// Rest-pose height H of the skeleton (METHOD section 1), file units.
+    pub height: f64,
+    /// First frame of each clip (frame 0 always); the time chain never crosses a boundary.
+    pub clip_starts: Vec<usize>,
+    /// Per kept frame, its frame number in its source file (before lead-in and `every`).
+    pub source_frames: Vec<usize>,
+    /// Frames dropped at the start as lead-in, per clip.
+    pub lead_in_dropped: Vec<usize>,
+    /// Keep every N-th frame.
+    pub every: usize,
+}
+
+impl Motion {
+    pub fn joint_count(&self) -> usize {
+        self.skeleton.joints.len()
+    }
+
+    /// The rotation of joint `joint` at frame `frame`.
+    pub fn rotation(&self, frame: usize, joint: usize) -> [f64; 4] {
+        self.rotations[frame * self.joint_count() + joint]
+    }
+
+    /// The raw channel row of a frame.
+    pub fn channel_row(&self, frame: usize) -> &[f64] {
+        let c = self.skeleton.channel_count();
+        &self.channels[frame * c..(frame + 1) * c]
+    }
+}
+
+fn check_len(what: &str, len: usize, expected: usize) -> Result<(), String> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(format!("{what} has {len} values, expected {expected}"))
+    }
+}
+
+fn check_frames_map(frames: &[usize], n: usize) -> Result<(), String> {
+    check_len("node-to-frame map", frames.len(), n)?;
+    if frames.windows(2).any(|w| w[0] >= w[1]) {
+        return Err("node-to-frame map is not strictly increasing".into());
+    }
+    Ok(())
+}
+
+fn check_clips(clip_starts: &[usize], n: usize) -> Result<(), String> {
+    if clip_starts.first() != Some(&0) && n > 0 {
+        return Err("clip starts must begin with frame 0".into());
+    }
+    if clip_starts.windows(2).any(|w| w[0] >= w[1]) || clip_starts.iter().any(|&s| s >= n.max(1)) {
+        return Err("clip starts are not increasing frame numbers inside the motion".into());
+    }
+    Ok(())
+}
+
+impl Payload for Motion {
+    const KIND: ArtifactKind = ArtifactKind::Motion;
+    fn validate(&self) -> Result<(), String> {
+        self.skeleton.validate()?;
+        let m = self.skeleton.joints.len();
+        check_len(
+            "channel matrix",
+            self.channels.len(),
+            self.frames * self.skeleton.channel_count(),
+        )?;
+        check_len("rotation matrix", self.rotations.len(), self.frames * m)?;
+        check_len("root positions", self.root_positions.len(), self.frames)?;
+        check_len("source frame map", self.source_frames.len(), self.frames)?;
+        check_clips(&self.clip_starts, self.frames)?;
+        if !(self.frame_time.is_finite() && self.frame_time > 0.0) {
+            return Err(format!("frame time {} is not a positive number", self.frame_time));
+        }
+        if !(self.height.is_finite() && self.height > 0.0) {
+            return Err(format!("rest height {} is not a positive number", self.height));
+        }
+        if self.every == 0 {
+            return Err("every must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Lee-Shin linearised frame vectors (METHOD section 2), `frames x dim`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tangent {
+    pub frames: usize,
+    pub dim: usize,
+    pub values: Vec<f64>,
+    pub global: GlobalDof,
+}
+
+impl Tangent {
+    pub fn row(&self, frame: usize) -> &[f64] {
+        &self.values[frame * self.dim..(frame + 1) * self.dim]
+    }
+}
+
+impl Payload for Tangent {
+    const KIND: ArtifactKind = ArtifactKind::Tangent;
+    fn validate(&self) -> Result<(), String> {
+        check_len("frame vectors", self.values.len(), self.frames * self.dim)
+    }
+}
+
+/// The pairwise pose distance matrix (METHOD section 3), `frames x frames`, symmetric.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Distances {
+    pub frames: usize,
+    pub values: Vec<f64>,
+    pub metric: Metric,
+    pub global: GlobalDof,
+    /// Carried from the motion: the graph stage needs both (tvwin, the time chain).
+    pub frame_time: f64,
+    pub clip_starts: Vec<usize>,
+}
+
+impl Distances {
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.values[i * self.frames + j]
+    }
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.values[i * self.frames..(i + 1) * self.frames]
+    }
+}
+
+impl Payload for Distances {
+    const KIND: ArtifactKind = ArtifactKind::Distances;
+    fn validate(&self) -> Result<(), String> {
+        check_len("distance matrix", self.values.len(), self.frames.saturating_mul(self.frames))?;
+        check_clips(&self.clip_starts, self.frames)?;
+        if !(self.frame_time.is_finite() && self.frame_time > 0.0) {
+            return Err(format!("frame time {} is not a positive number", self.frame_time));
+        }
+        if let Some(v) = self.values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(format!("distance {v} is not a finite non-negative number"));
+        }
+        Ok(())
+    }
+}
+
+/// The undirected neighbourhood graph in compressed sparse rows (METHOD section 4).
+///
+/// Node `a` is motion frame `frames[a]`. Row `a` lists its neighbours in increasing node
+/// order, each undirected edge stored in both rows with the same weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Graph {
+    pub frames: Vec<usize>,
+    pub row_offsets: Vec<usize>,
+    pub neighbours: Vec<u32>,
+    pub weights: Vec<f64>,
+    pub method: Method,
+    pub variant: Option<StVariant>,
+    /// The k the graph was built with.
+    pub k: usize,
+    /// The smallest k that gives one component for this method and metric (on all frames).
+    pub min_k: usize,
+    /// Components of the graph over all frames, before any was dropped.
+    pub components: usize,
+    /// Number of motion frames before any component was dropped.
+    pub total_frames: usize,
+    /// Temporal window (frames) used for trivial neighbours; 0 for Isomap.
+    pub tvwin: usize,
+    pub frame_time: f64,
+    pub clip_starts: Vec<usize>,
+}
+
+impl Graph {
+    pub fn nodes(&self) -> usize {
+        self.frames.len()
+    }
+    /// Neighbours of node `a` with their edge weights.
+    pub fn edges(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.row_offsets[a]..self.row_offsets[a + 1];
+        self.neighbours[r.clone()].iter().map(|&b| b as usize).zip(self.weights[r].iter().copied())
+    }
+    /// Node index of a motion frame, if the frame was kept.
+    pub fn node_of_frame(&self, frame: usize) -> Option<usize> {
+        self.frames.binary_search(&frame).ok()
+    }
+}
+
+impl Payload for Graph {
+    const KIND: ArtifactKind = ArtifactKind::Graph;
+    fn validate(&self) -> Result<(), String> {
+        let n = self.frames.len();
+        check_frames_map(&self.frames, n)?;
+        if self.frames.last().is_some_and(|&f| f >= self.total_frames) {
+            return Err("node-to-frame map points past the motion".into());
+        }
+        check_len("row offsets", self.row_offsets.len(), n + 1)?;
+        if self.row_offsets.first() != Some(&0)
+            || self.row_offsets.windows(2).any(|w| w[0] > w[1])
+            || self.row_offsets.last() != Some(&self.neighbours.len())
+        {
+            return Err("row offsets are not a valid CSR index".into());
+        }
+        check_len("edge weights", self.weights.len(), self.neighbours.len())?;
+        if self.neighbours.iter().any(|&b| b as usize >= n) {
+            return Err("an edge points to a node that does not exist".into());
+        }
+        if let Some(w) = self.weights.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+            return Err(format!("edge weight {w} is not a finite non-negative number"));
+        }
+        check_clips(&self.clip_starts, self.total_frames)?;
+        Ok(())
+    }
+}
+
+/// Shortest-path distances over the graph (METHOD section 5), `nodes x nodes`, symmetric.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Geodesics {
+    pub frames: Vec<usize>,
+    pub values: Vec<f64>,
+}
+
+impl Geodesics {
+    pub fn nodes(&self) -> usize {
+        self.frames.len()
+    }
+    pub fn get(&self, a: usize, b: usize) -> f64 {
+        self.values[a * self.frames.len() + b]
+    }
+}
+
+impl Payload for Geodesics {
+    const KIND: ArtifactKind = ArtifactKind::Geodesics;
+    fn validate(&self) -> Result<(), String> {
+        let n = self.frames.len();
+        check_frames_map(&self.frames, n)?;
+        check_len("geodesic matrix", self.values.len(), n.saturating_mul(n))?;
+        if let Some(v) = self.values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(format!("geodesic distance {v} is not a finite non-negative number"));
+        }
+        Ok(())
+    }
+}
+
+/// The classical-MDS embedding (METHOD section 6), `nodes x dims`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Embedding {
+    pub frames: Vec<usize>,
+    pub dims: usize,
+    pub coords: Vec<f64>,
+    /// The top eigenvalues of B (up to 10), largest first; zeros are reported as computed.
+    pub eigenvalues: Vec<f64>,
+    /// Residual variance R(d) for d = 1..=residual_variance.len().
+    pub residual_variance: Vec<f64>,
+    /// The elbow of the residual-variance curve.
+    pub elbow: usize,
+}
+
+impl Embedding {
+    pub fn nodes(&self) -> usize {
+        self.frames.len()
+    }
+    pub fn point(&self, a: usize) -> &[f64] {
+        &self.coords[a * self.dims..(a + 1) * self.dims]
+    }
+}
+
+impl Payload for Embedding {
+    const KIND: ArtifactKind = ArtifactKind::Embedding;
+    fn validate(&self) -> Result<(), String> {
+        let n = self.frames.len();
+        check_frames_map(&self.frames, n)?;
+        check_len("embedding", self.coords.len(), n.saturating_mul(self.dims))?;
+        if self.dims == 0 {
+            return Err("embedding has zero dimensions".into());
+        }
+        if let Some(v) = self.coords.iter().find(|v| !v.is_finite()) {
+            return Err(format!("coordinate {v} is not finite"));
+        }
+        Ok(())
+    }
+}
+
+/// A re-sequenced path (METHOD section 7): motion frame numbers in playback order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    pub frames: Vec<usize>,
+    /// The waypoints visited in order (start, any keyframes, end).
+    pub waypoints: Vec<usize>,
+    /// Sum of embedding-distance edge costs along the path.
+    pub cost: f64,
+    /// Output steps that are not `i -> i+1` in the source.
+    pub jumps: usize,
+    /// Number of motion frames the path indexes into.
+    pub total_frames: usize,
+}
+
+impl Payload for Path {
+    const KIND: ArtifactKind = ArtifactKind::Path;
+    fn validate(&self) -> Result<(), String> {
+        if self.frames.is_empty() {
+            return Err("path has no frames".into());
+        }
+        if let Some(f) = self.frames.iter().find(|&&f| f >= self.total_frames) {
+            return Err(format!(
+                "path frame {f} is past the motion's {} frames",
+                self.total_frames
+            ));
+        }
+        if !self.cost.is_finite() {
+            return Err("path cost is not finite".into());
+        }
+        Ok(())
+    }
+}

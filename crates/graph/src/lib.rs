@@ -1,0 +1,1 @@
+//! Neighbourhood graphs (Isomap and ST-Isomap) and the minimum-k search.

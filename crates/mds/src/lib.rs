@@ -1,0 +1,1 @@
+//! Classical MDS: top eigenpairs with fixed signs, residual variance and its elbow.

@@ -1,0 +1,1 @@
+//! Re-sequencing: shortest paths through the embedding from a start to an end frame.

@@ -1,0 +1,1 @@
+//! Lee-Shin tangent-space linearisation of a Motion into frame vectors.
