@@ -1,1 +1,207 @@
-fn main() {}
+//! `cargo xtask`: reseq's build system, in Rust.
+//!
+//! - `cargo xtask pipeline <clip> [reseq run flags] [-o DIR]` drives the stages one by one
+//!   through their artifact files with the `reseq` binary, skipping every stage whose inputs
+//!   and settings are unchanged.
+//! - `cargo xtask fixtures [--check]` regenerates the synthetic clips in `fixtures/`.
+
+mod fixtures;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(Parser)]
+#[command(name = "cargo xtask")]
+struct Cli {
+    #[command(subcommand)]
+    command: Task,
+}
+
+#[derive(Subcommand)]
+enum Task {
+    /// Run the pipeline stage by stage through artifacts, reusing unchanged stages.
+    Pipeline {
+        /// The BVH clip.
+        clip: PathBuf,
+        /// Output folder for the artifacts and the BVH.
+        #[arg(short, long, default_value = "out/pipeline")]
+        out: PathBuf,
+        /// Flags of `reseq run` (for example --method st-isomap --metric lee --start 0 --end 400).
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        flags: Vec<String>,
+    },
+    /// Regenerate the synthetic fixtures byte for byte (or, with --check, verify them).
+    Fixtures {
+        #[arg(long)]
+        check: bool,
+    },
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Task::Pipeline { clip, out, flags } => pipeline(&clip, &out, &flags),
+        Task::Fixtures { check } => write_fixtures(check),
+    }
+}
+
+fn root() -> PathBuf {
+    // xtask lives one level below the workspace root.
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+}
+
+fn write_fixtures(check: bool) -> Result<()> {
+    let dir = root().join("fixtures");
+    std::fs::create_dir_all(&dir)?;
+    let mut stale = Vec::new();
+    for (name, text) in fixtures::all() {
+        let path = dir.join(name);
+        if check {
+            let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+            if on_disk != text {
+                stale.push(name);
+            }
+        } else {
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            println!("wrote {}", path.display());
+        }
+    }
+    if !stale.is_empty() {
+        bail!("fixtures differ from the generator: {stale:?}; run `cargo xtask fixtures`");
+    }
+    Ok(())
+}
+
+/// Which stage takes which `reseq run` flag (flags given as `--name value` or `--name`).
+const STAGE_FLAGS: [(&str, &[&str]); 6] = [
+    ("parse", &["--lead-in", "--frame-time", "--every"]),
+    ("tangent", &["--global"]),
+    ("metric", &["--metric", "--velocity-weight"]),
+    ("graph", &["--method", "--st-variant", "--k", "--c-atn", "--c-ctn", "--tvwin", "--keep-largest"]),
+    ("mds", &["--dims"]),
+    ("sequence", &["--start", "--end", "--frames", "--via"]),
+];
+const SWITCHES: [&str; 1] = ["--keep-largest"];
+
+/// Splits `reseq run` flags into the flags of each stage.
+fn route_flags(flags: &[String]) -> Result<Vec<(&'static str, Vec<String>)>> {
+    let mut routed: Vec<(&str, Vec<String>)> =
+        STAGE_FLAGS.iter().map(|(s, _)| (*s, Vec::new())).collect();
+    let mut i = 0;
+    while i < flags.len() {
+        let (name, inline) = match flags[i].split_once('=') {
+            Some((n, v)) => (n.to_string(), Some(v.to_string())),
+            None => (flags[i].clone(), None),
+        };
+        let Some(stage) = STAGE_FLAGS.iter().position(|(_, f)| f.contains(&name.as_str())) else {
+            bail!("unknown flag `{}` for the pipeline (flags of `reseq run` are accepted)", flags[i]);
+        };
+        let bucket = &mut routed[stage].1;
+        bucket.push(name.clone());
+        if let Some(v) = inline {
+            bucket.push(v);
+        } else if !SWITCHES.contains(&name.as_str()) {
+            let v = flags.get(i + 1).with_context(|| format!("`{name}` needs a value"))?;
+            bucket.push(v.clone());
+            i += 1;
+        }
+        i += 1;
+    }
+    Ok(routed)
+}
+
+fn reseq_binary() -> Result<PathBuf> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args(["build", "--release", "--quiet", "-p", "reseq-cli"])
+        .current_dir(root())
+        .status()
+        .context("running cargo build")?;
+    if !status.success() {
+        bail!("building reseq failed");
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or(root().join("target"));
+    Ok(target.join("release").join("reseq"))
+}
+
+fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
+    let routed = route_flags(flags)?;
+    let bin = reseq_binary()?;
+    std::fs::create_dir_all(out)?;
+    let art = |name: &str| out.join(format!("{name}.art")).display().to_string();
+    let clip = clip.display().to_string();
+    let inputs: [(&str, Vec<String>, &str); 6] = [
+        ("parse", vec![clip], "motion"),
+        ("tangent", vec![art("motion")], "tangent"),
+        ("metric", vec![art("motion"), art("tangent")], "distances"),
+        ("graph", vec![art("distances")], "graph"),
+        ("mds", vec![art("geodesics")], "embedding"),
+        ("sequence", vec![art("graph"), art("embedding")], "path"),
+    ];
+    let mut summary = Vec::new();
+    for (stage, ins, output) in inputs {
+        if stage == "mds" {
+            // geodesic has no flags of its own; it runs between graph and mds.
+            summary.push(run_stage(&bin, "geodesic", &[art("graph")], &[], &art("geodesics"))?);
+        }
+        let own = routed.iter().find(|(s, _)| *s == stage).map(|(_, f)| f.clone()).unwrap_or_default();
+        summary.push(run_stage(&bin, stage, &ins, &own, &art(output))?);
+    }
+    let bvh = out.join("resequenced.bvh").display().to_string();
+    let status = Command::new(&bin)
+        .args(["write-bvh", &art("motion"), &art("path"), "-o", &bvh])
+        .status()?;
+    if !status.success() {
+        bail!("reseq write-bvh failed");
+    }
+    println!("\nstage      result");
+    for (stage, result) in summary {
+        println!("{stage:<10} {result}");
+    }
+    println!("BVH: {bvh}");
+    Ok(())
+}
+
+/// Runs one stage with `--reuse`; returns whether it ran or was reused.
+fn run_stage(bin: &Path, stage: &str, inputs: &[String], flags: &[String], out: &str) -> Result<(String, String)> {
+    let output = Command::new(bin)
+        .arg(stage)
+        .args(inputs)
+        .args(flags)
+        .args(["-o", out, "--reuse"])
+        .output()
+        .with_context(|| format!("running reseq {stage}"))?;
+    if !output.status.success() {
+        bail!("reseq {stage} failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    }
+    let said = String::from_utf8_lossy(&output.stdout);
+    let result = if said.starts_with("reused") { "reused" } else { "ran" };
+    Ok((stage.to_string(), result.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn committed_fixtures_match_the_generator() {
+        for (name, text) in fixtures::all() {
+            let on_disk = std::fs::read_to_string(root().join("fixtures").join(name))
+                .unwrap_or_else(|e| panic!("fixtures/{name}: {e}; run `cargo xtask fixtures`"));
+            assert!(on_disk == text, "fixtures/{name} is stale; run `cargo xtask fixtures`");
+        }
+    }
+
+    #[test]
+    fn flags_are_routed_to_their_stage() {
+        let flags: Vec<String> =
+            ["--metric", "lee", "--k=7", "--keep-largest", "--start", "3"].map(String::from).into();
+        let routed = route_flags(&flags).unwrap();
+        let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
+        assert_eq!(get("metric"), ["--metric", "lee"]);
+        assert_eq!(get("graph"), ["--k", "7", "--keep-largest"]);
+        assert_eq!(get("sequence"), ["--start", "3"]);
+        assert!(route_flags(&["--bogus".to_string()]).is_err());
+    }
+}

@@ -1,0 +1,320 @@
+//! Command-line arguments. Every flag documents its default here, so `--help` is the manual.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "reseq",
+    version,
+    about = "Re-sequence motion capture along an Isomap / ST-Isomap manifold",
+    long_about = "Re-sequence motion capture along an Isomap / ST-Isomap manifold \
+        (Seward & Bodenheimer).\n\nFrame numbers are 0-based and count from the first frame \
+        kept after the lead-in (the cgspeed reference pose and ease-in) is dropped; report.json \
+        records how many frames were dropped.\n\nExit status: 0 on success, 2 on bad usage or \
+        bad input, 1 on any other failure. A failed command leaves no partial output file."
+)]
+pub struct Cli {
+    /// Worker threads for the parallel stages (default: one per core).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run every stage on a clip: one artifact per stage, resequenced.bvh and report.json.
+    Run(RunArgs),
+    /// Run the whole pipeline on the built-in synthetic walk and say where the outputs are.
+    Demo(DemoArgs),
+    /// Stage 1: parse BVH clip(s) into a motion artifact.
+    Parse(ParseArgs),
+    /// Stage 2: Lee-Shin linearisation of a motion artifact.
+    Tangent(TangentArgs),
+    /// Stage 3: the pairwise distance matrix.
+    Metric(MetricArgs),
+    /// Stage 4: the neighbourhood graph.
+    Graph(GraphArgs),
+    /// Stage 5: all-pairs geodesic distances.
+    Geodesic(GeodesicArgs),
+    /// Stage 6: classical MDS embedding.
+    Mds(MdsArgs),
+    /// Stage 7: the re-sequenced path.
+    Sequence(SequenceArgs),
+    /// Write the BVH for a motion artifact and a path artifact.
+    WriteBvh(WriteBvhArgs),
+    /// Print the minimum k that gives one connected neighbourhood graph.
+    MinK(MinKArgs),
+    /// Print an artifact's kind, version, settings, digests and shape.
+    Inspect(InspectArgs),
+    /// Write the matrix an artifact holds as .npy or .csv.
+    Export(ExportArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct MotionOpts {
+    /// Lead-in handling: `auto` detects and drops the cgspeed reference pose and ease-in,
+    /// `keep` keeps every frame, a number drops exactly that many frames.
+    #[arg(long, default_value = "auto")]
+    pub lead_in: String,
+    /// Override the file's frame time in seconds (60_01 is labelled 120 Hz but is 60 Hz).
+    #[arg(long)]
+    pub frame_time: Option<f64>,
+    /// Keep every N-th frame after the lead-in (30 Hz from 120 Hz is 4).
+    #[arg(long, default_value_t = 1)]
+    pub every: usize,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MethodArg {
+    Isomap,
+    StIsomap,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VariantArg {
+    Jenkins,
+    Reweight,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MetricArg {
+    L2,
+    Lee,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GlobalArg {
+    Include,
+    Exclude,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConnectivityArg {
+    Union,
+    Strong,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct TangentOpts {
+    /// Include or exclude the root's orientation and translation (global degrees of freedom).
+    #[arg(long, value_enum, default_value = "exclude")]
+    pub global: GlobalArg,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct MetricOpts {
+    /// Pose distance: `l2` on the linearised frame vectors, or the Lee metric.
+    #[arg(long, value_enum, default_value = "l2")]
+    pub metric: MetricArg,
+    /// Weight of the velocity term of the Lee metric.
+    #[arg(long, default_value_t = 1.0)]
+    pub velocity_weight: f64,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct GraphOpts {
+    /// Neighbourhood graph: plain Isomap or ST-Isomap.
+    #[arg(long, value_enum, default_value = "isomap")]
+    pub method: MethodArg,
+    /// ST-Isomap variant: `jenkins` (time chain + non-trivial neighbours) or `reweight`
+    /// (the paper's adjusted distance matrix).
+    #[arg(long, value_enum, default_value = "jenkins")]
+    pub st_variant: VariantArg,
+    /// Neighbours per frame, or `auto` for the minimum k that connects the graph (for the
+    /// jenkins variant: Isomap's minimum k with the same metric).
+    #[arg(long, default_value = "auto")]
+    pub k: String,
+    /// ST-Isomap divisor for adjacent temporal neighbours (default 1 for jenkins, 10 for
+    /// reweight).
+    #[arg(long)]
+    pub c_atn: Option<f64>,
+    /// ST-Isomap divisor for non-trivial neighbours.
+    #[arg(long, default_value_t = 10.0)]
+    pub c_ctn: f64,
+    /// ST-Isomap temporal window in frames (default floor(0.15 s / frame time), at least 1).
+    #[arg(long)]
+    pub tvwin: Option<usize>,
+    /// Keep only the largest connected component instead of failing on a disconnected graph.
+    #[arg(long)]
+    pub keep_largest: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct MdsOpts {
+    /// Embedding dimensions 1..=10, or `auto` for the elbow of the residual variance.
+    #[arg(long, default_value = "auto")]
+    pub dims: String,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SequenceOpts {
+    /// Start frame (0-based, after the lead-in).
+    #[arg(long)]
+    pub start: usize,
+    /// End frame (0-based, after the lead-in).
+    #[arg(long)]
+    pub end: usize,
+    /// Minimum number of output frames; keyframes are added as waypoints to reach it.
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Frames the path must pass through, in order (comma separated).
+    #[arg(long, value_delimiter = ',')]
+    pub via: Vec<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// The BVH clip(s); several clips of one skeleton form one frame set.
+    #[arg(required = true)]
+    pub clips: Vec<PathBuf>,
+    #[command(flatten)]
+    pub motion: MotionOpts,
+    #[command(flatten)]
+    pub tangent: TangentOpts,
+    #[command(flatten)]
+    pub metric: MetricOpts,
+    #[command(flatten)]
+    pub graph: GraphOpts,
+    #[command(flatten)]
+    pub mds: MdsOpts,
+    #[command(flatten)]
+    pub sequence: SequenceOpts,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(short, long, default_value = "reseq-demo")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ParseArgs {
+    #[arg(required = true)]
+    pub clips: Vec<PathBuf>,
+    #[command(flatten)]
+    pub motion: MotionOpts,
+    /// Output motion artifact.
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Skip the stage when the output already holds an artifact made from the same inputs
+    /// with the same settings.
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct TangentArgs {
+    pub motion: PathBuf,
+    #[command(flatten)]
+    pub tangent: TangentOpts,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct MetricArgs {
+    pub motion: PathBuf,
+    pub tangent: PathBuf,
+    #[command(flatten)]
+    pub metric: MetricOpts,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct GraphArgs {
+    pub distances: PathBuf,
+    #[command(flatten)]
+    pub graph: GraphOpts,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct GeodesicArgs {
+    pub graph: PathBuf,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct MdsArgs {
+    pub geodesics: PathBuf,
+    #[command(flatten)]
+    pub mds: MdsOpts,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct SequenceArgs {
+    pub graph: PathBuf,
+    pub embedding: PathBuf,
+    #[command(flatten)]
+    pub sequence: SequenceOpts,
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct WriteBvhArgs {
+    pub motion: PathBuf,
+    pub path: PathBuf,
+    #[arg(short, long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct MinKArgs {
+    #[arg(required = true)]
+    pub clips: Vec<PathBuf>,
+    #[command(flatten)]
+    pub motion: MotionOpts,
+    #[command(flatten)]
+    pub tangent: TangentOpts,
+    #[command(flatten)]
+    pub metric: MetricOpts,
+    #[command(flatten)]
+    pub graph: GraphOpts,
+    /// Connectivity judged on the union graph or as strong connectivity of the directed one.
+    #[arg(long, value_enum, default_value = "union")]
+    pub connectivity: ConnectivityArg,
+}
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    pub artifact: PathBuf,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportFormat {
+    Npy,
+    Csv,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    pub artifact: PathBuf,
+    #[arg(long, value_enum, default_value = "npy")]
+    pub format: ExportFormat,
+    #[arg(short, long)]
+    pub out: PathBuf,
+}

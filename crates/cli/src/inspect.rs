@@ -1,0 +1,81 @@
+//! `reseq inspect`: what an artifact is, how it was made, and its shape.
+
+use anyhow::Result;
+use reseq_artifacts::{self as artifacts, ArtifactKind};
+use std::path::Path;
+
+pub fn inspect(path: &Path) -> Result<()> {
+    let bytes = artifacts::read_bytes(path)?;
+    let name = path.display().to_string();
+    let wrap = |p| artifacts::ArtifactError { path: name.clone(), problem: p };
+    let (header, digest) = artifacts::read_header(&bytes).map_err(wrap)?;
+    let shape = match header.kind {
+        ArtifactKind::Motion => {
+            let (_, m, _) = artifacts::decode::<artifacts::Motion>(&bytes).map_err(wrap)?;
+            format!(
+                "{} frames x {} channels, {} joints, frame time {} s, clips {:?}, lead-in dropped {:?}",
+                m.frames,
+                m.skeleton.channel_count(),
+                m.joint_count(),
+                m.frame_time,
+                m.clip_starts,
+                m.lead_in_dropped
+            )
+        }
+        ArtifactKind::Tangent => {
+            let (_, t, _) = artifacts::decode::<artifacts::Tangent>(&bytes).map_err(wrap)?;
+            format!("{} frames x {} dims, global {}", t.frames, t.dim, t.global)
+        }
+        ArtifactKind::Distances => {
+            let (_, d, _) = artifacts::decode::<artifacts::Distances>(&bytes).map_err(wrap)?;
+            format!("{0} x {0} {1} distances, global {2}", d.frames, d.metric, d.global)
+        }
+        ArtifactKind::Graph => {
+            let (_, g, _) = artifacts::decode::<artifacts::Graph>(&bytes).map_err(wrap)?;
+            format!(
+                "{} nodes of {} frames, {} undirected edges, {}{}, k = {} (minimum {}), {} components",
+                g.nodes(),
+                g.total_frames,
+                g.neighbours.len() / 2,
+                g.method,
+                g.variant.map(|v| format!(" ({v})")).unwrap_or_default(),
+                g.k,
+                g.min_k,
+                g.components
+            )
+        }
+        ArtifactKind::Geodesics => {
+            let (_, g, _) = artifacts::decode::<artifacts::Geodesics>(&bytes).map_err(wrap)?;
+            format!("{0} x {0} geodesic distances", g.nodes())
+        }
+        ArtifactKind::Embedding => {
+            let (_, e, _) = artifacts::decode::<artifacts::Embedding>(&bytes).map_err(wrap)?;
+            format!(
+                "{} nodes x {} dims, elbow {}, eigenvalues {:?}",
+                e.nodes(),
+                e.dims,
+                e.elbow,
+                e.eigenvalues
+            )
+        }
+        ArtifactKind::Path => {
+            let (_, p, _) = artifacts::decode::<artifacts::Path>(&bytes).map_err(wrap)?;
+            format!("{} frames, {} jumps, cost {}", p.frames.len(), p.jumps, p.cost)
+        }
+    };
+    println!("file:     {name}");
+    println!("kind:     {}", header.kind);
+    println!("format:   version {}", artifacts::FORMAT_VERSION);
+    println!("producer: {} {}", header.producer, header.producer_version);
+    println!("digest:   {digest}");
+    println!("shape:    {shape}");
+    println!("settings:");
+    for (k, v) in &header.settings {
+        println!("  {k} = {v}");
+    }
+    println!("inputs:");
+    for i in &header.inputs {
+        println!("  {} {}", i.kind, i.digest);
+    }
+    Ok(())
+}

@@ -1,0 +1,137 @@
+//! `report.json`: what a run did, in one file a person or a script can read.
+
+use crate::args::RunArgs;
+use reseq_artifacts::{Embedding, Graph, Motion, Path};
+use serde::Serialize;
+
+/// Every file `reseq run` writes into its output folder.
+pub const OUTPUT_FILES: [&str; 9] = [
+    "motion.art",
+    "tangent.art",
+    "distances.art",
+    "graph.art",
+    "geodesics.art",
+    "embedding.art",
+    "path.art",
+    "resequenced.bvh",
+    "report.json",
+];
+
+#[derive(Serialize)]
+pub struct StageTime {
+    pub stage: &'static str,
+    pub seconds: f64,
+}
+
+#[derive(Serialize)]
+pub struct Settings {
+    pub clips: Vec<String>,
+    pub lead_in: String,
+    pub frame_time_override: Option<f64>,
+    pub every: usize,
+    pub global: String,
+    pub metric: String,
+    pub velocity_weight: f64,
+    pub method: String,
+    pub st_variant: Option<String>,
+    pub k: String,
+    pub c_atn: Option<f64>,
+    pub c_ctn: f64,
+    pub tvwin: Option<usize>,
+    pub keep_largest: bool,
+    pub dims: String,
+    pub start: usize,
+    pub end: usize,
+    pub min_frames: Option<usize>,
+    pub via: Vec<usize>,
+}
+
+#[derive(Serialize)]
+pub struct Report {
+    pub settings: Settings,
+    /// Frames in the motion after the lead-in was dropped (the numbering of every frame here).
+    pub frames: usize,
+    /// Frames dropped at the start of each clip as lead-in.
+    pub lead_in_dropped: Vec<usize>,
+    pub frame_time: f64,
+    /// The k the graph was built with, and the smallest k that connects it.
+    pub k: usize,
+    pub min_k: usize,
+    /// Connected components of the graph over all frames (1 unless --keep-largest was used).
+    pub components: usize,
+    /// Frames kept when only the largest component was kept (all frames otherwise).
+    pub kept_frames: usize,
+    pub tvwin: usize,
+    pub eigenvalues: Vec<f64>,
+    /// Residual variance R(d) for d = 1, 2, ...
+    pub residual_variance: Vec<f64>,
+    pub elbow: usize,
+    pub dims: usize,
+    /// Motion frame numbers of the output, in playback order.
+    pub path: Vec<usize>,
+    pub path_length: usize,
+    pub path_cost: f64,
+    pub waypoints: Vec<usize>,
+    /// Output steps that are not the next source frame.
+    pub jumps: usize,
+    pub stage_seconds: Vec<StageTime>,
+}
+
+impl Report {
+    pub fn new(
+        a: &RunArgs,
+        motion: &Motion,
+        graph: &Graph,
+        embedding: &Embedding,
+        path: &Path,
+        stage_seconds: Vec<StageTime>,
+    ) -> Report {
+        let st = a.graph.method == crate::args::MethodArg::StIsomap;
+        Report {
+            settings: Settings {
+                clips: motion.sources.clone(),
+                lead_in: a.motion.lead_in.clone(),
+                frame_time_override: a.motion.frame_time,
+                every: a.motion.every,
+                global: graph_name(&a.tangent.global),
+                metric: graph_name(&a.metric.metric),
+                velocity_weight: a.metric.velocity_weight,
+                method: graph_name(&a.graph.method),
+                st_variant: st.then(|| graph_name(&a.graph.st_variant)),
+                k: a.graph.k.clone(),
+                c_atn: a.graph.c_atn,
+                c_ctn: a.graph.c_ctn,
+                tvwin: a.graph.tvwin,
+                keep_largest: a.graph.keep_largest,
+                dims: a.mds.dims.clone(),
+                start: a.sequence.start,
+                end: a.sequence.end,
+                min_frames: a.sequence.frames,
+                via: a.sequence.via.clone(),
+            },
+            frames: motion.frames,
+            lead_in_dropped: motion.lead_in_dropped.clone(),
+            frame_time: motion.frame_time,
+            k: graph.k,
+            min_k: graph.min_k,
+            components: graph.components,
+            kept_frames: graph.nodes(),
+            tvwin: graph.tvwin,
+            eigenvalues: embedding.eigenvalues.clone(),
+            residual_variance: embedding.residual_variance.clone(),
+            elbow: embedding.elbow,
+            dims: embedding.dims,
+            path: path.frames.clone(),
+            path_length: path.frames.len(),
+            path_cost: path.cost,
+            waypoints: path.waypoints.clone(),
+            jumps: path.jumps,
+            stage_seconds,
+        }
+    }
+}
+
+/// The command-line spelling of a value-enum argument.
+fn graph_name<T: clap::ValueEnum>(v: &T) -> String {
+    v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_default()
+}

@@ -1,0 +1,554 @@
+//! Wiring: settings from arguments, one function per stage, and the commands built on them.
+//!
+//! A stage function takes the loaded input artifact(s) and returns the output header and
+//! payload; the commands decide whether the artifact is written to a file or handed on in
+//! memory (`run`). Either way the bytes of every artifact are the same.
+
+use crate::args::*;
+use crate::report::{Report, StageTime};
+use crate::OutputError;
+use anyhow::{anyhow, bail, Context, Result};
+use reseq_artifacts::{
+    self as artifacts, Digest, Embedding, Geodesics, Graph, Header, Motion, Path as PathArt,
+    Payload, Tangent,
+};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The synthetic walk that `reseq demo` runs on, so that it works on a fresh machine.
+const DEMO_CLIP: &[u8] = include_bytes!("../../../fixtures/walk.bvh");
+const DEMO_NAME: &str = "walk.bvh (built-in synthetic fixture)";
+
+/// A payload with the header it was written with and its digest.
+pub struct Loaded<P> {
+    pub header: Header,
+    pub payload: P,
+    pub digest: Digest,
+}
+
+impl<P: Payload> Loaded<P> {
+    fn read(path: &Path) -> Result<Loaded<P>> {
+        let (header, payload, digest) = artifacts::read::<P>(path)?;
+        Ok(Loaded { header, payload, digest })
+    }
+
+    /// Encodes the payload, computing the digest without touching the disk.
+    fn new(header: Header, payload: P) -> Result<Loaded<P>> {
+        let (_, digest) = artifacts::encode(&header, &payload)
+            .map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
+        Ok(Loaded { header, payload, digest })
+    }
+
+    fn write(&self, path: &Path) -> Result<()> {
+        artifacts::write(path, &self.header, &self.payload)
+            .map_err(|e| OutputError(e.to_string()))?;
+        Ok(())
+    }
+}
+
+pub fn set_threads(threads: usize) -> Result<()> {
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .map_err(|e| anyhow!("cannot set up {threads} worker threads: {e}"))
+}
+
+// ---------- settings from arguments (validated before any work) ----------
+
+fn read_options(o: &MotionOpts) -> Result<reseq_mocap::ReadOptions> {
+    let lead_in = match o.lead_in.as_str() {
+        "auto" => reseq_mocap::LeadIn::Auto,
+        "keep" => reseq_mocap::LeadIn::Keep,
+        n => reseq_mocap::LeadIn::Drop(n.parse().map_err(|_| {
+            anyhow!("--lead-in must be `auto`, `keep` or a number of frames, not `{n}`")
+        })?),
+    };
+    if let Some(t) = o.frame_time {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--frame-time must be a positive number of seconds, not {t}");
+        }
+    }
+    if o.every == 0 {
+        bail!("--every must be at least 1");
+    }
+    Ok(reseq_mocap::ReadOptions {
+        lead_in,
+        frame_time: o.frame_time,
+        every: o.every,
+        ..Default::default()
+    })
+}
+
+fn tangent_settings(o: &TangentOpts) -> reseq_tangent::TangentSettings {
+    reseq_tangent::TangentSettings {
+        global: match o.global {
+            GlobalArg::Include => artifacts::GlobalDof::Include,
+            GlobalArg::Exclude => artifacts::GlobalDof::Exclude,
+        },
+    }
+}
+
+fn metric_settings(o: &MetricOpts) -> Result<reseq_metric::MetricSettings> {
+    if !(o.velocity_weight.is_finite() && o.velocity_weight >= 0.0) {
+        bail!("--velocity-weight must be a non-negative number, not {}", o.velocity_weight);
+    }
+    Ok(reseq_metric::MetricSettings {
+        metric: match o.metric {
+            MetricArg::L2 => artifacts::Metric::L2,
+            MetricArg::Lee => artifacts::Metric::Lee,
+        },
+        velocity_weight: o.velocity_weight,
+        joint_map: None,
+    })
+}
+
+fn graph_settings(o: &GraphOpts) -> Result<reseq_graph::GraphSettings> {
+    let k = match o.k.as_str() {
+        "auto" => reseq_graph::KChoice::Auto,
+        n => match n.parse::<usize>() {
+            Ok(k) if k >= 1 => reseq_graph::KChoice::Fixed(k),
+            _ => bail!("--k must be `auto` or a whole number of neighbours >= 1, not `{n}`"),
+        },
+    };
+    for (name, v) in [("--c-atn", o.c_atn), ("--c-ctn", Some(o.c_ctn))] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("{name} must be a positive number, not {v}");
+            }
+        }
+    }
+    if o.tvwin == Some(0) {
+        bail!("--tvwin must be at least 1 frame");
+    }
+    Ok(reseq_graph::GraphSettings {
+        method: match o.method {
+            MethodArg::Isomap => artifacts::Method::Isomap,
+            MethodArg::StIsomap => artifacts::Method::StIsomap,
+        },
+        variant: match o.st_variant {
+            VariantArg::Jenkins => artifacts::StVariant::Jenkins,
+            VariantArg::Reweight => artifacts::StVariant::Reweight,
+        },
+        k,
+        c_atn: o.c_atn,
+        c_ctn: o.c_ctn,
+        tvwin: o.tvwin,
+        keep_largest: o.keep_largest,
+    })
+}
+
+fn mds_settings(o: &MdsOpts) -> Result<reseq_mds::MdsSettings> {
+    let dims = match o.dims.as_str() {
+        "auto" => reseq_mds::Dims::Auto,
+        n => match n.parse::<usize>() {
+            Ok(d) if (1..=10).contains(&d) => reseq_mds::Dims::Fixed(d),
+            _ => bail!("--dims must be `auto` or a number from 1 to 10, not `{n}`"),
+        },
+    };
+    Ok(reseq_mds::MdsSettings { dims })
+}
+
+fn sequence_settings(o: &SequenceOpts) -> reseq_sequence::SequenceSettings {
+    reseq_sequence::SequenceSettings {
+        start: o.start,
+        end: o.end,
+        min_frames: o.frames,
+        via: o.via.clone(),
+    }
+}
+
+/// Checks frame numbers against the motion before the expensive stages run.
+fn check_frames(o: &SequenceOpts, n: usize) -> Result<()> {
+    let named = [("--start", o.start), ("--end", o.end)]
+        .into_iter()
+        .chain(o.via.iter().map(|&v| ("--via", v)));
+    for (flag, f) in named {
+        if f >= n {
+            bail!(
+                "{flag} {f} is out of range: the motion has {n} frames (0..={}, counted after \
+                 the lead-in)",
+                n.saturating_sub(1)
+            );
+        }
+    }
+    if o.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    Ok(())
+}
+
+// ---------- the stages ----------
+
+/// Where the BVH text of a clip comes from.
+pub enum Source {
+    Files(Vec<PathBuf>),
+    Embedded { name: &'static str, bytes: &'static [u8] },
+}
+
+fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
+    let read = read_options(opts)?;
+    let mut header =
+        Header::new(artifacts::ArtifactKind::Motion, "reseq-mocap", env!("CARGO_PKG_VERSION"))
+            .setting("lead_in", &opts.lead_in)
+            .setting("every", opts.every)
+            .setting(
+                "frame_time_override",
+                opts.frame_time.map_or("none".to_string(), |t| t.to_string()),
+            );
+    let motion = match source {
+        Source::Files(paths) => {
+            let mut motions = Vec::with_capacity(paths.len());
+            for (i, p) in paths.iter().enumerate() {
+                let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+                header = header
+                    .setting(&format!("source.{i}"), p.display())
+                    .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
+                motions.push(reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)?);
+            }
+            if motions.len() == 1 {
+                motions.pop().ok_or_else(|| anyhow!("no clip given"))?
+            } else {
+                reseq_mocap::concat(motions)?
+            }
+        }
+        Source::Embedded { name, bytes } => {
+            header = header
+                .setting("source.0", name)
+                .setting("source.0.blake3", blake3_hex(bytes));
+            reseq_mocap::parse_bvh(bytes, name, &read)?
+        }
+    };
+    Loaded::new(header, motion)
+}
+
+fn blake3_hex(bytes: &[u8]) -> String {
+    Digest(*blake3::hash(bytes).as_bytes()).to_string()
+}
+
+fn stage_tangent(motion: &Loaded<Motion>, o: &TangentOpts) -> Result<Loaded<Tangent>> {
+    let s = tangent_settings(o);
+    let header =
+        reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
+    Loaded::new(header, reseq_tangent::linearise(&motion.payload, &s)?)
+}
+
+fn stage_metric(
+    motion: &Loaded<Motion>,
+    tangent: &Loaded<Tangent>,
+    o: &MetricOpts,
+) -> Result<Loaded<artifacts::Distances>> {
+    let s = metric_settings(o)?;
+    let header = reseq_metric::header(&s)
+        .input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Tangent, tangent.digest);
+    Loaded::new(header, reseq_metric::distances(&motion.payload, &tangent.payload, &s)?)
+}
+
+fn stage_graph(d: &Loaded<artifacts::Distances>, o: &GraphOpts) -> Result<Loaded<Graph>> {
+    let s = graph_settings(o)?;
+    let header = reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
+    Loaded::new(header, reseq_graph::build(&d.payload, &s)?)
+}
+
+fn stage_geodesic(g: &Loaded<Graph>) -> Result<Loaded<Geodesics>> {
+    let header = reseq_geodesic::header().input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_geodesic::all_pairs(&g.payload)?)
+}
+
+fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> {
+    let s = mds_settings(o)?;
+    let header = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
+    Loaded::new(header, reseq_mds::embed(&geo.payload, &s)?)
+}
+
+fn stage_sequence(
+    g: &Loaded<Graph>,
+    e: &Loaded<Embedding>,
+    o: &SequenceOpts,
+) -> Result<Loaded<PathArt>> {
+    let s = sequence_settings(o);
+    let header = reseq_sequence::header(&s)
+        .input(artifacts::ArtifactKind::Graph, g.digest)
+        .input(artifacts::ArtifactKind::Embedding, e.digest);
+    Loaded::new(header, reseq_sequence::resequence(&g.payload, &e.payload, &s)?)
+}
+
+fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
+    if path.total_frames != motion.frames {
+        bail!(
+            "the path indexes {} motion frames but the motion has {}: they come from different runs",
+            path.total_frames,
+            motion.frames
+        );
+    }
+    Ok(reseq_mocap::write_bvh(motion, &path.frames)?)
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    artifacts::write_atomic_bytes(path, text.as_bytes())
+        .map_err(|e| OutputError(e.to_string()))?;
+    Ok(())
+}
+
+// ---------- `run` and `demo` ----------
+
+/// A folder that becomes the output folder only when every file in it is complete.
+struct Staging {
+    dir: tempfile::TempDir,
+    target: PathBuf,
+}
+
+impl Staging {
+    fn new(target: &Path) -> Result<Staging> {
+        if target.exists() && !target.is_dir() {
+            bail!("output {} exists and is not a folder", target.display());
+        }
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| OutputError(format!("cannot create {}: {e}", parent.display())))?;
+        let dir = tempfile::Builder::new()
+            .prefix(".reseq-run-")
+            .tempdir_in(&parent)
+            .map_err(|e| OutputError(format!("cannot create a folder in {}: {e}", parent.display())))?;
+        Ok(Staging { dir, target: target.to_path_buf() })
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// Moves every staged file into the target folder, each by an atomic rename.
+    fn commit(self) -> Result<()> {
+        let out = |e: std::io::Error| OutputError(format!("{}: {e}", self.target.display()));
+        std::fs::create_dir_all(&self.target).map_err(out)?;
+        let mut names: Vec<_> = std::fs::read_dir(self.dir.path())
+            .map_err(out)?
+            .map(|e| e.map(|e| e.file_name()))
+            .collect::<std::io::Result<_>>()
+            .map_err(out)?;
+        names.sort();
+        for name in names {
+            std::fs::rename(self.dir.path().join(&name), self.target.join(&name)).map_err(out)?;
+        }
+        Ok(())
+    }
+}
+
+pub fn run_all(a: &RunArgs) -> Result<()> {
+    let report = run_pipeline(&Source::Files(a.clips.clone()), a)?;
+    print_summary(&report, &a.out);
+    Ok(())
+}
+
+pub fn demo(a: &DemoArgs) -> Result<()> {
+    let run = RunArgs {
+        clips: vec![],
+        motion: MotionOpts { lead_in: "auto".into(), frame_time: None, every: 1 },
+        tangent: TangentOpts { global: GlobalArg::Exclude },
+        metric: MetricOpts { metric: MetricArg::Lee, velocity_weight: 1.0 },
+        graph: GraphOpts {
+            method: MethodArg::StIsomap,
+            st_variant: VariantArg::Jenkins,
+            k: "auto".into(),
+            c_atn: None,
+            c_ctn: 10.0,
+            tvwin: None,
+            keep_largest: false,
+        },
+        mds: MdsOpts { dims: "auto".into() },
+        sequence: SequenceOpts { start: 10, end: 200, frames: Some(240), via: vec![] },
+        out: a.out.clone(),
+    };
+    let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
+    print_summary(&report, &a.out);
+    println!(
+        "Open {} in Blender (File > Import > Motion Capture (.bvh)) to watch it.",
+        a.out.join("resequenced.bvh").display()
+    );
+    Ok(())
+}
+
+fn print_summary(r: &Report, out: &Path) {
+    println!(
+        "{} frames ({} dropped as lead-in), k = {} (minimum {}), {} dims (elbow {}), path of {} \
+         frames with {} jumps, cost {:.4}",
+        r.frames,
+        r.lead_in_dropped.iter().sum::<usize>(),
+        r.k,
+        r.min_k,
+        r.dims,
+        r.elbow,
+        r.path.len(),
+        r.jumps,
+        r.path_cost
+    );
+    println!("Wrote {}: {}", out.display(), crate::report::OUTPUT_FILES.join(", "));
+}
+
+fn timed<T>(times: &mut Vec<StageTime>, stage: &'static str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    let t0 = Instant::now();
+    let value = f()?;
+    times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
+    Ok(value)
+}
+
+fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
+    // Validate every setting before reading anything.
+    read_options(&a.motion)?;
+    metric_settings(&a.metric)?;
+    graph_settings(&a.graph)?;
+    mds_settings(&a.mds)?;
+    let staging = Staging::new(&a.out)?;
+    let mut times = Vec::new();
+
+    let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
+    check_frames(&a.sequence, motion.payload.frames)?;
+    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
+    let distances = timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric))?;
+    let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
+    let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph))?;
+    let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
+    let path = timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, &a.sequence))?;
+    let bvh = timed(&mut times, "write-bvh", || bvh_text(&motion.payload, &path.payload))?;
+
+    let t0 = Instant::now();
+    motion.write(&staging.path("motion.art"))?;
+    tangent.write(&staging.path("tangent.art"))?;
+    distances.write(&staging.path("distances.art"))?;
+    graph.write(&staging.path("graph.art"))?;
+    geodesics.write(&staging.path("geodesics.art"))?;
+    embedding.write(&staging.path("embedding.art"))?;
+    path.write(&staging.path("path.art"))?;
+    write_text(&staging.path("resequenced.bvh"), &bvh)?;
+    times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
+
+    let report = Report::new(
+        a,
+        &motion.payload,
+        &graph.payload,
+        &embedding.payload,
+        &path.payload,
+        times,
+    );
+    let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
+    write_text(&staging.path("report.json"), &(json + "\n"))?;
+    staging.commit()?;
+    Ok(report)
+}
+
+// ---------- one subcommand per stage ----------
+
+/// True when `out` already holds an artifact with exactly this header (same producer, same
+/// settings, same input digests), so the stage can be skipped.
+fn reusable(out: &Path, header: &Header) -> bool {
+    matches!(artifacts::read_any_header(out), Ok((h, _)) if &h == header)
+}
+
+fn finish<P: Payload>(out: &Path, make: impl FnOnce() -> Result<Loaded<P>>) -> Result<()> {
+    let loaded = make()?;
+    loaded.write(out)?;
+    println!("ran {} -> {}", P::KIND, out.display());
+    Ok(())
+}
+
+/// Runs a stage unless `--reuse` is given and `out` holds the artifact it would write.
+fn stage_cmd<P: Payload>(
+    out: &Path,
+    reuse: bool,
+    expected_header: Header,
+    make: impl FnOnce() -> Result<Loaded<P>>,
+) -> Result<()> {
+    if reuse && reusable(out, &expected_header) {
+        println!("reused {} <- {}", P::KIND, out.display());
+        return Ok(());
+    }
+    finish(out, make)
+}
+
+pub fn cmd_parse(a: &ParseArgs) -> Result<()> {
+    // The header depends on the source bytes, so parsing is cheap enough to always redo
+    // the hashing; the reuse check compares the whole header.
+    let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
+    if a.reuse && reusable(&a.out, &motion.header) {
+        println!("reused {} <- {}", Motion::KIND, a.out.display());
+        return Ok(());
+    }
+    finish(&a.out, || Ok(motion))
+}
+
+pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
+    let motion = Loaded::<Motion>::read(&a.motion)?;
+    let expected = reseq_tangent::header(&tangent_settings(&a.tangent))
+        .input(artifacts::ArtifactKind::Motion, motion.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_tangent(&motion, &a.tangent))
+}
+
+pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
+    let s = metric_settings(&a.metric)?;
+    let motion = Loaded::<Motion>::read(&a.motion)?;
+    let tangent = Loaded::<Tangent>::read(&a.tangent)?;
+    let expected = reseq_metric::header(&s)
+        .input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Tangent, tangent.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_metric(&motion, &tangent, &a.metric))
+}
+
+pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
+    let s = graph_settings(&a.graph)?;
+    let d = Loaded::<artifacts::Distances>::read(&a.distances)?;
+    let expected =
+        reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_graph(&d, &a.graph))
+}
+
+pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
+    let g = Loaded::<Graph>::read(&a.graph)?;
+    let expected = reseq_geodesic::header().input(artifacts::ArtifactKind::Graph, g.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_geodesic(&g))
+}
+
+pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
+    let s = mds_settings(&a.mds)?;
+    let geo = Loaded::<Geodesics>::read(&a.geodesics)?;
+    let expected = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_mds(&geo, &a.mds))
+}
+
+pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
+    let g = Loaded::<Graph>::read(&a.graph)?;
+    let e = Loaded::<Embedding>::read(&a.embedding)?;
+    check_frames(&a.sequence, g.payload.total_frames)?;
+    let expected = reseq_sequence::header(&sequence_settings(&a.sequence))
+        .input(artifacts::ArtifactKind::Graph, g.digest)
+        .input(artifacts::ArtifactKind::Embedding, e.digest);
+    stage_cmd(&a.out, a.reuse, expected, || stage_sequence(&g, &e, &a.sequence))
+}
+
+pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
+    let motion = Loaded::<Motion>::read(&a.motion)?;
+    let path = Loaded::<PathArt>::read(&a.path)?;
+    let text = bvh_text(&motion.payload, &path.payload)?;
+    write_text(&a.out, &text)?;
+    println!("wrote {} ({} frames)", a.out.display(), path.payload.frames.len());
+    Ok(())
+}
+
+pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
+    let s = graph_settings(&a.graph)?;
+    let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
+    let tangent = stage_tangent(&motion, &a.tangent)?;
+    let d = stage_metric(&motion, &tangent, &a.metric)?;
+    let connectivity = match a.connectivity {
+        ConnectivityArg::Union => artifacts::Connectivity::Union,
+        ConnectivityArg::Strong => artifacts::Connectivity::Strong,
+    };
+    let k = reseq_graph::min_k(&d.payload, &s, connectivity)?;
+    println!("{k}");
+    Ok(())
+}
