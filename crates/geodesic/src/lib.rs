@@ -1,1 +1,150 @@
-//! All-pairs shortest paths over a neighbourhood graph.
+//! All-pairs shortest paths over a neighbourhood graph (METHOD section 5).
+//!
+//! Dijkstra from every node over the graph's CSR rows with a binary heap, sources in
+//! parallel. Each source's row is computed serially into its own slice of the output, so the
+//! result does not depend on the number of threads.
+
+use rayon::prelude::*;
+use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// The geodesic stage has no settings; the struct keeps the stage interface uniform.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct GeodesicSettings {}
+
+/// The header of a geodesics artifact, recording the algorithm.
+pub fn header(_settings: &GeodesicSettings) -> Header {
+    Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .setting("algorithm", "dijkstra-binary-heap")
+        .setting("symmetrise", "min")
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GeodesicError {
+    #[error("invalid graph: {0}")]
+    InvalidGraph(String),
+    #[error("the graph has no nodes")]
+    Empty,
+    #[error(
+        "the graph is disconnected: node {to} (frame {to_frame}) cannot be reached from node \
+         {from} (frame {from_frame}); rebuild the graph with a larger --k or with --keep-largest"
+    )]
+    Disconnected { from: usize, to: usize, from_frame: usize, to_frame: usize },
+}
+
+/// Shortest-path distances between all pairs of nodes of `g`: dense, zero diagonal, exactly
+/// symmetric (`G_ij = min(G_ij, G_ji)`), indexed by node, with `g.frames` as its frame map.
+pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
+    check(g)?;
+    let n = g.nodes();
+    let size = n
+        .checked_mul(n)
+        .ok_or_else(|| GeodesicError::InvalidGraph(format!("{n} nodes is too many")))?;
+    let mut values = vec![f64::INFINITY; size];
+    values.par_chunks_mut(n).enumerate().for_each_init(BinaryHeap::new, |heap, (src, row)| {
+        dijkstra(g, src, row, heap);
+    });
+    // Serial scan, so the reported pair is the first in row-major order, whatever the threads.
+    if let Some(e) = values.iter().position(|v| v.is_infinite()) {
+        let (from, to) = (e / n, e % n);
+        return Err(GeodesicError::Disconnected {
+            from,
+            to,
+            from_frame: g.frames[from],
+            to_frame: g.frames[to],
+        });
+    }
+    // Two runs can differ in the last bit (different summation orders along equal paths).
+    for i in 0..n {
+        for j in i + 1..n {
+            let m = values[i * n + j].min(values[j * n + i]);
+            values[i * n + j] = m;
+            values[j * n + i] = m;
+        }
+    }
+    Ok(Geodesics { frames: g.frames.clone(), values })
+}
+
+/// The artifact is untrusted: beyond `Payload::validate` (shapes, finite non-negative
+/// weights), require what the graph stage promises and Dijkstra on an undirected graph
+/// relies on: sorted rows and every edge mirrored with the same weight.
+fn check(g: &Graph) -> Result<(), GeodesicError> {
+    g.validate().map_err(GeodesicError::InvalidGraph)?;
+    let n = g.nodes();
+    if n == 0 {
+        return Err(GeodesicError::Empty);
+    }
+    for a in 0..n {
+        let row = &g.neighbours[g.row_offsets[a]..g.row_offsets[a + 1]];
+        if row.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(GeodesicError::InvalidGraph(format!(
+                "the neighbours of node {a} are not in increasing order"
+            )));
+        }
+        for (b, w) in g.edges(a) {
+            let back = &g.neighbours[g.row_offsets[b]..g.row_offsets[b + 1]];
+            let mirrored = back
+                .binary_search(&(a as u32))
+                .is_ok_and(|p| g.weights[g.row_offsets[b] + p].to_bits() == w.to_bits());
+            if !mirrored {
+                return Err(GeodesicError::InvalidGraph(format!(
+                    "edge {a} -> {b} (weight {w}) has no matching edge {b} -> {a} of the same weight"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A heap entry ordered so that `BinaryHeap` (a max-heap) pops the smallest distance first,
+/// ties by lower node: a total order, so the pop sequence is fully determined.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    dist: f64,
+    node: u32,
+}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.dist.total_cmp(&self.dist).then_with(|| other.node.cmp(&self.node))
+    }
+}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Entry {}
+
+/// Single-source shortest paths from `src` into `dist` (length n, filled with infinity).
+fn dijkstra(g: &Graph, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+    heap.clear();
+    dist[src] = 0.0;
+    heap.push(Entry { dist: 0.0, node: src as u32 });
+    while let Some(Entry { dist: d, node }) = heap.pop() {
+        let a = node as usize;
+        if d > dist[a] {
+            continue; // a stale entry: `a` was settled at a smaller distance
+        }
+        for (b, w) in g.edges(a) {
+            // Strict improvement only; a zero-weight edge reaches b at the same distance.
+            let nd = d + w;
+            if nd < dist[b] {
+                dist[b] = nd;
+                heap.push(Entry { dist: nd, node: b as u32 });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,1 +1,630 @@
-//! Neighbourhood graphs (Isomap and ST-Isomap) and the minimum-k search.
+//! Neighbourhood graphs (Isomap and ST-Isomap) and the minimum-k search (METHOD section 4).
+//!
+//! Everything is computed from one cached, lazily extended "sorted neighbour order" per row
+//! (the other frames by increasing `D_ij`, ties by lower index), so that a minimum-k search,
+//! which probes many k, never re-sorts a row.
+//!
+//! Conventions fixed here beyond METHOD.md:
+//! - The distance matrix must be exactly symmetric (METHOD section 3); an asymmetric one is
+//!   an error rather than a guess at which triangle to trust.
+//! - `reweight`: a pair that is both temporal (ATN) and non-trivial (KNTN) neighbours takes the
+//!   ATN division. With `tvwin >= 1` (enforced) this cannot happen, since an ATN pair is always
+//!   within the temporal window and so is never a non-trivial candidate.
+//! - Triviality compares frame numbers (`|j - i| <= tvwin`) as METHOD.md states, also across a
+//!   clip boundary.
+//! - The default `tvwin = floor(0.15 / dt)` is taken with a 1e-9 allowance, so that e.g.
+//!   `dt = 1/20` gives 3 and not 2 (0.15 / 0.05 is 2.9999999999999996 in floating point).
+//! - The minimum k of one frame is 1 (no neighbour is needed). When no k below n connects the
+//!   graph (possible only for `jenkins` over several clips), `min_k` is an error and a
+//!   `keep_largest` graph records `min_k = 0`.
+
+use petgraph::graph::DiGraph;
+use petgraph::unionfind::UnionFind;
+use rayon::prelude::*;
+use reseq_artifacts::{
+    ArtifactKind, Connectivity, Distances, Graph, Header, Method, Payload, StVariant,
+};
+use std::cmp::Ordering;
+use std::collections::BTreeSet;
+use std::fmt;
+
+/// How k is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KChoice {
+    Fixed(usize),
+    /// The minimum k that connects the graph (for `jenkins`: the minimum k of Isomap).
+    Auto,
+}
+
+impl fmt::Display for KChoice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            KChoice::Fixed(k) => write!(f, "{k}"),
+            KChoice::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+/// Settings of the graph stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraphSettings {
+    pub method: Method,
+    /// Used only when `method` is `StIsomap`.
+    pub variant: StVariant,
+    pub k: KChoice,
+    /// Divisor of temporal-neighbour distances; `None`: 1 for `jenkins`, 10 for `reweight`.
+    pub c_atn: Option<f64>,
+    /// Divisor of non-trivial-neighbour distances (default 10).
+    pub c_ctn: f64,
+    /// Temporal window in frames; `None`: `floor(0.15 s / dt)`, at least 1.
+    pub tvwin: Option<usize>,
+    /// Keep the largest component instead of failing on a disconnected graph.
+    pub keep_largest: bool,
+}
+
+impl Default for GraphSettings {
+    fn default() -> Self {
+        GraphSettings {
+            method: Method::Isomap,
+            variant: StVariant::Jenkins,
+            k: KChoice::Auto,
+            c_atn: None,
+            c_ctn: 10.0,
+            tvwin: None,
+            keep_largest: false,
+        }
+    }
+}
+
+impl GraphSettings {
+    /// The `c_atn` actually used: the given one, else the variant's default.
+    pub fn effective_c_atn(&self) -> f64 {
+        self.c_atn.unwrap_or(match self.variant {
+            StVariant::Jenkins => 1.0,
+            StVariant::Reweight => 10.0,
+        })
+    }
+}
+
+/// The header of a graph artifact, with every setting (the effective `c_atn`; `tvwin` as
+/// given, or `auto`, the resolved value being in [`Graph::tvwin`]).
+pub fn header(s: &GraphSettings) -> Header {
+    Header::new(ArtifactKind::Graph, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .setting("method", s.method)
+        .setting("st-variant", s.variant)
+        .setting("k", s.k)
+        .setting("c-atn", s.effective_c_atn())
+        .setting("c-ctn", s.c_ctn)
+        .setting("tvwin", s.tvwin.map_or_else(|| "auto".to_owned(), |t| t.to_string()))
+        .setting("keep-largest", s.keep_largest)
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GraphError {
+    #[error("the distance matrix has no frames")]
+    NoFrames,
+    #[error("a neighbourhood graph needs at least 2 frames, the distance matrix has {0}")]
+    TooFewFrames(usize),
+    #[error("k must be at least 1")]
+    ZeroK,
+    #[error("k = {k} must be less than the number of frames ({n})")]
+    KTooLarge { k: usize, n: usize },
+    #[error("{name} = {value} must be a positive finite number")]
+    BadDivisor { name: &'static str, value: f64 },
+    #[error("tvwin must be at least 1 frame")]
+    ZeroTvwin,
+    #[error("invalid distance matrix: {0}")]
+    InvalidDistances(String),
+    #[error(
+        "the neighbourhood graph with k = {k} has {components} connected components; the \
+         smallest k that connects it is {min_k}: use --k {min_k}, or --keep-largest to keep only \
+         the largest component"
+    )]
+    Disconnected { components: usize, k: usize, min_k: usize },
+    #[error(
+        "the neighbourhood graph with k = {k} has {components} connected components, and no k \
+         below the number of frames ({n}) connects it (clips whose frames never become \
+         non-trivial neighbours stay apart): use --keep-largest to keep only the largest \
+         component"
+    )]
+    NeverConnected { components: usize, k: usize, n: usize },
+}
+
+/// Builds the neighbourhood graph of `d` (METHOD section 4).
+pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
+    let p = prepare(d, s)?;
+    let n = d.frames;
+    if n < 2 {
+        return Err(GraphError::TooFewFrames(n));
+    }
+    if let KChoice::Fixed(k) = s.k {
+        check_k(k, n)?;
+    }
+    let mut st = State::new(d, p);
+    let min_k = st.search_min_k(p.kind, Connectivity::Union);
+    let k = match (s.k, p.kind) {
+        (KChoice::Fixed(k), _) => Some(k),
+        (KChoice::Auto, Kind::Jenkins) => st.search_min_k(Kind::Isomap, Connectivity::Union),
+        (KChoice::Auto, _) => min_k,
+    };
+    // Isomap and reweight are complete graphs at k = n - 1, so only jenkins can miss here;
+    // then auto falls back to the largest k and the component check below reports it.
+    let k = k.unwrap_or(n - 1);
+    let rows = undirected(n, &st.directed(p.kind, k));
+    let mut uf = UnionFind::<u32>::new(n);
+    let mut components = n;
+    for (i, row) in rows.iter().enumerate() {
+        for &(j, _) in row {
+            if uf.union(i as u32, j) {
+                components -= 1;
+            }
+        }
+    }
+    let frames: Vec<usize> = if components > 1 {
+        if !s.keep_largest {
+            return Err(match min_k {
+                Some(min_k) => GraphError::Disconnected { components, k, min_k },
+                None => GraphError::NeverConnected { components, k, n },
+            });
+        }
+        largest_component(&uf.into_labeling())
+    } else {
+        (0..n).collect()
+    };
+    // Renumber: node index of each kept frame (u32::MAX for dropped frames, never read,
+    // because a component is closed under edges).
+    let mut node = vec![u32::MAX; n];
+    for (a, &f) in frames.iter().enumerate() {
+        node[f] = a as u32;
+    }
+    let mut row_offsets = Vec::with_capacity(frames.len() + 1);
+    let mut neighbours = Vec::new();
+    let mut weights = Vec::new();
+    row_offsets.push(0);
+    for &f in &frames {
+        for &(j, w) in &rows[f] {
+            neighbours.push(node[j as usize]);
+            weights.push(w);
+        }
+        row_offsets.push(neighbours.len());
+    }
+    let st_method = s.method == Method::StIsomap;
+    Ok(Graph {
+        frames,
+        row_offsets,
+        neighbours,
+        weights,
+        method: s.method,
+        variant: st_method.then_some(s.variant),
+        k,
+        min_k: min_k.unwrap_or(0),
+        components,
+        total_frames: n,
+        tvwin: if st_method { p.tvwin } else { 0 },
+        frame_time: d.frame_time,
+        clip_starts: d.clip_starts.clone(),
+    })
+}
+
+/// The smallest k whose graph is one component under `connectivity` (the k setting is
+/// ignored). One frame needs no neighbour: its minimum k is 1.
+pub fn min_k(
+    d: &Distances,
+    s: &GraphSettings,
+    connectivity: Connectivity,
+) -> Result<usize, GraphError> {
+    let p = prepare(d, s)?;
+    let n = d.frames;
+    if n == 1 {
+        return Ok(1);
+    }
+    let mut st = State::new(d, p);
+    match st.search_min_k(p.kind, connectivity) {
+        Some(k) => Ok(k),
+        None => Err(GraphError::NeverConnected {
+            components: st.count(p.kind, n - 1, connectivity),
+            k: n - 1,
+            n,
+        }),
+    }
+}
+
+/// The number of components of the graph with `k` under `connectivity` (the k setting and
+/// `keep_largest` are ignored): weakly connected components of the union graph for `Union`,
+/// strongly connected components of the directed chosen-neighbour graph for `Strong`.
+pub fn component_count(
+    d: &Distances,
+    s: &GraphSettings,
+    k: usize,
+    connectivity: Connectivity,
+) -> Result<usize, GraphError> {
+    let p = prepare(d, s)?;
+    check_k(k, d.frames)?;
+    Ok(State::new(d, p).count(p.kind, k, connectivity))
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Isomap,
+    Jenkins,
+    Reweight,
+}
+
+/// Settings resolved against the distances.
+#[derive(Debug, Clone, Copy)]
+struct Params {
+    kind: Kind,
+    tvwin: usize,
+    c_atn: f64,
+    c_ctn: f64,
+}
+
+fn check_k(k: usize, n: usize) -> Result<(), GraphError> {
+    if k == 0 {
+        return Err(GraphError::ZeroK);
+    }
+    if k >= n {
+        return Err(GraphError::KTooLarge { k, n });
+    }
+    Ok(())
+}
+
+/// Validates the settings, then the distances, and resolves the defaults.
+fn prepare(d: &Distances, s: &GraphSettings) -> Result<Params, GraphError> {
+    let c_atn = s.effective_c_atn();
+    for (name, value) in [("c_atn", c_atn), ("c_ctn", s.c_ctn)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(GraphError::BadDivisor { name, value });
+        }
+    }
+    if s.tvwin == Some(0) {
+        return Err(GraphError::ZeroTvwin);
+    }
+    if let KChoice::Fixed(0) = s.k {
+        return Err(GraphError::ZeroK);
+    }
+    d.validate().map_err(GraphError::InvalidDistances)?;
+    let n = d.frames;
+    if n == 0 {
+        return Err(GraphError::NoFrames);
+    }
+    if n > u32::MAX as usize {
+        return Err(GraphError::InvalidDistances(format!("{n} frames is more than supported")));
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (d.values[i * n + j], d.values[j * n + i]);
+            if a != b {
+                return Err(GraphError::InvalidDistances(format!(
+                    "not symmetric: D[{i}][{j}] = {a} but D[{j}][{i}] = {b}"
+                )));
+            }
+        }
+    }
+    let kind = match (s.method, s.variant) {
+        (Method::Isomap, _) => Kind::Isomap,
+        (Method::StIsomap, StVariant::Jenkins) => Kind::Jenkins,
+        (Method::StIsomap, StVariant::Reweight) => Kind::Reweight,
+    };
+    let tvwin = s.tvwin.unwrap_or_else(|| default_tvwin(d.frame_time));
+    Ok(Params { kind, tvwin, c_atn, c_ctn: s.c_ctn })
+}
+
+/// `floor(0.15 s / dt)`, at least 1, with an allowance for rounding (see the crate docs).
+fn default_tvwin(frame_time: f64) -> usize {
+    ((0.15 / frame_time + 1e-9).floor() as usize).max(1)
+}
+
+/// Orders `(distance, index)` keys: by distance, ties by lower index. Distances are validated
+/// finite, so this is a total order (and -0.0 ties with 0.0).
+fn key_cmp(a: &(f64, u32), b: &(f64, u32)) -> Ordering {
+    match a.0.partial_cmp(&b.0) {
+        Some(Ordering::Less) => Ordering::Less,
+        Some(Ordering::Greater) => Ordering::Greater,
+        _ => a.1.cmp(&b.1),
+    }
+}
+
+/// Read-only data shared by all rows.
+struct Shared<'a> {
+    n: usize,
+    d: &'a [f64],
+    tvwin: usize,
+    clip_start: Vec<bool>,
+}
+
+/// Per-row caches: a sorted prefix of the other frames, and the greedy KNTN walk so far.
+#[derive(Default)]
+struct Row {
+    order: Vec<u32>,
+    /// Non-trivial neighbours in the order chosen; the first K are KNTN(i, K) for any K,
+    /// because the greedy walk does not depend on K (which is also why jenkins
+    /// connectivity is monotone in k).
+    kntn: Vec<u32>,
+    chosen: BTreeSet<u32>,
+    walked: usize,
+}
+
+impl Shared<'_> {
+    fn dist(&self, i: usize, j: usize) -> f64 {
+        self.d[i * self.n + j]
+    }
+
+    /// Makes `row.order` hold at least `min(len, n - 1)` nearest other frames, sorted.
+    fn ensure_order(&self, i: usize, row: &mut Row, len: usize) {
+        let want = len.min(self.n - 1);
+        if row.order.len() >= want {
+            return;
+        }
+        // Grow geometrically so that walking a row costs O(n log n) in total.
+        let new_len = want.max(row.order.len().saturating_mul(2)).max(16).min(self.n - 1);
+        let base = &self.d[i * self.n..(i + 1) * self.n];
+        let mut cand: Vec<(f64, u32)> =
+            base.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, &v)| (v, j as u32)).collect();
+        if new_len < cand.len() {
+            cand.select_nth_unstable_by(new_len - 1, key_cmp);
+            cand.truncate(new_len);
+        }
+        cand.sort_unstable_by(key_cmp);
+        row.order = cand.into_iter().map(|(_, j)| j).collect();
+    }
+
+    /// Extends the greedy non-trivial-neighbour walk of row `i` to `want` neighbours, or
+    /// until the candidates run out.
+    fn ensure_kntn(&self, i: usize, row: &mut Row, want: usize) {
+        while row.kntn.len() < want && row.walked < self.n - 1 {
+            if row.walked >= row.order.len() {
+                self.ensure_order(i, row, row.walked + 1);
+            }
+            let j = row.order[row.walked];
+            row.walked += 1;
+            if !self.trivial(i, j as usize, &row.chosen) {
+                row.kntn.push(j);
+                row.chosen.insert(j);
+            }
+        }
+    }
+
+    /// Trivial: within the temporal window of `i` or of a neighbour already chosen.
+    fn trivial(&self, i: usize, j: usize, chosen: &BTreeSet<u32>) -> bool {
+        if i.abs_diff(j) <= self.tvwin {
+            return true;
+        }
+        let lo = j.saturating_sub(self.tvwin) as u32;
+        let hi = j.saturating_add(self.tvwin).min(u32::MAX as usize) as u32;
+        chosen.range(lo..=hi).next().is_some()
+    }
+
+    /// The adjacent temporal neighbours of `i` (never across a clip boundary).
+    fn atn(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let prev = (i > 0 && !self.clip_start[i]).then(|| i - 1);
+        let next = (i + 1 < self.n && !self.clip_start[i + 1]).then_some(i + 1);
+        prev.into_iter().chain(next)
+    }
+
+    fn is_atn(&self, i: usize, j: usize) -> bool {
+        (j + 1 == i && !self.clip_start[i]) || (i + 1 == j && !self.clip_start[j])
+    }
+}
+
+/// Directed chosen-neighbour lists with edge weights, one per row.
+type Adj = Vec<Vec<(u32, f64)>>;
+
+struct State<'a> {
+    sh: Shared<'a>,
+    p: Params,
+    rows: Vec<Row>,
+}
+
+impl<'a> State<'a> {
+    fn new(d: &'a Distances, p: Params) -> State<'a> {
+        let n = d.frames;
+        let mut clip_start = vec![false; n];
+        for &c in &d.clip_starts {
+            if let Some(b) = clip_start.get_mut(c) {
+                *b = true;
+            }
+        }
+        let sh = Shared { n, d: &d.values, tvwin: p.tvwin, clip_start };
+        let rows = (0..n).map(|_| Row::default()).collect();
+        State { sh, p, rows }
+    }
+
+    /// The directed chosen-neighbour graph of `kind` at `k` (`1 <= k < n`). For jenkins it
+    /// holds the ATN edges both ways.
+    fn directed(&mut self, kind: Kind, k: usize) -> Adj {
+        let sh = &self.sh;
+        let (c_atn, c_ctn) = (self.p.c_atn, self.p.c_ctn);
+        match kind {
+            Kind::Isomap => self
+                .rows
+                .par_iter_mut()
+                .enumerate()
+                .map(|(i, row)| {
+                    sh.ensure_order(i, row, k);
+                    row.order[..k].iter().map(|&j| (j, sh.dist(i, j as usize))).collect()
+                })
+                .collect(),
+            Kind::Jenkins => {
+                let big_k = k - 1;
+                self.rows
+                    .par_iter_mut()
+                    .enumerate()
+                    .map(|(i, row)| {
+                        sh.ensure_kntn(i, row, big_k);
+                        let atn = sh.atn(i).map(|j| (j as u32, sh.dist(i, j) / c_atn));
+                        let m = big_k.min(row.kntn.len());
+                        let kntn =
+                            row.kntn[..m].iter().map(|&j| (j, sh.dist(i, j as usize) / c_ctn));
+                        atn.chain(kntn).collect()
+                    })
+                    .collect()
+            }
+            Kind::Reweight => {
+                self.rows.par_iter_mut().enumerate().for_each(|(i, row)| sh.ensure_kntn(i, row, k));
+                let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); sh.n];
+                for (i, row) in self.rows.iter().enumerate() {
+                    for &j in &row.kntn[..k.min(row.kntn.len())] {
+                        incoming[j as usize].push(i as u32);
+                    }
+                }
+                self.rows
+                    .par_iter_mut()
+                    .zip(incoming.par_iter())
+                    .enumerate()
+                    .map(|(i, (row, inc))| {
+                        // The reweighted entries of row i of D'; every other entry is D_ij,
+                        // whose order among themselves is the cached order of row i.
+                        let mut m: Vec<(u32, f64)> =
+                            sh.atn(i).map(|j| (j as u32, sh.dist(i, j) / c_atn)).collect();
+                        let own = &row.kntn[..k.min(row.kntn.len())];
+                        for &j in own.iter().chain(inc) {
+                            if !sh.is_atn(i, j as usize) {
+                                m.push((j, sh.dist(i, j as usize) / c_ctn));
+                            }
+                        }
+                        m.sort_unstable_by_key(|e| e.0);
+                        m.dedup_by_key(|e| e.0);
+                        sh.ensure_order(i, row, k + m.len());
+                        let mut cand: Vec<(f64, u32)> = m.iter().map(|&(j, w)| (w, j)).collect();
+                        let plain = row
+                            .order
+                            .iter()
+                            .filter(|&&j| m.binary_search_by_key(&j, |e| e.0).is_err())
+                            .take(k);
+                        cand.extend(plain.map(|&j| (sh.dist(i, j as usize), j)));
+                        cand.sort_unstable_by(key_cmp);
+                        cand.truncate(k);
+                        cand.into_iter().map(|(w, j)| (j, w)).collect()
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Components of the graph of `kind` at `k` under `connectivity`.
+    fn count(&mut self, kind: Kind, k: usize, connectivity: Connectivity) -> usize {
+        let n = self.sh.n;
+        let adj = self.directed(kind, k);
+        match connectivity {
+            Connectivity::Union => {
+                let mut uf = UnionFind::<u32>::new(n);
+                let mut components = n;
+                for (i, list) in adj.iter().enumerate() {
+                    for &(j, _) in list {
+                        if uf.union(i as u32, j) {
+                            components -= 1;
+                        }
+                    }
+                }
+                components
+            }
+            Connectivity::Strong => {
+                let mut g =
+                    DiGraph::<(), (), u32>::with_capacity(n, adj.iter().map(Vec::len).sum());
+                for _ in 0..n {
+                    g.add_node(());
+                }
+                for (i, list) in adj.iter().enumerate() {
+                    for &(j, _) in list {
+                        g.add_edge((i as u32).into(), j.into(), ());
+                    }
+                }
+                petgraph::algo::kosaraju_scc(&g).len()
+            }
+        }
+    }
+
+    /// The smallest k in `1..n` with one component, `None` if there is none (`n >= 2`).
+    ///
+    /// Isomap and jenkins graphs at k are subgraphs of those at k + 1 (nested kNN prefixes,
+    /// nested greedy KNTN prefixes, fixed ATN edges), under either connectivity, so a
+    /// galloping then binary search is exact; galloping keeps the probed k, and so the
+    /// sorted prefixes, small. Reweight is not monotone (the KNTN set, hence D', changes
+    /// with k, and a pair among the k nearest at k can drop out at k + 1), so it is scanned
+    /// upward from 1.
+    fn search_min_k(&mut self, kind: Kind, connectivity: Connectivity) -> Option<usize> {
+        let n = self.sh.n;
+        if n < 2 {
+            return Some(1);
+        }
+        let max_k = n - 1;
+        if kind == Kind::Reweight {
+            return (1..=max_k).find(|&k| self.count(kind, k, connectivity) == 1);
+        }
+        let mut lo = 0; // largest k known not to connect (0: none probed)
+        let mut k = 1;
+        let mut hi = loop {
+            if self.count(kind, k, connectivity) == 1 {
+                break k;
+            }
+            lo = k;
+            if k == max_k {
+                return None;
+            }
+            k = k.saturating_mul(2).min(max_k);
+        };
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if self.count(kind, mid, connectivity) == 1 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some(hi)
+    }
+}
+
+/// Union-symmetrises a directed graph: rows sorted by neighbour, no duplicates, and where
+/// a pair was chosen more than once (both directions, or as ATN and KNTN) the larger
+/// weight wins.
+fn undirected(n: usize, adj: &Adj) -> Vec<Vec<(u32, f64)>> {
+    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    for (i, list) in adj.iter().enumerate() {
+        for &(j, w) in list {
+            rows[i].push((j, w));
+            rows[j as usize].push((i as u32, w));
+        }
+    }
+    for row in &mut rows {
+        row.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        // Keep the last (largest) weight of each neighbour.
+        let mut out: Vec<(u32, f64)> = Vec::with_capacity(row.len());
+        for &(j, w) in row.iter() {
+            match out.last_mut() {
+                Some(last) if last.0 == j => last.1 = w,
+                _ => out.push((j, w)),
+            }
+        }
+        *row = out;
+    }
+    rows
+}
+
+/// The frames of the largest component (ties: the one holding the lowest frame), ascending.
+fn largest_component(labels: &[u32]) -> Vec<usize> {
+    let n = labels.len();
+    let mut size = vec![0usize; n];
+    for &l in labels {
+        size[l as usize] += 1;
+    }
+    let mut seen = vec![false; n];
+    let mut best: Option<(usize, u32)> = None;
+    // Labels are met in the order of their lowest frame; only a strictly larger size
+    // replaces the best, so ties keep the component with the lowest frame.
+    for &l in labels {
+        if !std::mem::replace(&mut seen[l as usize], true)
+            && best.is_none_or(|(s, _)| size[l as usize] > s)
+        {
+            best = Some((size[l as usize], l));
+        }
+    }
+    match best {
+        Some((_, b)) => (0..n).filter(|&i| labels[i] == b).collect(),
+        None => Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests;

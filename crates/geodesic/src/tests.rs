@@ -1,0 +1,247 @@
+#![allow(clippy::unwrap_used)]
+
+use super::*;
+use proptest::prelude::*;
+use reseq_artifacts::Method;
+
+/// A valid Graph over nodes 0..n (frames `frames`) from undirected edges `(a, b, w)`.
+fn graph_with_frames(frames: Vec<usize>, edges: &[(usize, usize, f64)]) -> Graph {
+    let n = frames.len();
+    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    for &(a, b, w) in edges {
+        rows[a].push((b as u32, w));
+        rows[b].push((a as u32, w));
+    }
+    let mut row_offsets = vec![0];
+    let (mut neighbours, mut weights) = (Vec::new(), Vec::new());
+    for row in &mut rows {
+        row.sort_by_key(|e| e.0);
+        for &(b, w) in row.iter() {
+            neighbours.push(b);
+            weights.push(w);
+        }
+        row_offsets.push(neighbours.len());
+    }
+    let total_frames = frames.last().map_or(0, |&f| f + 1);
+    let g = Graph {
+        frames,
+        row_offsets,
+        neighbours,
+        weights,
+        method: Method::Isomap,
+        variant: None,
+        k: 1,
+        min_k: 1,
+        components: 1,
+        total_frames,
+        tvwin: 0,
+        frame_time: 1.0 / 120.0,
+        clip_starts: if total_frames > 0 { vec![0] } else { vec![] },
+    };
+    g.validate().unwrap();
+    g
+}
+
+fn graph(n: usize, edges: &[(usize, usize, f64)]) -> Graph {
+    graph_with_frames((0..n).collect(), edges)
+}
+
+fn floyd_warshall(n: usize, edges: &[(usize, usize, f64)]) -> Vec<f64> {
+    let mut d = vec![f64::INFINITY; n * n];
+    for i in 0..n {
+        d[i * n + i] = 0.0;
+    }
+    for &(a, b, w) in edges {
+        d[a * n + b] = d[a * n + b].min(w);
+        d[b * n + a] = d[b * n + a].min(w);
+    }
+    for m in 0..n {
+        for i in 0..n {
+            for j in 0..n {
+                let via = d[i * n + m] + d[m * n + j];
+                if via < d[i * n + j] {
+                    d[i * n + j] = via;
+                }
+            }
+        }
+    }
+    d
+}
+
+fn check_shape(g: &Geodesics) {
+    g.validate().unwrap();
+    let n = g.nodes();
+    for i in 0..n {
+        assert_eq!(g.get(i, i).to_bits(), 0.0f64.to_bits(), "diagonal at {i}");
+        for j in 0..n {
+            assert_eq!(g.get(i, j).to_bits(), g.get(j, i).to_bits(), "asymmetric at {i},{j}");
+        }
+    }
+}
+
+#[test]
+fn a_chain_sums_its_weights() {
+    let w = [1.5, 0.25, 2.0, 0.125];
+    let edges: Vec<_> = (0..4).map(|i| (i, i + 1, w[i])).collect();
+    let g = all_pairs(&graph(5, &edges)).unwrap();
+    check_shape(&g);
+    for i in 0..5 {
+        for j in i..5 {
+            let want: f64 = w[i..j].iter().sum();
+            assert_eq!(g.get(i, j), want, "{i} -> {j}");
+        }
+    }
+    assert_eq!(g.get(4, 0), 3.875);
+}
+
+#[test]
+fn zero_weight_edges_are_edges() {
+    // 0 =0= 1 -3- 2 =0= 3: the zero edges connect, and carry no length.
+    let g = all_pairs(&graph(4, &[(0, 1, 0.0), (1, 2, 3.0), (2, 3, 0.0)])).unwrap();
+    check_shape(&g);
+    assert_eq!(
+        g.values,
+        vec![
+            0.0, 0.0, 3.0, 3.0, //
+            0.0, 0.0, 3.0, 3.0, //
+            3.0, 3.0, 0.0, 0.0, //
+            3.0, 3.0, 0.0, 0.0,
+        ]
+    );
+}
+
+#[test]
+fn shortcuts_beat_direct_edges() {
+    // 0-2 directly costs 5, through 1 costs 3.
+    let g = all_pairs(&graph(3, &[(0, 1, 1.0), (1, 2, 2.0), (0, 2, 5.0)])).unwrap();
+    assert_eq!(g.get(0, 2), 3.0);
+    assert_eq!(g.get(2, 0), 3.0);
+}
+
+#[test]
+fn disconnected_is_an_error() {
+    let g = graph_with_frames(vec![2, 5, 7, 9], &[(0, 1, 1.0), (2, 3, 1.0)]);
+    let e = all_pairs(&g).unwrap_err();
+    assert!(
+        matches!(e, GeodesicError::Disconnected { from: 0, to: 2, from_frame: 2, to_frame: 7 }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("disconnected"));
+    // A lone node with no edges among others.
+    assert!(matches!(all_pairs(&graph(2, &[])), Err(GeodesicError::Disconnected { .. })));
+}
+
+#[test]
+fn frames_map_is_carried_and_small_cases() {
+    let g = all_pairs(&graph_with_frames(vec![3, 8], &[(0, 1, 2.5)])).unwrap();
+    assert_eq!(g.frames, vec![3, 8]);
+    assert_eq!(g.values, vec![0.0, 2.5, 2.5, 0.0]);
+    let one = all_pairs(&graph(1, &[])).unwrap();
+    assert_eq!(one.values, vec![0.0]);
+    assert!(matches!(all_pairs(&graph(0, &[])), Err(GeodesicError::Empty)));
+}
+
+#[test]
+fn malformed_graphs_are_rejected() {
+    // An edge stored in one row only.
+    let mut g = graph(3, &[(0, 1, 1.0), (1, 2, 1.0)]);
+    g.weights[0] = 2.0; // row 0: (1, 2.0) but row 1 says (0, 1.0)
+    assert!(matches!(all_pairs(&g), Err(GeodesicError::InvalidGraph(_))));
+    let mut g = graph(3, &[(0, 1, 1.0), (1, 2, 1.0)]);
+    g.neighbours[0] = 2; // row 0 now points at 2, which does not point back
+    assert!(matches!(all_pairs(&g), Err(GeodesicError::InvalidGraph(_))));
+    let mut g = graph(3, &[(0, 1, 1.0), (1, 2, 1.0)]);
+    g.weights[1] = f64::NAN;
+    assert!(matches!(all_pairs(&g), Err(GeodesicError::InvalidGraph(_))));
+    let mut g = graph(3, &[(0, 1, 1.0), (1, 2, 1.0)]);
+    g.row_offsets[1] = 7;
+    assert!(matches!(all_pairs(&g), Err(GeodesicError::InvalidGraph(_))));
+}
+
+#[test]
+fn header_records_the_algorithm() {
+    let h = header(&GeodesicSettings::default());
+    assert_eq!(h.kind, ArtifactKind::Geodesics);
+    assert_eq!(h.settings["algorithm"], "dijkstra-binary-heap");
+}
+
+/// A connected random graph: a random spanning tree plus extra edges.
+fn random_graph(
+    max_n: usize,
+    integer: bool,
+) -> impl Strategy<Value = (usize, Vec<(usize, usize, f64)>)> {
+    (1..=max_n).prop_flat_map(move |n| {
+        (
+            prop::collection::vec((0usize..1000, 0u32..8, 0.0f64..10.0), n),
+            prop::collection::vec((0..n, 0..n, 0u32..8, 0.0f64..10.0), 0..2 * n),
+        )
+            .prop_map(move |(tree, extra)| {
+                let w = |i: u32, f: f64| if integer { i as f64 } else { f };
+                let mut edges = Vec::new();
+                let mut seen = std::collections::BTreeSet::new();
+                for (i, &(p, wi, wf)) in tree.iter().enumerate().skip(1) {
+                    let parent = p % i;
+                    seen.insert((parent, i));
+                    edges.push((parent, i, w(wi, wf)));
+                }
+                for (a, b, wi, wf) in extra {
+                    let (a, b) = (a.min(b), a.max(b));
+                    if a != b && seen.insert((a, b)) {
+                        edges.push((a, b, w(wi, wf)));
+                    }
+                }
+                (n, edges)
+            })
+    })
+}
+
+proptest! {
+    #[test]
+    fn equals_floyd_warshall_on_integer_weights((n, edges) in random_graph(14, true)) {
+        // Integer weights (zeros included) sum exactly, so the answers must agree bit for bit.
+        let g = all_pairs(&graph(n, &edges)).unwrap();
+        check_shape(&g);
+        prop_assert_eq!(g.values, floyd_warshall(n, &edges));
+    }
+
+    #[test]
+    fn close_to_floyd_warshall_on_real_weights((n, edges) in random_graph(14, false)) {
+        let g = all_pairs(&graph(n, &edges)).unwrap();
+        check_shape(&g);
+        for (a, b) in g.values.iter().zip(floyd_warshall(n, &edges)) {
+            prop_assert!((a - b).abs() <= 1e-12 * b.max(1.0), "{} vs {}", a, b);
+        }
+    }
+}
+
+#[test]
+fn one_thread_and_two_threads_give_identical_bits() {
+    // A ring with pseudo-random chords and irrational-ish weights.
+    let n = 400;
+    let mut edges: Vec<(usize, usize, f64)> = (0..n)
+        .map(|i| (i.min((i + 1) % n), i.max((i + 1) % n), 1.0 + (i as f64).sin().abs()))
+        .collect();
+    let mut x: u64 = 7;
+    let mut seen: std::collections::BTreeSet<(usize, usize)> =
+        edges.iter().map(|e| (e.0, e.1)).collect();
+    for _ in 0..3 * n {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let (a, b) = ((x >> 33) as usize % n, (x >> 13) as usize % n);
+        let (a, b) = (a.min(b), a.max(b));
+        if a != b && seen.insert((a, b)) {
+            edges.push((a, b, ((x >> 40) as f64 / 1e6).sqrt()));
+        }
+    }
+    let g = graph(n, &edges);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| all_pairs(&g).unwrap())
+    };
+    let (one, two) = (run(1), run(2));
+    check_shape(&one);
+    let bits = |v: &Geodesics| v.values.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&one), bits(&two));
+}

@@ -1,0 +1,536 @@
+#![allow(clippy::unwrap_used)]
+
+use super::*;
+use proptest::prelude::*;
+
+fn dist(n: usize, values: Vec<f64>, clip_starts: Vec<usize>) -> Distances {
+    Distances {
+        frames: n,
+        values,
+        metric: reseq_artifacts::Metric::L2,
+        global: reseq_artifacts::GlobalDof::Exclude,
+        frame_time: 1.0 / 120.0,
+        clip_starts,
+    }
+}
+
+/// Distances between points on a line.
+fn line(xs: &[f64]) -> Distances {
+    let n = xs.len();
+    let values = (0..n * n).map(|e| (xs[e / n] - xs[e % n]).abs()).collect();
+    dist(n, values, vec![0])
+}
+
+fn isomap(k: usize) -> GraphSettings {
+    GraphSettings { k: KChoice::Fixed(k), ..GraphSettings::default() }
+}
+
+fn st(variant: StVariant, k: usize, tvwin: usize) -> GraphSettings {
+    GraphSettings {
+        method: Method::StIsomap,
+        variant,
+        k: KChoice::Fixed(k),
+        tvwin: Some(tvwin),
+        ..GraphSettings::default()
+    }
+}
+
+/// The undirected edges `(a, b, w)` with `a < b`, after checking the CSR invariants.
+fn edges(g: &Graph) -> Vec<(usize, usize, f64)> {
+    g.validate().unwrap();
+    let mut out = Vec::new();
+    for a in 0..g.nodes() {
+        let row: Vec<(usize, f64)> = g.edges(a).collect();
+        assert!(row.windows(2).all(|w| w[0].0 < w[1].0), "row {a} not strictly sorted");
+        for &(b, w) in &row {
+            assert_ne!(a, b, "self loop");
+            let back: Vec<f64> = g.edges(b).filter(|e| e.0 == a).map(|e| e.1).collect();
+            assert_eq!(back, vec![w], "edge {a}-{b} not mirrored with the same weight");
+            if a < b {
+                out.push((a, b, w));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn knn_ties_go_to_the_lower_index_and_union_is_symmetric() {
+    // All distances equal: every frame's nearest is the lowest other index.
+    let n = 4;
+    let values = (0..n * n).map(|e| if e / n == e % n { 0.0 } else { 1.0 }).collect();
+    let g = build(&dist(n, values, vec![0]), &isomap(1)).unwrap();
+    // 0 -> 1, 1 -> 0, 2 -> 0, 3 -> 0: a star, stored in both rows.
+    assert_eq!(edges(&g), vec![(0, 1, 1.0), (0, 2, 1.0), (0, 3, 1.0)]);
+    assert_eq!(g.edges(2).collect::<Vec<_>>(), vec![(0, 1.0)]);
+}
+
+#[test]
+fn isomap_on_a_line() {
+    let d = line(&[0.0, 1.0, 3.0, 6.0, 10.0]);
+    let g = build(&d, &isomap(1)).unwrap();
+    assert_eq!(edges(&g), vec![(0, 1, 1.0), (1, 2, 2.0), (2, 3, 3.0), (3, 4, 4.0)]);
+    assert_eq!((g.k, g.min_k, g.components, g.total_frames), (1, 1, 1, 5));
+    assert_eq!(g.frames, vec![0, 1, 2, 3, 4]);
+    assert_eq!((g.tvwin, g.variant), (0, None));
+    // k = 2: frame 2 (at 3) has 0 and 3 both at distance 3 and takes 0.
+    let g = build(&d, &isomap(2)).unwrap();
+    assert_eq!(
+        edges(&g),
+        vec![(0, 1, 1.0), (0, 2, 3.0), (1, 2, 2.0), (2, 3, 3.0), (2, 4, 7.0), (3, 4, 4.0)]
+    );
+}
+
+/// Distances of 2-D points on a spiral, so that no two distances tie.
+fn spiral(n: usize, clip_starts: Vec<usize>) -> Distances {
+    let p: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let t = i as f64 * 2.3;
+            (t.cos() * (1.0 + i as f64), t.sin() * (1.0 + i as f64))
+        })
+        .collect();
+    let values =
+        (0..n * n).map(|e| (p[e / n].0 - p[e % n].0).hypot(p[e / n].1 - p[e % n].1)).collect();
+    dist(n, values, clip_starts)
+}
+
+#[test]
+fn jenkins_k1_is_exactly_the_time_chain() {
+    let d = spiral(10, vec![0]);
+    let mut s = st(StVariant::Jenkins, 1, 2);
+    s.c_atn = Some(2.0);
+    let g = build(&d, &s).unwrap();
+    let want: Vec<_> = (0..9).map(|i| (i, i + 1, d.get(i, i + 1) / 2.0)).collect();
+    assert_eq!(edges(&g), want);
+    assert_eq!((g.min_k, g.tvwin, g.variant), (1, 2, Some(StVariant::Jenkins)));
+
+    // Three clips: the chain never crosses a boundary, so k = 1 leaves three components.
+    let d = spiral(10, vec![0, 4, 7]);
+    let s = st(StVariant::Jenkins, 1, 2);
+    assert_eq!(component_count(&d, &s, 1, Connectivity::Union).unwrap(), 3);
+    assert_eq!(component_count(&d, &s, 1, Connectivity::Strong).unwrap(), 3);
+    let g = build(&d, &GraphSettings { keep_largest: true, ..s }).unwrap();
+    assert_eq!(g.frames, vec![0, 1, 2, 3]);
+    assert_eq!(edges(&g), (0..3).map(|i| (i, i + 1, d.get(i, i + 1))).collect::<Vec<_>>());
+    assert_eq!((g.components, g.total_frames, g.clip_starts.clone()), (3, 10, vec![0, 4, 7]));
+}
+
+#[test]
+fn kntn_triviality_hand_case() {
+    // Row 0 in order of distance: 1, 5, 4, 6, 3, 7, 2. With tvwin = 1: 1 is within the
+    // window of 0; 5 is chosen; 4 and 6 are within the window of 5; 3 and 7 are chosen;
+    // 2 is within the window of 3. So KNTN(0, K) = [5, 3, 7] for every K >= 3.
+    let n = 8;
+    let mut values = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            if i != j {
+                values[i * n + j] = 10.0 + (i + j) as f64;
+            }
+        }
+    }
+    for (j, v) in [(1, 1.0), (5, 2.0), (4, 3.0), (6, 4.0), (3, 5.0), (7, 6.0), (2, 7.0)] {
+        values[j] = v;
+        values[j * n] = v;
+    }
+    let d = dist(n, values, vec![0]);
+    let p = prepare(&d, &st(StVariant::Jenkins, 2, 1)).unwrap();
+    let mut state = State::new(&d, p);
+    let mut row = Row::default();
+    state.sh.ensure_kntn(0, &mut row, 2);
+    assert_eq!(row.kntn, vec![5, 3]);
+    state.sh.ensure_kntn(0, &mut row, 10);
+    assert_eq!(row.kntn, vec![5, 3, 7]);
+    // Jenkins k = 3 (K = 2): frame 0 chooses 5 and 3 with weight D / 10.
+    let adj = state.directed(Kind::Jenkins, 3);
+    assert_eq!(adj[0], vec![(1, 1.0), (5, 0.2), (3, 0.5)]);
+    // tvwin = 2: 1 and 2 are within the window; 5 is chosen; 4, 6, 3, 7 near 5; none left.
+    let p = prepare(&d, &st(StVariant::Jenkins, 2, 2)).unwrap();
+    let state = State::new(&d, p);
+    let mut row = Row::default();
+    state.sh.ensure_kntn(0, &mut row, 5);
+    assert_eq!(row.kntn, vec![5]);
+}
+
+#[test]
+fn reweight_hand_case() {
+    // Points 0, 10, 20, 1, 11, 21 in one clip, tvwin = 1, c_atn = c_ctn = 10.
+    let d = line(&[0.0, 10.0, 20.0, 1.0, 11.0, 21.0]);
+    let s = st(StVariant::Reweight, 2, 1);
+    // k = 1: KNTN(i, 1) pairs 0-3, 1-4, 2-5 get D / 10 = 0.1 and are everyone's nearest.
+    assert_eq!(component_count(&d, &s, 1, Connectivity::Union).unwrap(), 3);
+    // k = 2: KNTN(0) = [3, 5], KNTN(1) = [4], KNTN(2) = [5, 0], KNTN(3) = [0, 5],
+    // KNTN(4) = [1], KNTN(5) = [2, 0]; D' on ATN pairs is D / 10. Hand-computed 2-NN of D'.
+    let g = build(&d, &s).unwrap();
+    assert_eq!(
+        edges(&g),
+        vec![
+            (0, 1, 10.0 / 10.0),
+            (0, 3, 1.0 / 10.0),
+            (1, 2, 10.0 / 10.0),
+            (1, 4, 1.0 / 10.0),
+            (2, 5, 1.0 / 10.0),
+            (3, 4, 10.0 / 10.0),
+            (4, 5, 10.0 / 10.0),
+        ]
+    );
+    assert_eq!((g.min_k, g.components), (2, 1));
+    assert_eq!(min_k(&d, &s, Connectivity::Union).unwrap(), 2);
+}
+
+#[test]
+fn strong_connectivity_hand_case() {
+    // Isomap 1-NN of 0, 1, 2, 10: 0 <-> 1, 2 -> 1, 3 -> 2. Union: one component; strong:
+    // {0, 1}, {2}, {3}. Frame 3 is nobody's neighbour until k = 3.
+    let d = line(&[0.0, 1.0, 2.0, 10.0]);
+    let s = isomap(1);
+    assert_eq!(component_count(&d, &s, 1, Connectivity::Union).unwrap(), 1);
+    assert_eq!(component_count(&d, &s, 1, Connectivity::Strong).unwrap(), 3);
+    assert_eq!(component_count(&d, &s, 2, Connectivity::Strong).unwrap(), 2);
+    assert_eq!(min_k(&d, &s, Connectivity::Union).unwrap(), 1);
+    assert_eq!(min_k(&d, &s, Connectivity::Strong).unwrap(), 3);
+}
+
+#[test]
+fn disconnected_is_an_error_naming_components_and_min_k() {
+    // Clusters {0,1,2}, {100,101,102}, {200,201}: k = 1 gives 3 components, k = 2 joins the
+    // last two (201's second nearest is 102), k = 3 joins all (2's third nearest is 100).
+    let d = line(&[0.0, 1.0, 2.0, 100.0, 101.0, 102.0, 200.0, 201.0]);
+    let e = build(&d, &isomap(1)).unwrap_err();
+    assert!(matches!(e, GraphError::Disconnected { components: 3, k: 1, min_k: 3 }), "{e:?}");
+    let msg = e.to_string();
+    assert!(msg.contains("3 connected components") && msg.contains("--k 3"), "{msg}");
+    assert!(msg.contains("--keep-largest"), "{msg}");
+    let e = build(&d, &isomap(2)).unwrap_err();
+    assert!(matches!(e, GraphError::Disconnected { components: 2, k: 2, min_k: 3 }), "{e:?}");
+    let g = build(&d, &GraphSettings { k: KChoice::Auto, ..isomap(1) }).unwrap();
+    assert_eq!((g.k, g.min_k, g.components), (3, 3, 1));
+}
+
+#[test]
+fn keep_largest_keeps_the_right_frames_and_renumbers() {
+    let d = line(&[0.0, 1.0, 2.0, 100.0, 101.0, 102.0, 200.0, 201.0]);
+    let g = build(&d, &GraphSettings { keep_largest: true, ..isomap(2) }).unwrap();
+    assert_eq!(g.frames, vec![3, 4, 5, 6, 7]);
+    assert_eq!((g.components, g.total_frames, g.min_k, g.k), (2, 8, 3, 2));
+    // 2-NN among 100, 101, 102, 200, 201 (nodes 0..5): 100 -> 101, 102; 101 -> 100, 102;
+    // 102 -> 101, 100; 200 -> 201, 102; 201 -> 200, 102.
+    assert_eq!(
+        edges(&g),
+        vec![(0, 1, 1.0), (0, 2, 2.0), (1, 2, 1.0), (2, 3, 98.0), (2, 4, 99.0), (3, 4, 1.0)]
+    );
+    assert_eq!(g.node_of_frame(6), Some(3));
+    // Sizes 3, 3, 2 at k = 1: the tie goes to the component holding frame 0.
+    let g = build(&d, &GraphSettings { keep_largest: true, ..isomap(1) }).unwrap();
+    assert_eq!(g.frames, vec![0, 1, 2]);
+    assert_eq!(edges(&g), vec![(0, 1, 1.0), (1, 2, 1.0)]);
+}
+
+#[test]
+fn bad_k_and_settings_are_errors() {
+    let d = line(&[0.0, 1.0, 2.0, 3.0, 4.0]);
+    let e = build(&d, &isomap(5)).unwrap_err();
+    assert_eq!(e.to_string(), "k = 5 must be less than the number of frames (5)");
+    assert!(matches!(build(&d, &isomap(0)), Err(GraphError::ZeroK)));
+    assert!(matches!(
+        component_count(&d, &isomap(1), 7, Connectivity::Union),
+        Err(GraphError::KTooLarge { k: 7, n: 5 })
+    ));
+    let s = GraphSettings { c_ctn: 0.0, ..isomap(1) };
+    assert!(matches!(build(&d, &s), Err(GraphError::BadDivisor { name: "c_ctn", .. })));
+    let s = GraphSettings { c_atn: Some(f64::NAN), ..isomap(1) };
+    assert!(matches!(build(&d, &s), Err(GraphError::BadDivisor { name: "c_atn", .. })));
+    assert!(matches!(build(&d, &st(StVariant::Jenkins, 1, 0)), Err(GraphError::ZeroTvwin)));
+    let mut asym = d.clone();
+    asym.values[1] = 1.5;
+    assert!(matches!(build(&asym, &isomap(1)), Err(GraphError::InvalidDistances(_))));
+    let mut nan = d.clone();
+    nan.values[1] = f64::NAN;
+    nan.values[5] = f64::NAN;
+    assert!(matches!(build(&nan, &isomap(1)), Err(GraphError::InvalidDistances(_))));
+}
+
+#[test]
+fn one_and_zero_frames() {
+    let one = line(&[3.0]);
+    assert_eq!(min_k(&one, &GraphSettings::default(), Connectivity::Union).unwrap(), 1);
+    assert!(matches!(build(&one, &GraphSettings::default()), Err(GraphError::TooFewFrames(1))));
+    let zero = dist(0, vec![], vec![]);
+    assert!(matches!(build(&zero, &GraphSettings::default()), Err(GraphError::NoFrames)));
+    assert!(matches!(
+        min_k(&zero, &GraphSettings::default(), Connectivity::Union),
+        Err(GraphError::NoFrames)
+    ));
+}
+
+#[test]
+fn duplicate_frames_give_zero_weight_edges_that_count() {
+    let d = line(&[0.0, 0.0, 5.0, 5.0]);
+    // k = 1: 0 <-> 1 and 2 <-> 3 with weight 0: two components (four if 0-edges were lost).
+    assert_eq!(component_count(&d, &isomap(1), 1, Connectivity::Union).unwrap(), 2);
+    let g = build(&d, &GraphSettings { keep_largest: true, ..isomap(1) }).unwrap();
+    assert_eq!(edges(&g), vec![(0, 1, 0.0)]);
+    // k = 2: 0 -> 1, 2; 1 -> 0, 2; 2 -> 3, 0; 3 -> 2, 0 (ties at 5 go to frame 0).
+    let g = build(&d, &isomap(2)).unwrap();
+    assert_eq!(edges(&g), vec![(0, 1, 0.0), (0, 2, 5.0), (0, 3, 5.0), (1, 2, 5.0), (2, 3, 0.0)]);
+    assert_eq!(g.min_k, 2);
+}
+
+#[test]
+fn auto_k_for_jenkins_is_the_isomap_minimum() {
+    let d = line(&[0.0, 1.0, 2.0, 100.0, 101.0, 102.0, 200.0, 201.0]);
+    let s = GraphSettings { k: KChoice::Auto, ..st(StVariant::Jenkins, 1, 1) };
+    let g = build(&d, &s).unwrap();
+    assert_eq!((g.k, g.min_k, g.components), (3, 1, 1));
+    assert_eq!(min_k(&d, &s, Connectivity::Union).unwrap(), 1);
+}
+
+#[test]
+fn default_tvwin_and_header() {
+    assert_eq!(default_tvwin(1.0 / 120.0), 18);
+    assert_eq!(default_tvwin(1.0 / 20.0), 3);
+    assert_eq!(default_tvwin(1.0 / 30.0), 4);
+    assert_eq!(default_tvwin(1.0), 1);
+    let h = header(&GraphSettings::default());
+    assert_eq!(h.kind, ArtifactKind::Graph);
+    assert_eq!(h.settings["k"], "auto");
+    assert_eq!(h.settings["c-atn"], "1");
+    assert_eq!(h.settings["tvwin"], "auto");
+    let h = header(&st(StVariant::Reweight, 4, 3));
+    assert_eq!(h.settings["c-atn"], "10");
+    assert_eq!(h.settings["k"], "4");
+    assert_eq!(h.settings["tvwin"], "3");
+    assert_eq!(h.settings["method"], "st-isomap");
+    assert_eq!(h.settings["st-variant"], "reweight");
+    assert_eq!(h.settings.len(), 7);
+}
+
+#[test]
+fn reweight_connectivity_is_not_monotone_in_k() {
+    // Found by a random search: strong components of reweight (c_atn = 5, tvwin = 1) by k
+    // are 5, 1, 2, 1, 1, 1. This is why reweight's minimum k is a linear scan.
+    #[rustfmt::skip]
+    let values = vec![
+        0.0, 2.0, 1.0, 7.0, 7.0, 7.0, 10.0,
+        2.0, 0.0, 6.0, 4.0, 7.0, 1.0, 1.0,
+        1.0, 6.0, 0.0, 13.0, 2.0, 4.0, 3.0,
+        7.0, 4.0, 13.0, 0.0, 5.0, 17.0, 13.0,
+        7.0, 7.0, 2.0, 5.0, 0.0, 3.0, 19.0,
+        7.0, 1.0, 4.0, 17.0, 3.0, 0.0, 7.0,
+        10.0, 1.0, 3.0, 13.0, 19.0, 7.0, 0.0,
+    ];
+    let d = dist(7, values, vec![0]);
+    let s = GraphSettings { c_atn: Some(5.0), ..st(StVariant::Reweight, 1, 1) };
+    let c = Connectivity::Strong;
+    let fast: Vec<usize> = (1..7).map(|k| component_count(&d, &s, k, c).unwrap()).collect();
+    let naive: Vec<usize> =
+        (1..7).map(|k| naive_components(7, &naive_directed(&d, &s, k), c)).collect();
+    assert_eq!(fast, naive);
+    assert_eq!(fast, vec![5, 1, 2, 1, 1, 1]);
+    assert_eq!(min_k(&d, &s, c).unwrap(), 2);
+}
+
+// ---- A naive reference: full sorts, a dense D', reachability closures. ----
+
+fn naive_order(n: usize, m: &[f64], i: usize) -> Vec<usize> {
+    let mut o: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+    o.sort_by(|&a, &b| m[i * n + a].partial_cmp(&m[i * n + b]).unwrap().then(a.cmp(&b)));
+    o
+}
+
+fn naive_kntn(d: &Distances, tvwin: usize, i: usize, big_k: usize) -> Vec<usize> {
+    let mut chosen: Vec<usize> = Vec::new();
+    for j in naive_order(d.frames, &d.values, i) {
+        if chosen.len() == big_k {
+            break;
+        }
+        let trivial = i.abs_diff(j) <= tvwin || chosen.iter().any(|&c| c.abs_diff(j) <= tvwin);
+        if !trivial {
+            chosen.push(j);
+        }
+    }
+    chosen
+}
+
+fn naive_atn(d: &Distances, i: usize, j: usize) -> bool {
+    let (a, b) = (i.min(j), i.max(j));
+    b == a + 1 && !d.clip_starts.contains(&b)
+}
+
+/// Directed edges `(i, j, w)` of the chosen-neighbour graph.
+fn naive_directed(d: &Distances, s: &GraphSettings, k: usize) -> Vec<(usize, usize, f64)> {
+    let n = d.frames;
+    let tvwin = s.tvwin.unwrap();
+    let (c_atn, c_ctn) = (s.effective_c_atn(), s.c_ctn);
+    let mut out = Vec::new();
+    match (s.method, s.variant) {
+        (Method::Isomap, _) => {
+            for i in 0..n {
+                for &j in &naive_order(n, &d.values, i)[..k] {
+                    out.push((i, j, d.get(i, j)));
+                }
+            }
+        }
+        (Method::StIsomap, StVariant::Jenkins) => {
+            for i in 0..n {
+                for j in 0..n {
+                    if naive_atn(d, i, j) {
+                        out.push((i, j, d.get(i, j) / c_atn));
+                    }
+                }
+                for j in naive_kntn(d, tvwin, i, k - 1) {
+                    out.push((i, j, d.get(i, j) / c_ctn));
+                }
+            }
+        }
+        (Method::StIsomap, StVariant::Reweight) => {
+            let kntn: Vec<Vec<usize>> = (0..n).map(|i| naive_kntn(d, tvwin, i, k)).collect();
+            let mut dp = d.values.clone();
+            for i in 0..n {
+                for j in 0..n {
+                    if naive_atn(d, i, j) {
+                        dp[i * n + j] = d.get(i, j) / c_atn;
+                    } else if kntn[i].contains(&j) || kntn[j].contains(&i) {
+                        dp[i * n + j] = d.get(i, j) / c_ctn;
+                    }
+                }
+            }
+            for i in 0..n {
+                for &j in &naive_order(n, &dp, i)[..k] {
+                    out.push((i, j, dp[i * n + j]));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn closure(n: usize, edges: &[(usize, usize, f64)], undirected: bool) -> Vec<Vec<bool>> {
+    let mut r = vec![vec![false; n]; n];
+    for (i, row) in r.iter_mut().enumerate() {
+        row[i] = true;
+    }
+    for &(i, j, _) in edges {
+        r[i][j] = true;
+        if undirected {
+            r[j][i] = true;
+        }
+    }
+    for m in 0..n {
+        for i in 0..n {
+            for j in 0..n {
+                if r[i][m] && r[m][j] {
+                    r[i][j] = true;
+                }
+            }
+        }
+    }
+    r
+}
+
+fn naive_components(n: usize, edges: &[(usize, usize, f64)], c: Connectivity) -> usize {
+    let r = closure(n, edges, c == Connectivity::Union);
+    // Count the frames that are the lowest of their (mutually reachable) class.
+    (0..n).filter(|&i| (0..i).all(|j| !(r[i][j] && r[j][i]))).count()
+}
+
+/// Union-symmetrised undirected edges, larger weight winning.
+fn naive_union(edges: &[(usize, usize, f64)]) -> Vec<(usize, usize, f64)> {
+    let mut all: Vec<(usize, usize, f64)> =
+        edges.iter().map(|&(i, j, w)| (i.min(j), i.max(j), w)).collect();
+    all.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
+    let mut out: Vec<(usize, usize, f64)> = Vec::new();
+    for e in all {
+        match out.last_mut() {
+            Some(l) if (l.0, l.1) == (e.0, e.1) => l.2 = e.2,
+            _ => out.push(e),
+        }
+    }
+    out
+}
+
+fn random_case() -> impl Strategy<Value = (Distances, usize, Option<f64>)> {
+    (2usize..=9).prop_flat_map(|n| {
+        (
+            prop::collection::vec(0u8..6, n * n),
+            prop::collection::vec(prop::bool::weighted(0.2), n),
+            1usize..=3,
+            prop::bool::ANY,
+            prop::sample::select(vec![None, Some(1.0), Some(5.0)]),
+        )
+            .prop_map(move |(raw, starts, tvwin, ties, c_atn)| {
+                let mut values = vec![0.0; n * n];
+                for i in 0..n {
+                    for j in i + 1..n {
+                        // Small integers (many ties and zeros) or spread-out values.
+                        let r = raw[i * n + j] as f64;
+                        let v = if ties { r } else { r * 7.0 + (i * 13 + j * 5) as f64 * 0.01 };
+                        values[i * n + j] = v;
+                        values[j * n + i] = v;
+                    }
+                }
+                let mut clip_starts = vec![0];
+                clip_starts.extend((1..n).filter(|&i| starts[i]));
+                (dist(n, values, clip_starts), tvwin, c_atn)
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn min_k_and_graphs_match_a_brute_force_scan((d, tvwin, c_atn) in random_case()) {
+        let n = d.frames;
+        for (method, variant) in [
+            (Method::Isomap, StVariant::Jenkins),
+            (Method::StIsomap, StVariant::Jenkins),
+            (Method::StIsomap, StVariant::Reweight),
+        ] {
+            let s = GraphSettings {
+                method,
+                variant,
+                tvwin: Some(tvwin),
+                c_atn,
+                ..GraphSettings::default()
+            };
+            for c in [Connectivity::Union, Connectivity::Strong] {
+                let mut brute = None;
+                for k in 1..n {
+                    let naive = naive_components(n, &naive_directed(&d, &s, k), c);
+                    prop_assert_eq!(component_count(&d, &s, k, c).unwrap(), naive);
+                    if naive == 1 && brute.is_none() {
+                        brute = Some(k);
+                    }
+                }
+                match (min_k(&d, &s, c), brute) {
+                    (Ok(m), Some(b)) => prop_assert_eq!(m, b, "{:?} {:?} {:?}", method, variant, c),
+                    (Err(GraphError::NeverConnected { .. }), None) => {}
+                    (got, want) => prop_assert!(false, "min_k {:?}, brute force {:?}", got, want),
+                }
+            }
+            for k in 1..n {
+                let s = GraphSettings { k: KChoice::Fixed(k), keep_largest: true, ..s.clone() };
+                let g = build(&d, &s).unwrap();
+                let want = naive_union(&naive_directed(&d, &s, k));
+                if g.components == 1 {
+                    prop_assert_eq!(edges(&g), want);
+                } else {
+                    // The kept component's edges, renumbered.
+                    let kept: Vec<(usize, usize, f64)> = want
+                        .iter()
+                        .filter(|e| g.frames.contains(&e.0))
+                        .map(|&(a, b, w)| {
+                            (g.node_of_frame(a).unwrap(), g.node_of_frame(b).unwrap(), w)
+                        })
+                        .collect();
+                    prop_assert_eq!(edges(&g), kept);
+                }
+                prop_assert_eq!(
+                    g.components,
+                    naive_components(n, &naive_directed(&d, &s, k), Connectivity::Union)
+                );
+            }
+        }
+    }
+}
