@@ -1,1 +1,513 @@
 //! BVH reading and writing: BVH text to a Motion artifact and chosen frames back to BVH.
+//!
+//! Reading (METHOD section 1) goes through our own validating parser first, which refuses
+//! every malformed input with the file and line, then through bvh_anim 0.4 (inside a panic
+//! guard) whose result is cross-checked against ours. Channel values are kept as the f64
+//! nearest to the decimal text, so that writing (METHOD section 10) reproduces them exactly.
+
+mod backend;
+mod error;
+mod euler;
+mod parse;
+mod write;
+
+pub use error::MocapError;
+pub use euler::{euler_to_quat, quat_to_euler, rotation_order};
+pub use write::{write_bvh, write_bvh_rows};
+
+use reseq_artifacts::quat::{self, Quat};
+use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton};
+use std::io::Read;
+use std::path::Path;
+
+/// How the reference-pose lead-in at the start of a clip is handled (METHOD section 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LeadIn {
+    /// Detect it with the rule of METHOD section 1 and drop it.
+    Auto,
+    /// Keep every frame.
+    Keep,
+    /// Drop exactly this many frames.
+    Drop(usize),
+}
+
+impl std::fmt::Display for LeadIn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LeadIn::Auto => f.write_str("auto"),
+            LeadIn::Keep => f.write_str("keep"),
+            LeadIn::Drop(n) => write!(f, "drop:{n}"),
+        }
+    }
+}
+
+/// Size limits checked before anything large is allocated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    pub max_file_bytes: u64,
+    pub max_joints: usize,
+    pub max_depth: usize,
+    pub max_channels: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_file_bytes: 1 << 30,
+            max_joints: 10_000,
+            max_depth: 256,
+            max_channels: 100_000,
+        }
+    }
+}
+
+/// Settings of the motion stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadOptions {
+    pub lead_in: LeadIn,
+    /// Replaces the file's frame time (seconds), e.g. for 60_01, labelled 120 Hz but 60 Hz.
+    pub frame_time: Option<f64>,
+    /// Keep every N-th frame after the lead-in (N >= 1).
+    pub every: usize,
+    pub limits: Limits,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions { lead_in: LeadIn::Auto, frame_time: None, every: 1, limits: Limits::default() }
+    }
+}
+
+impl ReadOptions {
+    /// Checks the settings themselves, before any file is read.
+    pub fn validate(&self) -> Result<(), MocapError> {
+        if self.every == 0 {
+            return Err(MocapError::Setting("every must be at least 1".into()));
+        }
+        if let Some(t) = self.frame_time {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(MocapError::Setting(format!(
+                    "frame time override {t} is not a positive number of seconds"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The artifact header of a Motion read with `settings` (the CLI adds input digests).
+pub fn header(settings: &ReadOptions) -> Header {
+    let frame_time = settings.frame_time.map_or_else(|| "file".to_owned(), |t| t.to_string());
+    Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .setting("lead_in", settings.lead_in)
+        .setting("frame_time", frame_time)
+        .setting("every", settings.every)
+        .setting("max_file_bytes", settings.limits.max_file_bytes)
+        .setting("max_joints", settings.limits.max_joints)
+        .setting("max_depth", settings.limits.max_depth)
+        .setting("max_channels", settings.limits.max_channels)
+}
+
+/// Reads a BVH file. The file size is checked against `opts.limits` before it is read; the
+/// file's name (without folders) names it in messages and in `Motion::sources`.
+pub fn read_bvh_file(path: &Path, opts: &ReadOptions) -> Result<Motion, MocapError> {
+    opts.validate()?;
+    let shown = path.display().to_string();
+    let io = |error| MocapError::Io { path: shown.clone(), error };
+    let name = path.file_name().map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
+    let file = std::fs::File::open(path).map_err(io)?;
+    let size = file.metadata().map_err(io)?.len();
+    let limit = opts.limits.max_file_bytes;
+    if size > limit {
+        return Err(MocapError::FileTooLarge { file: name, size, limit });
+    }
+    // `take` guards against a file that grows after the size check.
+    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(MocapError::FileTooLarge { file: name, size: bytes.len() as u64, limit });
+    }
+    parse_bvh(&bytes, &name, opts)
+}
+
+/// Parses BVH bytes; `source_name` names the text in messages and in `Motion::sources`.
+pub fn parse_bvh(
+    bytes: &[u8],
+    source_name: &str,
+    opts: &ReadOptions,
+) -> Result<Motion, MocapError> {
+    opts.validate()?;
+    if bytes.len() as u64 > opts.limits.max_file_bytes {
+        return Err(MocapError::FileTooLarge {
+            file: source_name.to_owned(),
+            size: bytes.len() as u64,
+            limit: opts.limits.max_file_bytes,
+        });
+    }
+    let text = parse::decode_text(bytes, source_name)?;
+    let parsed = parse::parse_text(text, source_name, &opts.limits)?;
+    backend::cross_check(text, source_name, &parsed)?;
+    build_motion(parsed, source_name, opts)
+}
+
+/// Lead-in length by the rule of METHOD section 1.
+fn detect_lead_in(skeleton: &Skeleton, values: &[f64], frames: usize) -> usize {
+    if frames < 3 {
+        return 0;
+    }
+    let c = skeleton.channel_count();
+    // Every channel but the root's position channels.
+    let used: Vec<usize> = skeleton
+        .joints
+        .iter()
+        .enumerate()
+        .flat_map(|(j, joint)| joint.channels.iter().map(move |ch| (j, *ch)))
+        .enumerate()
+        .filter(|(_, (j, ch))| *j != 0 || ch.is_rotation())
+        .map(|(k, _)| k)
+        .collect();
+    let row = |i: usize| &values[i * c..(i + 1) * c];
+    let jumps: Vec<f64> = (0..frames - 1)
+        .map(|i| {
+            let (a, b) = (row(i), row(i + 1));
+            used.iter().map(|&k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt()
+        })
+        .collect();
+    let mut sorted = jumps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let m = sorted.len();
+    let med = if m % 2 == 1 { sorted[m / 2] } else { 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]) };
+    // All values are finite (the parser refuses NaN and inf), so plain comparisons do.
+    if med <= 0.0 {
+        return 0;
+    }
+    let root = &skeleton.joints[0];
+    let root_still = root.channels.iter().zip(row(0)).all(|(ch, &v)| !ch.is_rotation() || v == 0.0);
+    if !root_still || jumps[0] <= 5.0 * med {
+        return 0;
+    }
+    // Frame 0 goes; then each frame i while j(i) > 3 med. j is defined up to frames - 2, so
+    // the last frame always stays.
+    let mut dropped = 1;
+    while dropped < jumps.len() && jumps[dropped] > 3.0 * med {
+        dropped += 1;
+    }
+    dropped
+}
+
+/// Rest-pose height: the Y extent of every joint and End Site with all rotations zero.
+fn rest_height(skeleton: &Skeleton) -> f64 {
+    let mut pos: Vec<[f64; 3]> = Vec::with_capacity(skeleton.joints.len());
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for joint in &skeleton.joints {
+        let base = joint.parent.and_then(|p| pos.get(p).copied()).unwrap_or([0.0; 3]);
+        let p = [base[0] + joint.offset[0], base[1] + joint.offset[1], base[2] + joint.offset[2]];
+        lo = lo.min(p[1]);
+        hi = hi.max(p[1]);
+        if let Some(site) = joint.end_site {
+            let y = p[1] + site[1];
+            lo = lo.min(y);
+            hi = hi.max(y);
+        }
+        pos.push(p);
+    }
+    hi - lo
+}
+
+fn build_motion(
+    parsed: parse::Parsed,
+    file: &str,
+    opts: &ReadOptions,
+) -> Result<Motion, MocapError> {
+    let parse::Parsed { skeleton, frame_time: file_time, frames: total, values } = parsed;
+    let height = rest_height(&skeleton);
+    if !(height.is_finite() && height > 0.0) {
+        return Err(MocapError::ZeroHeight { file: file.to_owned(), height });
+    }
+    let dropped = match opts.lead_in {
+        LeadIn::Auto => detect_lead_in(&skeleton, &values, total),
+        LeadIn::Keep => 0,
+        LeadIn::Drop(n) if n < total => n,
+        LeadIn::Drop(n) => {
+            return Err(MocapError::LeadInTooLong { file: file.to_owned(), drop: n, frames: total })
+        }
+    };
+    let every = opts.every;
+    let source_frames: Vec<usize> = (dropped..total).step_by(every).collect();
+    let c = skeleton.channel_count();
+    let m = skeleton.joints.len();
+    let offsets = skeleton.channel_offsets();
+    let mut channels = Vec::with_capacity(source_frames.len() * c);
+    let mut rotations: Vec<Quat> = Vec::with_capacity(source_frames.len() * m);
+    let mut root_positions = Vec::with_capacity(source_frames.len());
+    let root = &skeleton.joints[0];
+    for (kept, &f) in source_frames.iter().enumerate() {
+        let row = &values[f * c..(f + 1) * c];
+        channels.extend_from_slice(row);
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            let at = offsets[j];
+            let mut q = euler::joint_rotation(&joint.channels, &row[at..at + joint.channels.len()]);
+            if kept > 0 && quat::dot(rotations[(kept - 1) * m + j], q) < 0.0 {
+                q = quat::neg(q);
+            }
+            rotations.push(q);
+        }
+        let mut p = [0.0; 3];
+        for (ch, &v) in root.channels.iter().zip(row) {
+            if !ch.is_rotation() {
+                p[ch.axis()] = v;
+            }
+        }
+        root_positions.push(p);
+    }
+    let frame_time = opts.frame_time.unwrap_or(file_time) * every as f64;
+    Ok(Motion {
+        sources: vec![file.to_owned()],
+        skeleton,
+        frame_time,
+        frames: source_frames.len(),
+        channels,
+        rotations,
+        root_positions,
+        height,
+        clip_starts: vec![0],
+        source_frames,
+        lead_in_dropped: vec![dropped],
+        every,
+    })
+}
+
+fn layout(skeleton: &Skeleton) -> Vec<(&str, Option<usize>, &[Channel], bool)> {
+    skeleton
+        .joints
+        .iter()
+        .map(|j| (j.name.as_str(), j.parent, j.channels.as_slice(), j.end_site.is_some()))
+        .collect()
+}
+
+/// Several clips of one skeleton as one frame set, `clip_starts` marking where each begins.
+///
+/// The clips must have the same joint names, parents, channel layouts and End Sites, the
+/// same `every` and the same frame time (to 1e-9 relative); offsets may differ slightly
+/// (the same actor captured twice) and the first clip's skeleton and height are kept.
+pub fn concat(motions: Vec<Motion>) -> Result<Motion, MocapError> {
+    let mut iter = motions.into_iter();
+    let mut out = iter.next().ok_or(MocapError::ConcatEmpty)?;
+    let first_name = out.sources.join("+");
+    let first_layout: Vec<_> = layout(&out.skeleton)
+        .into_iter()
+        .map(|(n, p, c, e)| (n.to_owned(), p, c.to_vec(), e))
+        .collect();
+    for next in iter {
+        let mismatch = |what: String| MocapError::ConcatMismatch {
+            first: first_name.clone(),
+            other: next.sources.join("+"),
+            what,
+        };
+        let other = layout(&next.skeleton);
+        if other.len() != first_layout.len() {
+            return Err(mismatch(format!("{} joints against {}", other.len(), first_layout.len())));
+        }
+        for (a, b) in first_layout.iter().zip(&other) {
+            if a.0 != b.0 {
+                return Err(mismatch(format!("joint `{}` against `{}`", b.0, a.0)));
+            }
+            if a.1 != b.1 || a.2 != b.2 || a.3 != b.3 {
+                return Err(mismatch(format!(
+                    "joint `{}` has a different parent, channel layout or End Site",
+                    a.0
+                )));
+            }
+        }
+        if next.every != out.every {
+            return Err(mismatch(format!("every {} against {}", next.every, out.every)));
+        }
+        let (a, b) = (out.frame_time, next.frame_time);
+        if (a - b).abs() > 1e-9 * a.abs().max(b.abs()) {
+            return Err(mismatch(format!("frame time {b} s against {a} s")));
+        }
+        let base = out.frames;
+        out.clip_starts.extend(next.clip_starts.iter().map(|s| s + base));
+        out.frames += next.frames;
+        out.channels.extend_from_slice(&next.channels);
+        out.rotations.extend_from_slice(&next.rotations);
+        out.root_positions.extend_from_slice(&next.root_positions);
+        out.source_frames.extend_from_slice(&next.source_frames);
+        out.lead_in_dropped.extend_from_slice(&next.lead_in_dropped);
+        out.sources.extend(next.sources);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A 3-joint skeleton, root with 6 channels and two chained joints with 3.
+    fn clip(rows: &[&str]) -> String {
+        let mut s = String::from(
+            "HIERARCHY\nROOT hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n  JOINT knee\n  {\n    OFFSET 0 -4 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT foot\n    {\n      OFFSET 0 -5 1\n      CHANNELS 3 Xrotation Yrotation Zrotation\n      End Site\n      {\n        OFFSET 0 -1 2\n      }\n    }\n  }\n}\nMOTION\n",
+        );
+        s.push_str(&format!("Frames: {}\nFrame Time: 0.01\n", rows.len()));
+        for r in rows {
+            s.push_str(r);
+            s.push('\n');
+        }
+        s
+    }
+
+    fn rows_with(jumps: &[f64], root_rot0: f64) -> Vec<String> {
+        // Frame i has knee Z angle = cumulative sum of jumps; j(i) = jumps[i].
+        let mut a = 0.0;
+        let mut out = vec![format!("1 2 3 {root_rot0} 0 0 {a} 0 0 0 0 0")];
+        for &j in jumps {
+            a += j;
+            out.push(format!("1 2 3 0 0 0 {a} 0 0 0 0 0"));
+        }
+        out
+    }
+
+    fn parse(text: &str, opts: &ReadOptions) -> Motion {
+        parse_bvh(text.as_bytes(), "t.bvh", opts).unwrap()
+    }
+
+    #[test]
+    fn lead_in_rule() {
+        // Median jump 1: frame 0 (j = 10 > 5) goes, frames 1, 2 (j = 4 > 3) go, frame 3
+        // (j = 3, not > 3) stays.
+        let rows = rows_with(&[10.0, 4.0, 4.0, 3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0], 0.0);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let m = parse(&clip(&refs), &ReadOptions::default());
+        assert_eq!(m.lead_in_dropped, vec![3]);
+        assert_eq!(m.frames, 12 - 3);
+        assert_eq!(m.source_frames[0], 3);
+        // Root rotated in frame 0: not a reference pose, nothing dropped.
+        let rows = rows_with(&[10.0, 4.0, 4.0, 3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0], 0.5);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        assert_eq!(parse(&clip(&refs), &ReadOptions::default()).lead_in_dropped, vec![0]);
+        // j(0) = 5 med exactly: not > 5 med.
+        let rows = rows_with(&[5.0, 1.0, 1.0, 1.0, 1.0], 0.0);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        assert_eq!(parse(&clip(&refs), &ReadOptions::default()).lead_in_dropped, vec![0]);
+        // Median 0 (a still clip with one jump): nothing dropped.
+        let rows = rows_with(&[10.0, 0.0, 0.0, 0.0], 0.0);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        assert_eq!(parse(&clip(&refs), &ReadOptions::default()).lead_in_dropped, vec![0]);
+        // Two frames: too short to judge.
+        let rows = rows_with(&[50.0], 0.0);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        assert_eq!(parse(&clip(&refs), &ReadOptions::default()).lead_in_dropped, vec![0]);
+        // The run of big steps ends the lead-in at the first ordinary step.
+        let rows = rows_with(&[100.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0], 0.0);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let m = parse(&clip(&refs), &ReadOptions::default());
+        assert_eq!(m.lead_in_dropped, vec![2]);
+    }
+
+    #[test]
+    fn lead_in_ignores_root_position() {
+        // A root that moves 100 units per frame but no rotations change: med = 0.
+        let rows: Vec<String> =
+            (0..6).map(|i| format!("{} 0 0 0 0 0 0 0 0 0 0 0", 100 * i)).collect();
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        assert_eq!(parse(&clip(&refs), &ReadOptions::default()).lead_in_dropped, vec![0]);
+    }
+
+    #[test]
+    fn every_frame_time_and_drop() {
+        let rows: Vec<String> = (0..10).map(|i| format!("0 0 0 0 0 0 {i} 0 0 0 0 0")).collect();
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let text = clip(&refs);
+        let opts = ReadOptions { lead_in: LeadIn::Drop(3), every: 3, ..ReadOptions::default() };
+        let m = parse(&text, &opts);
+        assert_eq!(m.source_frames, vec![3, 6, 9]);
+        assert_eq!(m.frames, 3);
+        assert_eq!(m.channel_row(1)[6], 6.0);
+        assert!((m.frame_time - 0.03).abs() < 1e-15);
+        assert_eq!(m.every, 3);
+        let opts = ReadOptions { frame_time: Some(0.5), every: 2, ..ReadOptions::default() };
+        assert_eq!(parse(&text, &opts).frame_time, 1.0);
+        let opts = ReadOptions { lead_in: LeadIn::Drop(10), ..ReadOptions::default() };
+        assert!(matches!(
+            parse_bvh(text.as_bytes(), "t", &opts),
+            Err(MocapError::LeadInTooLong { drop: 10, frames: 10, .. })
+        ));
+        for bad in [
+            ReadOptions { every: 0, ..ReadOptions::default() },
+            ReadOptions { frame_time: Some(0.0), ..ReadOptions::default() },
+            ReadOptions { frame_time: Some(f64::NAN), ..ReadOptions::default() },
+        ] {
+            assert!(matches!(parse_bvh(text.as_bytes(), "t", &bad), Err(MocapError::Setting(_))));
+        }
+    }
+
+    #[test]
+    fn height_root_positions_and_rotations() {
+        let text = clip(&[
+            "1 2 3 0 0 0 0 0 0 0 0 0",
+            "4 5 6 90 0 0 0 0 0 0 0 0",
+            "4 5 6 -170 0 0 0 0 0 0 0 0",
+        ]);
+        let m = parse(&text, &ReadOptions { lead_in: LeadIn::Keep, ..ReadOptions::default() });
+        // Y: hips 0, knee -4, foot -9, End Site -10.
+        assert_eq!(m.height, 10.0);
+        assert_eq!(m.root_positions, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [4.0, 5.0, 6.0]]);
+        assert_eq!(m.rotation(0, 0), quat::IDENTITY);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let q = m.rotation(1, 0);
+        assert!((q[0] - h).abs() < 1e-12 && (q[3] - h).abs() < 1e-12);
+        // -170 about Z is (cos -85, 0, 0, sin -85); the continuous sign is its negation.
+        let q = m.rotation(2, 0);
+        assert!(quat::dot(m.rotation(1, 0), q) >= 0.0);
+        let r = (-85f64).to_radians();
+        assert!((q[0] + r.cos()).abs() < 1e-12 && (q[3] + r.sin()).abs() < 1e-12, "{q:?}");
+        assert_eq!(m.rotation(2, 1), quat::IDENTITY);
+    }
+
+    #[test]
+    fn concat_clips() {
+        let a = parse(
+            &clip(&["0 0 0 0 0 0 0 0 0 0 0 0", "1 0 0 0 0 0 0 0 0 0 0 0"]),
+            &ReadOptions::default(),
+        );
+        let mut b = parse(&clip(&["2 0 0 0 0 0 0 0 0 0 0 0"; 3]), &ReadOptions::default());
+        b.sources = vec!["b.bvh".into()];
+        b.skeleton.joints[1].offset[1] = -4.001;
+        let c = concat(vec![a.clone(), b.clone()]).unwrap();
+        assert_eq!(c.frames, 5);
+        assert_eq!(c.clip_starts, vec![0, 2]);
+        assert_eq!(c.source_frames, vec![0, 1, 0, 1, 2]);
+        assert_eq!(c.lead_in_dropped, vec![0, 0]);
+        assert_eq!(c.sources, vec!["t.bvh".to_owned(), "b.bvh".to_owned()]);
+        assert_eq!(c.skeleton, a.skeleton);
+        assert_eq!(c.channel_row(2)[0], 2.0);
+        assert_eq!(c.rotations.len(), 5 * 3);
+        let nested = concat(vec![c.clone(), a.clone()]).unwrap();
+        assert_eq!(nested.clip_starts, vec![0, 2, 5]);
+        let mut slow = b.clone();
+        slow.frame_time = 0.02;
+        assert!(matches!(concat(vec![a.clone(), slow]), Err(MocapError::ConcatMismatch { .. })));
+        let mut renamed = b.clone();
+        renamed.skeleton.joints[2].name = "toe".into();
+        assert!(matches!(concat(vec![a.clone(), renamed]), Err(MocapError::ConcatMismatch { .. })));
+        let mut rechanneled = b;
+        rechanneled.skeleton.joints[2].channels.reverse();
+        assert!(matches!(concat(vec![a, rechanneled]), Err(MocapError::ConcatMismatch { .. })));
+        assert!(matches!(concat(vec![]), Err(MocapError::ConcatEmpty)));
+    }
+
+    #[test]
+    fn header_records_every_setting() {
+        let h = header(&ReadOptions {
+            lead_in: LeadIn::Drop(2),
+            frame_time: Some(0.01),
+            ..ReadOptions::default()
+        });
+        assert_eq!(h.settings["lead_in"], "drop:2");
+        assert_eq!(h.settings["frame_time"], "0.01");
+        assert_eq!(h.settings["every"], "1");
+        assert_eq!(h.settings.len(), 7);
+        assert_eq!(h.kind, ArtifactKind::Motion);
+    }
+}
