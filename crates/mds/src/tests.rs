@@ -1,0 +1,432 @@
+#![allow(clippy::unwrap_used)]
+
+use super::*;
+
+/// A deterministic sequence in [0, 1) for test data.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn geodesics_from_points(points: &[Vec<f64>]) -> Geodesics {
+    let n = points.len();
+    let mut values = vec![0.0; n * n];
+    for a in 0..n {
+        for b in 0..n {
+            values[a * n + b] = euclid(&points[a], &points[b]);
+        }
+    }
+    Geodesics { frames: (0..n).collect(), values }
+}
+
+fn euclid(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// Largest difference between the embedding's pairwise distances and `g`.
+fn distance_error(e: &Embedding, g: &Geodesics) -> f64 {
+    let n = e.nodes();
+    let mut worst = 0.0f64;
+    for a in 0..n {
+        for b in 0..n {
+            worst = worst.max((euclid(e.point(a), e.point(b)) - g.get(a, b)).abs());
+        }
+    }
+    worst
+}
+
+fn fixed(d: usize) -> MdsSettings {
+    MdsSettings { dims: Dims::Fixed(d) }
+}
+
+fn line_points(n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut r = Lcg(seed);
+    (0..n).map(|_| vec![10.0 * r.next() - 3.0]).collect()
+}
+
+#[test]
+fn line_is_recovered_up_to_a_rigid_motion() {
+    // n = 40 takes the full decomposition, n = 450 the subspace iteration.
+    for n in [40, 450] {
+        let pts = line_points(n, 7);
+        let g = geodesics_from_points(&pts);
+        let e = embed(&g, &fixed(1)).unwrap();
+        assert_eq!(e.dims, 1);
+        assert_eq!(e.frames, g.frames);
+        assert!(distance_error(&e, &g) < 1e-9, "n = {n}: {}", distance_error(&e, &g));
+        assert!(e.residual_variance[0] < 1e-12, "{:?}", e.residual_variance);
+        // l_1 = sum of squared deviations from the mean (the scatter of the points).
+        let mean = pts.iter().map(|p| p[0]).sum::<f64>() / n as f64;
+        let scatter: f64 = pts.iter().map(|p| (p[0] - mean).powi(2)).sum();
+        assert!((e.eigenvalues[0] - scatter).abs() < 1e-9 * scatter);
+        assert_eq!(e.eigenvalues.len(), 10);
+        // The coordinate is the centred position, up to the sign the convention fixes.
+        let s = if e.coords[0] * (pts[0][0] - mean) > 0.0 { 1.0 } else { -1.0 };
+        for (a, p) in pts.iter().enumerate() {
+            assert!((e.coords[a] - s * (p[0] - mean)).abs() < 1e-9);
+        }
+        // A flat curve: every R(d) is ~0, the elbow is 1.
+        let auto = embed(&g, &MdsSettings::default()).unwrap();
+        assert_eq!(auto.elbow, 1);
+        assert_eq!(auto.dims, 1);
+    }
+}
+
+#[test]
+fn zero_eigenvalues_are_reported_and_their_coordinates_are_zero() {
+    let g = geodesics_from_points(&line_points(60, 3));
+    let e = embed(&g, &fixed(4)).unwrap();
+    assert_eq!(e.dims, 4);
+    let l1 = e.eigenvalues[0];
+    assert!(l1 > 1.0);
+    for &l in &e.eigenvalues[1..] {
+        assert!(l.abs() <= 1e-9 * l1, "{l}");
+    }
+    for a in 0..e.nodes() {
+        assert_eq!(&e.point(a)[1..], &[0.0, 0.0, 0.0]);
+        assert!(e.point(a)[0] != 0.0);
+    }
+    // The extra zero dimensions do not change any distance.
+    assert!(distance_error(&e, &g) < 1e-9);
+}
+
+#[test]
+fn plane_has_zero_residual_variance_at_two_dims() {
+    let mut r = Lcg(11);
+    // An anisotropic cloud so that l_1 and l_2 are well apart.
+    let pts: Vec<Vec<f64>> = (0..80).map(|_| vec![8.0 * r.next(), 3.0 * r.next()]).collect();
+    let g = geodesics_from_points(&pts);
+    let e = embed(&g, &MdsSettings::default()).unwrap();
+    let rv = &e.residual_variance;
+    assert_eq!(rv.len(), 10);
+    assert!(rv[0] > 1e-3, "{rv:?}");
+    assert!(rv[1] < 1e-12, "{rv:?}");
+    assert_eq!(e.elbow, 2);
+    assert_eq!(e.dims, 2);
+    assert!(distance_error(&e, &g) < 1e-9);
+    // l_1, l_2 are the eigenvalues of the scatter matrix of the centred points.
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p[1]).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p[0] - mx).powi(2)).sum();
+    let syy: f64 = pts.iter().map(|p| (p[1] - my).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p[0] - mx) * (p[1] - my)).sum();
+    let half_tr = 0.5 * (sxx + syy);
+    let disc = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    assert!((e.eigenvalues[0] - (half_tr + disc)).abs() < 1e-9 * half_tr);
+    assert!((e.eigenvalues[1] - (half_tr - disc)).abs() < 1e-9 * half_tr);
+    assert!(e.eigenvalues[2].abs() < 1e-9 * half_tr);
+}
+
+#[test]
+fn circle_in_3d_is_exact_in_two_dims() {
+    // A circle of radius 2 in a tilted plane, G = chord (3-D Euclidean) distances.
+    let n = 36;
+    let (u, v) = ([1.0, 0.0, 1.0], [0.0, 1.0, 0.0]);
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let pts: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let t = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            let (c, sn) = (2.0 * t.cos(), 2.0 * t.sin());
+            (0..3).map(|k| 5.0 + c * u[k] * s + sn * v[k]).collect()
+        })
+        .collect();
+    let g = geodesics_from_points(&pts);
+    let e = embed(&g, &fixed(2)).unwrap();
+    assert!(e.residual_variance[1] < 1e-12, "{:?}", e.residual_variance);
+    assert!(e.residual_variance[0] > 0.1);
+    assert!(distance_error(&e, &g) < 1e-9);
+    // Equally spaced points on a circle of radius r: l_1 = l_2 = n r^2 / 2, the rest 0.
+    let l = n as f64 * 4.0 / 2.0;
+    assert!((e.eigenvalues[0] - l).abs() < 1e-9 * l && (e.eigenvalues[1] - l).abs() < 1e-9 * l);
+    assert!(e.eigenvalues[2].abs() < 1e-9 * l);
+    // Every point is at distance 2 from the centre (the origin of the embedding).
+    for a in 0..n {
+        assert!((euclid(e.point(a), &[0.0, 0.0]) - 2.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn sign_convention() {
+    let mut v =
+        Mat::from_fn(3, 3, |i, j| [[0.5, -0.2, -0.1], [-0.5, 0.9, 0.3], [0.1, 0.0, -0.3]][i][j]);
+    fix_signs(&mut v);
+    // Column 0: a tie between rows 0 and 1; row 0 is positive, so unchanged.
+    assert_eq!([v[(0, 0)], v[(1, 0)], v[(2, 0)]], [0.5, -0.5, 0.1]);
+    // Column 1: row 1 largest, positive already.
+    assert_eq!([v[(0, 1)], v[(1, 1)], v[(2, 1)]], [-0.2, 0.9, 0.0]);
+    // Column 2: a tie between rows 1 (+0.3) and 2 (-0.3): row 1 wins and is positive.
+    assert_eq!([v[(0, 2)], v[(1, 2)], v[(2, 2)]], [-0.1, 0.3, -0.3]);
+    let mut w = Mat::from_fn(2, 1, |i, _| [-0.5, 0.5][i]);
+    fix_signs(&mut w);
+    assert_eq!([w[(0, 0)], w[(1, 0)]], [0.5, -0.5]);
+
+    // On a real embedding: every coordinate column's largest-magnitude entry is positive.
+    let mut r = Lcg(5);
+    let pts: Vec<Vec<f64>> = (0..50).map(|_| (0..3).map(|_| r.next()).collect()).collect();
+    let e = embed(&geodesics_from_points(&pts), &fixed(3)).unwrap();
+    for d in 0..3 {
+        let col: Vec<f64> = (0..50).map(|a| e.point(a)[d]).collect();
+        let big = col.iter().copied().fold(0.0, |m: f64, x| if x.abs() > m.abs() { x } else { m });
+        assert!(big > 0.0, "column {d}");
+    }
+}
+
+#[test]
+fn two_points_and_one_point() {
+    let g = Geodesics { frames: vec![4, 9], values: vec![0.0, 3.0, 3.0, 0.0] };
+    let e = embed(&g, &MdsSettings::default()).unwrap();
+    assert_eq!(e.frames, vec![4, 9]);
+    assert_eq!(e.eigenvalues.len(), 2);
+    assert!((e.eigenvalues[0] - 4.5).abs() < 1e-12 && e.eigenvalues[1].abs() < 1e-12);
+    assert_eq!(e.dims, 1);
+    // u = (1, -1)/sqrt 2: a tie in magnitude, the lower index is positive.
+    assert!((e.coords[0] - 1.5).abs() < 1e-12 && (e.coords[1] + 1.5).abs() < 1e-12);
+    assert!(e.residual_variance.iter().all(|&r| r < 1e-12));
+    assert_eq!(e.elbow, 1);
+
+    let one = Geodesics { frames: vec![7], values: vec![0.0] };
+    let e = embed(&one, &MdsSettings::default()).unwrap();
+    assert_eq!(
+        (e.dims, e.coords, e.eigenvalues, e.residual_variance, e.elbow),
+        (1, vec![0.0], vec![0.0], vec![0.0], 1)
+    );
+    assert!(matches!(embed(&one, &fixed(2)), Err(MdsError::TooFewNodes { dims: 2, nodes: 1 })));
+}
+
+#[test]
+fn all_equal_distances_give_zero_residual_variance() {
+    let g = Geodesics { frames: vec![0, 1, 2], values: vec![0.0; 9] };
+    let e = embed(&g, &MdsSettings::default()).unwrap();
+    assert_eq!(e.residual_variance, vec![0.0; 3]);
+    assert_eq!(e.coords, vec![0.0; 3]);
+    assert_eq!(e.elbow, 1);
+}
+
+#[test]
+fn setting_errors() {
+    let g = geodesics_from_points(&line_points(12, 1));
+    assert!(matches!(embed(&g, &fixed(0)), Err(MdsError::DimsOutOfRange(0))));
+    assert!(matches!(embed(&g, &fixed(11)), Err(MdsError::DimsOutOfRange(11))));
+    assert!(embed(&g, &fixed(10)).is_ok());
+    let small = geodesics_from_points(&line_points(3, 1));
+    assert!(matches!(embed(&small, &fixed(4)), Err(MdsError::TooFewNodes { dims: 4, nodes: 3 })));
+    let empty = Geodesics { frames: vec![], values: vec![] };
+    assert!(matches!(embed(&empty, &MdsSettings::default()), Err(MdsError::Empty)));
+    let mut asym = small.clone();
+    asym.values[1] += 1.0;
+    let err = embed(&asym, &MdsSettings::default()).unwrap_err();
+    assert!(matches!(err, MdsError::NotSymmetric { a: 0, b: 1, .. }), "{err}");
+    let mut diag = small.clone();
+    diag.values[4] = 1.0;
+    assert!(matches!(embed(&diag, &fixed(1)), Err(MdsError::NonzeroDiagonal { a: 1, .. })));
+    let mut nan = small;
+    nan.values[2] = f64::NAN;
+    nan.values[6] = f64::NAN;
+    assert!(matches!(embed(&nan, &fixed(1)), Err(MdsError::BadValue { a: 0, b: 2, .. })));
+    assert!(DimsOutOfRange_message_mentions_range());
+}
+
+#[allow(non_snake_case)]
+fn DimsOutOfRange_message_mentions_range() -> bool {
+    MdsError::DimsOutOfRange(11).to_string().contains("from 1 to 10")
+}
+
+#[test]
+fn header_records_dims() {
+    let h = header(&fixed(3));
+    assert_eq!(h.kind, ArtifactKind::Embedding);
+    assert_eq!(h.settings.get("dims").map(String::as_str), Some("3"));
+    let h = header(&MdsSettings::default());
+    assert_eq!(h.settings.get("dims").map(String::as_str), Some("auto"));
+    assert_eq!(h.producer, "reseq-mds");
+}
+
+#[test]
+fn elbow_of_hand_made_curves() {
+    // A sharp knee at 3.
+    assert_eq!(elbow(&[0.9, 0.5, 0.1, 0.09, 0.08, 0.07, 0.06, 0.05, 0.04, 0.03]), 3);
+    // A knee at 2.
+    assert_eq!(elbow(&[0.6, 0.05, 0.04, 0.04, 0.03, 0.03, 0.02, 0.02, 0.01, 0.01]), 2);
+    // Two points equally far below the line (1, 1) -- (10, 0.1): the smaller d wins.
+    let line = |d: usize| 1.0 - 0.1 * (d - 1) as f64;
+    let mut tie: Vec<f64> = (1..=10).map(line).collect();
+    tie[2] = line(3) - 0.3;
+    tie[4] = line(5) - 0.3;
+    assert_eq!(elbow(&tie), 3);
+    tie[4] = line(5) - 0.31;
+    assert_eq!(elbow(&tie), 5);
+    // A straight line: every point is on it, so d = 1.
+    let straight: Vec<f64> = (1..=10).map(line).collect();
+    assert_eq!(elbow(&straight), 1);
+    // Flat curves.
+    assert_eq!(elbow(&[0.5; 10]), 1);
+    assert_eq!(elbow(&[0.5, 0.2, 0.5 - 0.5e-6, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5 - 0.9e-6]), 1);
+    // Rising curve: R(1) < R(10) counts as flat.
+    assert_eq!(elbow(&[0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2]), 1);
+    // Shorter curves (n < 10): the line ends at the last d.
+    assert_eq!(elbow(&[0.8, 0.1, 0.05, 0.0]), 2);
+    assert_eq!(elbow(&[0.8, 0.0]), 1);
+    assert_eq!(elbow(&[0.3]), 1);
+}
+
+#[test]
+fn residual_variance_matches_a_direct_computation() {
+    let mut r = Lcg(99);
+    let n = 40;
+    // Non-Euclidean "geodesics": L1 distances of 4-D points.
+    let pts: Vec<Vec<f64>> = (0..n).map(|_| (0..4).map(|_| r.next()).collect()).collect();
+    let mut values = vec![0.0; n * n];
+    for a in 0..n {
+        for b in 0..n {
+            values[a * n + b] = pts[a].iter().zip(&pts[b]).map(|(x, y)| (x - y).abs()).sum();
+        }
+    }
+    let g = Geodesics { frames: (0..n).collect(), values };
+    let m = 10;
+    let y: Vec<f64> = (0..n * m).map(|_| r.next() - 0.5).collect();
+    let rv = residual_variance(&g, &y, m);
+    for d in 1..=m {
+        let xs: Vec<f64> = g.values.clone();
+        let ys: Vec<f64> = (0..n * n)
+            .map(|k| euclid(&y[(k / n) * m..(k / n) * m + d], &y[(k % n) * m..(k % n) * m + d]))
+            .collect();
+        let mx = xs.iter().sum::<f64>() / xs.len() as f64;
+        let my = ys.iter().sum::<f64>() / ys.len() as f64;
+        let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+        let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+        let syy: f64 = ys.iter().map(|y| (y - my).powi(2)).sum();
+        let expect = 1.0 - sxy * sxy / (sxx * syy);
+        assert!((rv[d - 1] - expect).abs() < 1e-12, "d = {d}: {} vs {expect}", rv[d - 1]);
+    }
+}
+
+/// Geodesics of a noisy swiss roll over a k-NN graph: an Isomap-like matrix whose B has
+/// negative eigenvalues.
+fn swiss_roll_geodesics(n: usize, k: usize) -> Geodesics {
+    let mut r = Lcg(2024);
+    let pts: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            let t = 1.5 * std::f64::consts::PI * (1.0 + 2.0 * r.next());
+            let h = 21.0 * r.next();
+            let noise = 0.3;
+            [t * t.cos() + noise * r.next(), h + noise * r.next(), t * t.sin() + noise * r.next()]
+        })
+        .collect();
+    let d = |a: usize, b: usize| euclid(&pts[a], &pts[b]);
+    // Union-symmetrised k-NN graph, dense adjacency.
+    let mut w = vec![f64::INFINITY; n * n];
+    for a in 0..n {
+        let mut order: Vec<usize> = (0..n).filter(|&b| b != a).collect();
+        order.sort_by(|&x, &y| d(a, x).total_cmp(&d(a, y)).then(x.cmp(&y)));
+        for &b in &order[..k] {
+            w[a * n + b] = d(a, b);
+            w[b * n + a] = d(a, b);
+        }
+    }
+    // Dense Dijkstra from every node.
+    let mut values = vec![0.0; n * n];
+    for s in 0..n {
+        let mut dist = vec![f64::INFINITY; n];
+        let mut done = vec![false; n];
+        dist[s] = 0.0;
+        for _ in 0..n {
+            let u =
+                (0..n).filter(|&u| !done[u]).min_by(|&a, &b| dist[a].total_cmp(&dist[b])).unwrap();
+            done[u] = true;
+            for v in 0..n {
+                let c = dist[u] + w[u * n + v];
+                if c < dist[v] {
+                    dist[v] = c;
+                }
+            }
+        }
+        assert!(dist.iter().all(|x| x.is_finite()), "k-NN graph is disconnected");
+        values[s * n..(s + 1) * n].copy_from_slice(&dist);
+    }
+    for a in 0..n {
+        for b in 0..a {
+            let m = values[a * n + b].min(values[b * n + a]);
+            values[a * n + b] = m;
+            values[b * n + a] = m;
+        }
+    }
+    Geodesics { frames: (0..n).collect(), values }
+}
+
+fn assert_pairs_agree(b: MatRef<'_, f64>, vector_tol: f64) {
+    let (vf, mut uf) = full_top(b, 10).unwrap();
+    let (vs, mut us) = subspace_top(b, 10).unwrap();
+    fix_signs(&mut uf);
+    fix_signs(&mut us);
+    let l1 = vf[0];
+    for k in 0..10 {
+        assert!((vf[k] - vs[k]).abs() <= 1e-8 * l1, "eigenvalue {k}: {} vs {}", vf[k], vs[k]);
+        let diff = (0..b.nrows()).map(|i| (uf[(i, k)] - us[(i, k)]).abs()).fold(0.0, f64::max);
+        assert!(diff < vector_tol, "eigenvector {k} differs by {diff}");
+    }
+}
+
+#[test]
+fn subspace_iteration_agrees_with_the_full_decomposition() {
+    let g = swiss_roll_geodesics(600, 8);
+    let b = double_centered(&g);
+    let (all, _) = symmetric_eigen(b.as_ref()).unwrap();
+    let n = all.len();
+    // The test matrix is Isomap-like: it has negative eigenvalues, and its top 11 are apart
+    // enough for the eigenvectors to be well defined.
+    assert!(all[0] < -1e-3 * all[n - 1], "lowest {} vs top {}", all[0], all[n - 1]);
+    for k in 0..10 {
+        let gap = all[n - 1 - k] - all[n - 2 - k];
+        assert!(gap > 1e-4 * all[n - 1], "gap {k}: {gap}");
+    }
+    assert_pairs_agree(b.as_ref(), 1e-6);
+}
+
+#[test]
+fn subspace_iteration_finds_the_top_algebraic_eigenvalues_past_large_negative_ones() {
+    // B = Q diag(l) Q' with 30 negative eigenvalues larger in magnitude than l_3..l_10:
+    // unshifted subspace iteration with 20 columns would lock onto the negative ones.
+    let n = 450;
+    let mut r = Lcg(77);
+    let q = orthonormal_basis(Mat::from_fn(n, n, |_, _| r.next() - 0.5).as_ref());
+    let mut l: Vec<f64> = (0..n).map(|i| 0.01 * (i as f64 / n as f64)).collect();
+    let top = [100.0, 60.0, 30.0, 20.0, 15.0, 12.0, 10.0, 9.0, 8.0, 7.0];
+    l[..10].copy_from_slice(&top);
+    for (i, v) in l[10..40].iter_mut().enumerate() {
+        *v = -40.0 - i as f64;
+    }
+    let b = Mat::from_fn(n, n, |i, j| (0..n).map(|k| q[(i, k)] * l[k] * q[(j, k)]).sum::<f64>());
+    let b = Mat::from_fn(n, n, |i, j| 0.5 * (b[(i, j)] + b[(j, i)]));
+    let (vals, vecs) = subspace_top(b.as_ref(), 10).unwrap();
+    for k in 0..10 {
+        assert!((vals[k] - top[k]).abs() < 1e-8 * 100.0, "{k}: {}", vals[k]);
+        // The vector is +-q_k.
+        let dot: f64 = (0..n).map(|i| vecs[(i, k)] * q[(i, k)]).sum();
+        assert!((dot.abs() - 1.0).abs() < 1e-9, "{k}: {dot}");
+    }
+    assert_pairs_agree(b.as_ref(), 1e-8);
+}
+
+#[test]
+fn subspace_path_embedding_is_exact_on_a_plane_and_deterministic_across_threads() {
+    let mut r = Lcg(123);
+    let pts: Vec<Vec<f64>> = (0..520).map(|_| vec![6.0 * r.next(), 2.0 * r.next(), 0.0]).collect();
+    let g = geodesics_from_points(&pts);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| embed(&g, &MdsSettings::default()).unwrap())
+    };
+    let e1 = run(1);
+    let e3 = run(3);
+    assert_eq!(e1, e3);
+    assert_eq!(e1.dims, 2);
+    assert!(e1.residual_variance[1] < 1e-12);
+    assert!(distance_error(&e1, &g) < 1e-9);
+}

@@ -1,0 +1,232 @@
+#![allow(clippy::unwrap_used)]
+
+use super::*;
+use reseq_artifacts::Method;
+
+/// A graph over `frames` (node a = frames[a]) with the given undirected edges between nodes.
+fn graph(frames: Vec<usize>, total_frames: usize, edges: &[(usize, usize, f64)]) -> Graph {
+    let n = frames.len();
+    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    for &(a, b, w) in edges {
+        rows[a].push((b as u32, w));
+        rows[b].push((a as u32, w));
+    }
+    let mut row_offsets = vec![0];
+    let (mut neighbours, mut weights) = (Vec::new(), Vec::new());
+    for r in &mut rows {
+        r.sort_by_key(|e| e.0);
+        neighbours.extend(r.iter().map(|e| e.0));
+        weights.extend(r.iter().map(|e| e.1));
+        row_offsets.push(neighbours.len());
+    }
+    Graph {
+        frames,
+        row_offsets,
+        neighbours,
+        weights,
+        method: Method::Isomap,
+        variant: None,
+        k: 1,
+        min_k: 1,
+        components: 1,
+        total_frames,
+        tvwin: 0,
+        frame_time: 1.0 / 30.0,
+        clip_starts: vec![0],
+    }
+}
+
+fn embedding(frames: Vec<usize>, dims: usize, coords: Vec<f64>) -> Embedding {
+    Embedding {
+        frames,
+        dims,
+        coords,
+        eigenvalues: vec![1.0],
+        residual_variance: vec![0.0],
+        elbow: 1,
+    }
+}
+
+/// A time chain 0 - 1 - ... - (n-1) with the 1-D embedding x = frame.
+fn chain(n: usize) -> (Graph, Embedding) {
+    let edges: Vec<_> = (1..n).map(|i| (i - 1, i, 1.0)).collect();
+    let g = graph((0..n).collect(), n, &edges);
+    let e = embedding((0..n).collect(), 1, (0..n).map(|i| i as f64).collect());
+    (g, e)
+}
+
+fn settings(start: usize, end: usize) -> SequenceSettings {
+    SequenceSettings { start, end, ..Default::default() }
+}
+
+#[test]
+fn chain_path_is_the_frames_in_between() {
+    let (g, e) = chain(10);
+    let p = resequence(&g, &e, &settings(2, 7)).unwrap();
+    assert_eq!(p.frames, (2..=7).collect::<Vec<_>>());
+    assert_eq!(p.waypoints, vec![2, 7]);
+    assert_eq!(p.cost, 5.0);
+    assert_eq!(p.jumps, 0);
+    assert_eq!(p.total_frames, 10);
+
+    // Backwards: every step is a jump.
+    let p = resequence(&g, &e, &settings(7, 2)).unwrap();
+    assert_eq!(p.frames, vec![7, 6, 5, 4, 3, 2]);
+    assert_eq!(p.jumps, 5);
+}
+
+#[test]
+fn edges_cost_their_embedding_distance_not_the_graph_weight() {
+    // Two routes 0 -> 1 -> 3 and 0 -> 2 -> 3; the graph weights favour the one through 2,
+    // the embedding the one through 1.
+    let g = graph((0..4).collect(), 4, &[(0, 1, 100.0), (1, 3, 100.0), (0, 2, 1.0), (2, 3, 1.0)]);
+    let e = embedding((0..4).collect(), 2, vec![0.0, 0.0, 1.0, 0.0, 1.0, 5.0, 2.0, 0.0]);
+    let p = resequence(&g, &e, &settings(0, 3)).unwrap();
+    assert_eq!(p.frames, vec![0, 1, 3]);
+    assert_eq!(p.cost, 2.0);
+}
+
+#[test]
+fn equal_costs_go_through_the_lower_predecessor() {
+    // A symmetric diamond: 0 -> 1 -> 3 and 0 -> 2 -> 3 cost the same.
+    let g = graph((0..4).collect(), 4, &[(0, 1, 1.0), (0, 2, 1.0), (1, 3, 1.0), (2, 3, 1.0)]);
+    let e = embedding((0..4).collect(), 2, vec![0.0, 0.0, 1.0, 1.0, 1.0, -1.0, 2.0, 0.0]);
+    assert_eq!(resequence(&g, &e, &settings(0, 3)).unwrap().frames, vec![0, 1, 3]);
+    assert_eq!(resequence(&g, &e, &settings(3, 0)).unwrap().frames, vec![3, 1, 0]);
+
+    // Here node 3 is first reached from node 2 (settled at cost 1), later with exactly the
+    // same total cost from node 1 (settled at cost 2): the lower predecessor, 1, must win.
+    // 1-D positions: 0 at 0, 2 and 4 at 1, 1 at 2, 3 at 3.
+    let g = graph(
+        (0..5).collect(),
+        5,
+        &[(0, 2, 1.0), (2, 3, 1.0), (0, 4, 1.0), (4, 1, 1.0), (1, 3, 1.0)],
+    );
+    let e = embedding((0..5).collect(), 1, vec![0.0, 2.0, 1.0, 3.0, 1.0]);
+    let p = resequence(&g, &e, &settings(0, 3)).unwrap();
+    assert_eq!(p.frames, vec![0, 4, 1, 3]);
+    assert_eq!(p.cost, 3.0);
+}
+
+#[test]
+fn via_waypoints_are_visited_in_order() {
+    let (g, e) = chain(10);
+    let s = SequenceSettings { start: 2, end: 5, min_frames: None, via: vec![8] };
+    let p = resequence(&g, &e, &s).unwrap();
+    assert_eq!(p.frames, vec![2, 3, 4, 5, 6, 7, 8, 7, 6, 5]);
+    assert_eq!(p.waypoints, vec![2, 8, 5]);
+    assert_eq!(p.cost, 9.0);
+    assert_eq!(p.jumps, 3);
+    // A waypoint equal to its neighbour adds nothing.
+    let s = SequenceSettings { start: 2, end: 4, min_frames: None, via: vec![2, 4] };
+    assert_eq!(resequence(&g, &e, &s).unwrap().frames, vec![2, 3, 4]);
+}
+
+#[test]
+fn min_frames_adds_farthest_keyframes_before_the_end() {
+    let (g, e) = chain(20);
+    // Already long enough: unchanged.
+    let s = SequenceSettings { start: 5, end: 8, min_frames: Some(4), via: vec![] };
+    assert_eq!(resequence(&g, &e, &s).unwrap().frames, vec![5, 6, 7, 8]);
+
+    // 4 frames < 10: the node farthest from {5, 8} is 19 (distance 11).
+    let s = SequenceSettings { min_frames: Some(10), ..s };
+    let p = resequence(&g, &e, &s).unwrap();
+    let expect: Vec<usize> = (5..=19).chain((8..=18).rev()).collect();
+    assert_eq!(p.frames, expect);
+    assert_eq!(p.waypoints, vec![5, 19, 8]);
+    assert_eq!((p.frames[0], *p.frames.last().unwrap()), (5, 8));
+
+    // 26 frames < 30: next the farthest from {5, 8, 19}: 0, 13 and 14 are all 5 away, the
+    // lowest (0) wins.
+    let s = SequenceSettings { min_frames: Some(30), ..s };
+    let p = resequence(&g, &e, &s).unwrap();
+    let expect: Vec<usize> = (5..=19).chain((0..=18).rev()).chain(1..=8).collect();
+    assert_eq!(p.frames, expect);
+    assert_eq!(p.waypoints, vec![5, 19, 0, 8]);
+    assert_eq!(p.frames.len(), 42);
+    assert_eq!(p.cost, 41.0);
+}
+
+#[test]
+fn an_unreachable_length_is_an_error() {
+    let (g, e) = chain(4);
+    let s = SequenceSettings { start: 0, end: 3, min_frames: Some(100), via: vec![] };
+    let err = resequence(&g, &e, &s).unwrap_err();
+    assert!(matches!(err, SequenceError::TooLong { wanted: 100, nodes: 4, .. }), "{err}");
+}
+
+#[test]
+fn start_equal_to_end_is_one_frame() {
+    let (g, e) = chain(6);
+    let p = resequence(&g, &e, &settings(3, 3)).unwrap();
+    assert_eq!(p.frames, vec![3]);
+    assert_eq!(p.cost, 0.0);
+    assert_eq!(p.jumps, 0);
+}
+
+#[test]
+fn frames_outside_the_graph_are_errors() {
+    // Frames 3 and 4 were dropped with a small component.
+    let mut g =
+        graph(vec![0, 1, 2, 5, 6], 8, &[(0, 1, 1.0), (1, 2, 1.0), (2, 3, 1.0), (3, 4, 1.0)]);
+    g.components = 2;
+    let e = embedding(vec![0, 1, 2, 5, 6], 1, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    let p = resequence(&g, &e, &settings(1, 6)).unwrap();
+    assert_eq!(p.frames, vec![1, 2, 5, 6]);
+    assert_eq!(p.jumps, 1);
+    assert_eq!(p.total_frames, 8);
+
+    let err = resequence(&g, &e, &settings(3, 6)).unwrap_err();
+    assert!(err.to_string().contains("frame 3 is not in the kept component"), "{err}");
+    let err = resequence(&g, &e, &settings(0, 9)).unwrap_err();
+    assert!(matches!(err, SequenceError::OutOfRange { what: "end", frame: 9, last: 7 }));
+    assert!(err.to_string().contains("0 to 7"), "{err}");
+    let s = SequenceSettings { start: 0, end: 6, min_frames: None, via: vec![4] };
+    let err = resequence(&g, &e, &s).unwrap_err();
+    assert!(err.to_string().starts_with("via frame 4 is not in the kept component"), "{err}");
+}
+
+#[test]
+fn graph_and_embedding_must_cover_the_same_nodes() {
+    let (g, _) = chain(3);
+    let e = embedding(vec![0, 1, 5], 1, vec![0.0, 1.0, 2.0]);
+    let err = resequence(&g, &e, &settings(0, 1)).unwrap_err();
+    assert!(matches!(err, SequenceError::NodeSets { node: 2, graph: 2, embedding: 5 }), "{err}");
+    let e = embedding(vec![0, 1], 1, vec![0.0, 1.0]);
+    let err = resequence(&g, &e, &settings(0, 1)).unwrap_err();
+    assert!(matches!(err, SequenceError::NodeCount { graph: 3, embedding: 2 }), "{err}");
+}
+
+#[test]
+fn disconnected_waypoints_are_an_error() {
+    let g = graph((0..4).collect(), 4, &[(0, 1, 1.0), (2, 3, 1.0)]);
+    let e = embedding((0..4).collect(), 1, vec![0.0, 1.0, 2.0, 3.0]);
+    let err = resequence(&g, &e, &settings(0, 3)).unwrap_err();
+    assert!(matches!(err, SequenceError::Unreachable { from: 0, to: 3 }), "{err}");
+}
+
+#[test]
+fn jumps_count_steps_that_are_not_playback() {
+    assert_eq!(count_jumps(&[3, 4, 5, 6], &[0]), 0);
+    assert_eq!(count_jumps(&[3, 4, 9, 10, 2, 2], &[0]), 3);
+    // 4 -> 5 crosses into the second clip (which starts at 5): not playback.
+    assert_eq!(count_jumps(&[3, 4, 5, 9], &[0, 5]), 2);
+    assert_eq!(count_jumps(&[7], &[0]), 0);
+}
+
+#[test]
+fn header_records_every_setting() {
+    let s = SequenceSettings { start: 10, end: 200, min_frames: Some(240), via: vec![50, 70] };
+    let h = header(&s);
+    assert_eq!(h.kind, ArtifactKind::Path);
+    assert_eq!(h.producer, "reseq-sequence");
+    let get = |k: &str| h.settings.get(k).unwrap().as_str();
+    assert_eq!(
+        (get("start"), get("end"), get("min_frames"), get("via")),
+        ("10", "200", "240", "50,70")
+    );
+    let h = header(&settings(1, 2));
+    assert_eq!(h.settings.get("min_frames").unwrap(), "none");
+    assert_eq!(h.settings.get("via").unwrap(), "");
+}
