@@ -5,6 +5,7 @@
 //!   and settings are unchanged.
 //! - `cargo xtask fixtures [--check]` regenerates the synthetic clips in `fixtures/`.
 
+mod bad_artifacts;
 mod fixtures;
 
 use anyhow::{bail, Context, Result};
@@ -54,16 +55,16 @@ fn root() -> PathBuf {
 fn write_fixtures(check: bool) -> Result<()> {
     let dir = root().join("fixtures");
     std::fs::create_dir_all(&dir)?;
+    std::fs::create_dir_all(dir.join("bad"))?;
     let mut stale = Vec::new();
-    for (name, text) in fixtures::all() {
-        let path = dir.join(name);
+    for (name, bytes) in generated()? {
+        let path = dir.join(&name);
         if check {
-            let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
-            if on_disk != text {
+            if std::fs::read(&path).ok().as_deref() != Some(&bytes[..]) {
                 stale.push(name);
             }
         } else {
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))?;
             println!("wrote {}", path.display());
         }
     }
@@ -73,12 +74,25 @@ fn write_fixtures(check: bool) -> Result<()> {
     Ok(())
 }
 
+/// Every generated fixture: its path under `fixtures/` and its bytes.
+fn generated() -> Result<Vec<(String, Vec<u8>)>> {
+    let mut all: Vec<(String, Vec<u8>)> =
+        fixtures::all().into_iter().map(|(n, t)| (n.to_string(), t.into_bytes())).collect();
+    for (name, bytes) in bad_artifacts::all()? {
+        all.push((format!("bad/{name}"), bytes));
+    }
+    Ok(all)
+}
+
 /// Which stage takes which `reseq run` flag (flags given as `--name value` or `--name`).
 const STAGE_FLAGS: [(&str, &[&str]); 6] = [
     ("parse", &["--lead-in", "--frame-time", "--every"]),
     ("tangent", &["--global"]),
     ("metric", &["--metric", "--velocity-weight"]),
-    ("graph", &["--method", "--st-variant", "--k", "--c-atn", "--c-ctn", "--tvwin", "--keep-largest"]),
+    (
+        "graph",
+        &["--method", "--st-variant", "--k", "--c-atn", "--c-ctn", "--tvwin", "--keep-largest"],
+    ),
     ("mds", &["--dims"]),
     ("sequence", &["--start", "--end", "--frames", "--via"]),
 ];
@@ -95,7 +109,10 @@ fn route_flags(flags: &[String]) -> Result<Vec<(&'static str, Vec<String>)>> {
             None => (flags[i].clone(), None),
         };
         let Some(stage) = STAGE_FLAGS.iter().position(|(_, f)| f.contains(&name.as_str())) else {
-            bail!("unknown flag `{}` for the pipeline (flags of `reseq run` are accepted)", flags[i]);
+            bail!(
+                "unknown flag `{}` for the pipeline (flags of `reseq run` are accepted)",
+                flags[i]
+            );
         };
         let bucket = &mut routed[stage].1;
         bucket.push(name.clone());
@@ -121,7 +138,8 @@ fn reseq_binary() -> Result<PathBuf> {
     if !status.success() {
         bail!("building reseq failed");
     }
-    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or(root().join("target"));
+    let target =
+        std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or(root().join("target"));
     Ok(target.join("release").join("reseq"))
 }
 
@@ -145,7 +163,8 @@ fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
             // geodesic has no flags of its own; it runs between graph and mds.
             summary.push(run_stage(&bin, "geodesic", &[art("graph")], &[], &art("geodesics"))?);
         }
-        let own = routed.iter().find(|(s, _)| *s == stage).map(|(_, f)| f.clone()).unwrap_or_default();
+        let own =
+            routed.iter().find(|(s, _)| *s == stage).map(|(_, f)| f.clone()).unwrap_or_default();
         summary.push(run_stage(&bin, stage, &ins, &own, &art(output))?);
     }
     let bvh = out.join("resequenced.bvh").display().to_string();
@@ -164,7 +183,13 @@ fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
 }
 
 /// Runs one stage with `--reuse`; returns whether it ran or was reused.
-fn run_stage(bin: &Path, stage: &str, inputs: &[String], flags: &[String], out: &str) -> Result<(String, String)> {
+fn run_stage(
+    bin: &Path,
+    stage: &str,
+    inputs: &[String],
+    flags: &[String],
+    out: &str,
+) -> Result<(String, String)> {
     let output = Command::new(bin)
         .arg(stage)
         .args(inputs)
@@ -181,15 +206,16 @@ fn run_stage(bin: &Path, stage: &str, inputs: &[String], flags: &[String], out: 
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
     #[test]
     fn committed_fixtures_match_the_generator() {
-        for (name, text) in fixtures::all() {
-            let on_disk = std::fs::read_to_string(root().join("fixtures").join(name))
+        for (name, bytes) in generated().unwrap() {
+            let on_disk = std::fs::read(root().join("fixtures").join(&name))
                 .unwrap_or_else(|e| panic!("fixtures/{name}: {e}; run `cargo xtask fixtures`"));
-            assert!(on_disk == text, "fixtures/{name} is stale; run `cargo xtask fixtures`");
+            assert!(on_disk == bytes, "fixtures/{name} is stale; run `cargo xtask fixtures`");
         }
     }
 

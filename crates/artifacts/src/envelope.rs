@@ -314,8 +314,8 @@ mod tests {
     fn huge_length_prefix_is_an_error_not_an_abort() {
         // A body whose first Vec length claims 2^60 elements, with a valid checksum.
         let mut body = Vec::new();
-        body.push(2u8); // kind
-        body.push(0xff); // varint u64 marker in bincode standard config
+        body.push(1u8); // the header's kind: serde variant index 1, Tangent
+        body.push(0xfd); // bincode varint marker: a u64 follows (the producer's length)
         body.extend_from_slice(&(1u64 << 60).to_le_bytes());
         let mut bytes = Vec::new();
         bytes.extend_from_slice(&MAGIC);

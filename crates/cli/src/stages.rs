@@ -190,19 +190,23 @@ pub enum Source {
 
 fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
     let read = read_options(opts)?;
-    let mut header =
-        Header::new(artifacts::ArtifactKind::Motion, "reseq-mocap", env!("CARGO_PKG_VERSION"))
-            .setting("lead_in", &opts.lead_in)
-            .setting("every", opts.every)
-            .setting(
-                "frame_time_override",
-                opts.frame_time.map_or("none".to_string(), |t| t.to_string()),
-            );
+    let mut header = reseq_mocap::header(&read);
     let motion = match source {
         Source::Files(paths) => {
             let mut motions = Vec::with_capacity(paths.len());
             for (i, p) in paths.iter().enumerate() {
-                let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let size = std::fs::metadata(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?
+                    .len();
+                if size > read.limits.max_file_bytes {
+                    bail!(
+                        "{}: {size} bytes is over the {}-byte limit for a BVH file",
+                        p.display(),
+                        read.limits.max_file_bytes
+                    );
+                }
+                let bytes =
+                    std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
                 header = header
                     .setting(&format!("source.{i}"), p.display())
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
@@ -215,9 +219,7 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
             }
         }
         Source::Embedded { name, bytes } => {
-            header = header
-                .setting("source.0", name)
-                .setting("source.0.blake3", blake3_hex(bytes));
+            header = header.setting("source.0", name).setting("source.0.blake3", blake3_hex(bytes));
             reseq_mocap::parse_bvh(bytes, name, &read)?
         }
     };
@@ -230,8 +232,7 @@ fn blake3_hex(bytes: &[u8]) -> String {
 
 fn stage_tangent(motion: &Loaded<Motion>, o: &TangentOpts) -> Result<Loaded<Tangent>> {
     let s = tangent_settings(o);
-    let header =
-        reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
+    let header = reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
     Loaded::new(header, reseq_tangent::linearise(&motion.payload, &s)?)
 }
 
@@ -254,7 +255,8 @@ fn stage_graph(d: &Loaded<artifacts::Distances>, o: &GraphOpts) -> Result<Loaded
 }
 
 fn stage_geodesic(g: &Loaded<Graph>) -> Result<Loaded<Geodesics>> {
-    let header = reseq_geodesic::header().input(artifacts::ArtifactKind::Graph, g.digest);
+    let header = reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default())
+        .input(artifacts::ArtifactKind::Graph, g.digest);
     Loaded::new(header, reseq_geodesic::all_pairs(&g.payload)?)
 }
 
@@ -288,8 +290,7 @@ fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
 }
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
-    artifacts::write_atomic_bytes(path, text.as_bytes())
-        .map_err(|e| OutputError(e.to_string()))?;
+    artifacts::write_atomic_bytes(path, text.as_bytes()).map_err(|e| OutputError(e.to_string()))?;
     Ok(())
 }
 
@@ -312,10 +313,10 @@ impl Staging {
         };
         std::fs::create_dir_all(&parent)
             .map_err(|e| OutputError(format!("cannot create {}: {e}", parent.display())))?;
-        let dir = tempfile::Builder::new()
-            .prefix(".reseq-run-")
-            .tempdir_in(&parent)
-            .map_err(|e| OutputError(format!("cannot create a folder in {}: {e}", parent.display())))?;
+        let dir =
+            tempfile::Builder::new().prefix(".reseq-run-").tempdir_in(&parent).map_err(|e| {
+                OutputError(format!("cannot create a folder in {}: {e}", parent.display()))
+            })?;
         Ok(Staging { dir, target: target.to_path_buf() })
     }
 
@@ -391,7 +392,11 @@ fn print_summary(r: &Report, out: &Path) {
     println!("Wrote {}: {}", out.display(), crate::report::OUTPUT_FILES.join(", "));
 }
 
-fn timed<T>(times: &mut Vec<StageTime>, stage: &'static str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+fn timed<T>(
+    times: &mut Vec<StageTime>,
+    stage: &'static str,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
     let t0 = Instant::now();
     let value = f()?;
     times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
@@ -428,14 +433,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     write_text(&staging.path("resequenced.bvh"), &bvh)?;
     times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
 
-    let report = Report::new(
-        a,
-        &motion.payload,
-        &graph.payload,
-        &embedding.payload,
-        &path.payload,
-        times,
-    );
+    let report =
+        Report::new(a, &motion.payload, &graph.payload, &embedding.payload, &path.payload, times);
     let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
     write_text(&staging.path("report.json"), &(json + "\n"))?;
     staging.commit()?;
@@ -502,14 +501,14 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
 pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
     let d = Loaded::<artifacts::Distances>::read(&a.distances)?;
-    let expected =
-        reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
+    let expected = reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
     stage_cmd(&a.out, a.reuse, expected, || stage_graph(&d, &a.graph))
 }
 
 pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
-    let expected = reseq_geodesic::header().input(artifacts::ArtifactKind::Graph, g.digest);
+    let expected = reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default())
+        .input(artifacts::ArtifactKind::Graph, g.digest);
     stage_cmd(&a.out, a.reuse, expected, || stage_geodesic(&g))
 }
 

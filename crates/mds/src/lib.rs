@@ -33,8 +33,13 @@ use std::fmt;
 /// The largest dimension the stage embeds in, and the length of the residual-variance curve.
 pub const MAX_DIMS: usize = 10;
 
-/// Up to this many nodes the eigenpairs come from a full decomposition.
-const FULL_DECOMPOSITION_MAX_NODES: usize = 400;
+/// Up to this many nodes the eigenpairs come from a full decomposition (about a second at
+/// 2000 on two cores; it always converges, which subspace iteration on a real clip's
+/// clustered spectrum did not: 16_15 at n = 467 stalled at a residual of 1e-8 l_1).
+const FULL_DECOMPOSITION_MAX_NODES: usize = 2000;
+/// Above the full-decomposition size, a subspace iteration that does not converge falls back
+/// to the full decomposition up to this many nodes (seconds to a minute), and fails beyond.
+const FALLBACK_MAX_NODES: usize = 6000;
 
 /// An eigenvalue at or below this fraction of `l_1` counts as zero (METHOD section 6).
 const ZERO_EIGENVALUE: f64 = 1e-9;
@@ -146,7 +151,12 @@ pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
         if n <= FULL_DECOMPOSITION_MAX_NODES {
             full_top(b.as_ref(), m)?
         } else {
-            subspace_top(b.as_ref(), m)?
+            match subspace_top(b.as_ref(), m) {
+                Err(MdsError::NotConverged { .. }) if n <= FALLBACK_MAX_NODES => {
+                    full_top(b.as_ref(), m)?
+                }
+                other => other?,
+            }
         }
         // `b` (n x n) is dropped here, before the residual variance needs memory of its own.
     };

@@ -1,0 +1,386 @@
+//! The `reseq` binary as a user meets it: success paths, bad input, exit codes, no partial
+//! output.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn reseq(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+fn fixture(name: &str) -> String {
+    repo().join("fixtures").join(name).display().to_string()
+}
+
+fn shared_mocap() -> Option<PathBuf> {
+    let dir = repo().join("../shared/mocap");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    if std::env::var_os("RESEQ_REQUIRE_SHARED").is_some() {
+        panic!("{} is missing and RESEQ_REQUIRE_SHARED is set", dir.display());
+    }
+    eprintln!("SKIP: ../shared/mocap not found (set RESEQ_REQUIRE_SHARED=1 to make this an error)");
+    None
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// A failure a user caused: status 2, a message, no panic, and no output left behind.
+fn assert_bad_input(o: &Output, out: &Path, must_mention: &[&str]) {
+    let all = text(o);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2, got {:?}: {all}", o.status.code());
+    assert!(!all.contains("panicked"), "panic: {all}");
+    for m in must_mention {
+        assert!(all.contains(m), "message should mention `{m}`: {all}");
+    }
+    assert!(!out.exists(), "{} was left behind", out.display());
+    if let Some(parent) = out.parent() {
+        let leftovers: Vec<_> = std::fs::read_dir(parent)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".reseq"))
+            .collect();
+        assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    }
+}
+
+const RUN_FILES: [&str; 9] = [
+    "motion.art",
+    "tangent.art",
+    "distances.art",
+    "graph.art",
+    "geodesics.art",
+    "embedding.art",
+    "path.art",
+    "resequenced.bvh",
+    "report.json",
+];
+
+#[test]
+fn demo_runs_on_the_embedded_clip() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = reseq(&["demo", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in RUN_FILES {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(text(&o).contains("resequenced.bvh"));
+}
+
+#[test]
+fn run_writes_every_artifact_and_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = reseq(&[
+        "run",
+        &fixture("walk.bvh"),
+        "--start",
+        "5",
+        "--end",
+        "300",
+        "--method",
+        "st-isomap",
+        "--metric",
+        "lee",
+        "--frames",
+        "320",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let path: Vec<u64> =
+        report["path"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(path.first(), Some(&5));
+    assert_eq!(path.last(), Some(&300));
+    assert!(path.len() >= 320);
+    assert_eq!(report["path_length"].as_u64(), Some(path.len() as u64));
+    assert!(report["k"].as_u64().unwrap() >= report["min_k"].as_u64().unwrap());
+    assert_eq!(report["residual_variance"].as_array().unwrap().len(), 10);
+    assert!(report["stage_seconds"].as_array().unwrap().len() >= 7);
+
+    // Every artifact can be inspected and the matrices exported.
+    for f in &RUN_FILES[..7] {
+        let o = reseq(&["inspect", out.join(f).to_str().unwrap()]);
+        assert!(o.status.success(), "{f}: {}", text(&o));
+        assert!(text(&o).contains("digest:"));
+    }
+    let npy = dir.path().join("emb.npy");
+    let o = reseq(&[
+        "export",
+        out.join("embedding.art").to_str().unwrap(),
+        "-o",
+        npy.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(std::fs::read(&npy).unwrap().starts_with(b"\x93NUMPY"));
+}
+
+#[test]
+fn stage_commands_reproduce_run_byte_for_byte_and_reuse() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let clip = fixture("run.bvh");
+    let o = reseq(&[
+        "run",
+        &clip,
+        "--start",
+        "0",
+        "--end",
+        "200",
+        "--metric",
+        "lee",
+        "-o",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = |n: &str| dir.path().join(n).display().to_string();
+    let steps: Vec<Vec<String>> = vec![
+        vec!["parse".into(), clip.clone(), "-o".into(), s("motion.art")],
+        vec!["tangent".into(), s("motion.art"), "-o".into(), s("tangent.art")],
+        vec![
+            "metric".into(),
+            s("motion.art"),
+            s("tangent.art"),
+            "--metric".into(),
+            "lee".into(),
+            "-o".into(),
+            s("distances.art"),
+        ],
+        vec!["graph".into(), s("distances.art"), "-o".into(), s("graph.art")],
+        vec!["geodesic".into(), s("graph.art"), "-o".into(), s("geodesics.art")],
+        vec!["mds".into(), s("geodesics.art"), "-o".into(), s("embedding.art")],
+        vec![
+            "sequence".into(),
+            s("graph.art"),
+            s("embedding.art"),
+            "--start".into(),
+            "0".into(),
+            "--end".into(),
+            "200".into(),
+            "-o".into(),
+            s("path.art"),
+        ],
+        vec!["write-bvh".into(), s("motion.art"), s("path.art"), "-o".into(), s("resequenced.bvh")],
+    ];
+    for step in &steps {
+        let args: Vec<&str> = step.iter().map(String::as_str).collect();
+        let o = reseq(&args);
+        assert!(o.status.success(), "{step:?}: {}", text(&o));
+    }
+    for f in &RUN_FILES[..8] {
+        assert_eq!(
+            std::fs::read(run.join(f)).unwrap(),
+            std::fs::read(dir.path().join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // With --reuse an unchanged stage is skipped; a changed setting re-runs it.
+    let o = reseq(&["tangent", &s("motion.art"), "-o", &s("tangent.art"), "--reuse"]);
+    assert!(text(&o).starts_with("reused"), "{}", text(&o));
+    let o = reseq(&[
+        "tangent",
+        &s("motion.art"),
+        "--global",
+        "include",
+        "-o",
+        &s("tangent.art"),
+        "--reuse",
+    ]);
+    assert!(text(&o).starts_with("ran"), "{}", text(&o));
+}
+
+#[test]
+fn every_malformed_bvh_is_a_clear_error() {
+    let bad = repo().join("fixtures/bad");
+    let mut files: Vec<_> = std::fs::read_dir(&bad).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() >= 20, "only {} bad fixtures", files.len());
+    for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "bvh")) {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let o = reseq(&[
+            "run",
+            f.to_str().unwrap(),
+            "--start",
+            "0",
+            "--end",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let name = f.file_name().unwrap().to_str().unwrap();
+        assert_bad_input(&o, &out, &[name]);
+    }
+}
+
+#[test]
+fn every_malformed_artifact_is_a_clear_error() {
+    let bad = repo().join("fixtures/bad");
+    let mut files: Vec<_> = std::fs::read_dir(&bad).unwrap().map(|e| e.unwrap().path()).collect();
+    files.retain(|f| f.extension().is_some_and(|e| e == "art"));
+    files.sort();
+    assert!(files.len() >= 8, "only {} bad artifacts", files.len());
+    for f in &files {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("tangent.art");
+        let o = reseq(&["tangent", f.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let name = f.file_name().unwrap().to_str().unwrap();
+        assert_bad_input(&o, &out, &[name]);
+    }
+}
+
+#[test]
+fn bad_artifacts_and_settings_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let o = reseq(&[
+        "run",
+        &fixture("walk.bvh"),
+        "--start",
+        "0",
+        "--end",
+        "100",
+        "-o",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("x.art");
+    let graph = run.join("graph.art");
+
+    // The wrong kind.
+    let o = reseq(&["tangent", graph.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_bad_input(&o, &out, &["graph.art", "expected a motion"]);
+    // One flipped byte.
+    let corrupt = dir.path().join("corrupt.art");
+    let mut bytes = std::fs::read(&graph).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&corrupt, &bytes).unwrap();
+    let o = reseq(&["geodesic", corrupt.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_bad_input(&o, &out, &["corrupt.art", "corrupted"]);
+    // Truncated.
+    std::fs::write(&corrupt, &bytes[..mid]).unwrap();
+    let o = reseq(&["geodesic", corrupt.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_bad_input(&o, &out, &["corrupt.art", "truncated"]);
+    // Start or end out of range.
+    let out_dir = dir.path().join("o2");
+    let o = reseq(&[
+        "run",
+        &fixture("walk.bvh"),
+        "--start",
+        "0",
+        "--end",
+        "100000",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &out_dir, &["--end 100000", "out of range"]);
+    // Impossible parameters.
+    let o = reseq(&[
+        "run",
+        &fixture("walk.bvh"),
+        "--start",
+        "0",
+        "--end",
+        "10",
+        "--dims",
+        "11",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &out_dir, &["--dims"]);
+    let o = reseq(&[
+        "run",
+        &fixture("walk.bvh"),
+        "--start",
+        "0",
+        "--end",
+        "10",
+        "--k",
+        "0",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &out_dir, &["--k"]);
+    // A disconnected graph names its components and the k that would connect it.
+    let o = reseq(&[
+        "run",
+        &fixture("dance.bvh"),
+        "--start",
+        "0",
+        "--end",
+        "10",
+        "--k",
+        "1",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &out_dir, &["components"]);
+    // A missing input file.
+    let o = reseq(&[
+        "run",
+        "no-such-clip.bvh",
+        "--start",
+        "0",
+        "--end",
+        "1",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &out_dir, &["no-such-clip.bvh"]);
+    // Usage errors are status 2 as well.
+    assert_eq!(reseq(&["run"]).status.code(), Some(2));
+}
+
+/// The command of the "done when", read back by an independent reader (bvhio, in
+/// the venv `.ci/run` creates; `RESEQ_PYTHON` points at its python).
+#[test]
+fn walk_16_15_st_isomap_lee_read_by_an_independent_reader() {
+    let Some(mocap) = shared_mocap() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let clip = mocap.join("cmu/bvh/16_15.bvh");
+    let o = reseq(&[
+        "run",
+        clip.to_str().unwrap(),
+        "--start",
+        "0",
+        "--end",
+        "400",
+        "--method",
+        "st-isomap",
+        "--metric",
+        "lee",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let frames = report["path_length"].as_u64().unwrap();
+    assert_eq!(report["lead_in_dropped"][0].as_u64(), Some(5), "16_15 drops its lead-in");
+    let Some(python) = std::env::var_os("RESEQ_PYTHON") else {
+        if std::env::var_os("RESEQ_REQUIRE_SHARED").is_some() {
+            panic!("RESEQ_PYTHON is not set: .ci/run sets it to a venv with bvhio");
+        }
+        eprintln!("SKIP: RESEQ_PYTHON not set, independent reader check skipped");
+        return;
+    };
+    let script = repo().join("tests/read_bvh.py");
+    let o = Command::new(python).arg(script).arg(out.join("resequenced.bvh")).output().unwrap();
+    assert!(o.status.success(), "bvhio failed: {}", text(&o));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains(&format!("frames={frames} ")), "bvhio saw: {said}");
+    assert!(said.contains("joints=43 "), "bvhio saw: {said}");
+}
