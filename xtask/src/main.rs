@@ -7,6 +7,8 @@
 
 mod bad_artifacts;
 mod fixtures;
+mod fuzz;
+mod paper;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -38,12 +40,21 @@ enum Task {
         #[arg(long)]
         check: bool,
     },
+    /// Reproduce the paper's Table 1, Table 2 and Figures 2-3 into paper/out/.
+    Paper,
+    /// Run every fuzz target for the given number of seconds each.
+    Fuzz {
+        #[arg(long, default_value_t = 60)]
+        seconds: u64,
+    },
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
         Task::Pipeline { clip, out, flags } => pipeline(&clip, &out, &flags),
         Task::Fixtures { check } => write_fixtures(check),
+        Task::Paper => paper::run(&root()),
+        Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
     }
 }
 
