@@ -64,6 +64,46 @@ pub struct MotionOpts {
     /// Keep every N-th frame after the lead-in (30 Hz from 120 Hz is 4).
     #[arg(long, default_value_t = 1)]
     pub every: usize,
+    #[command(flatten)]
+    pub limits: LimitOpts,
+}
+
+/// Size limits on a BVH file, checked before anything large is allocated.
+#[derive(Args, Debug, Clone)]
+pub struct LimitOpts {
+    /// Largest BVH file read, in bytes.
+    #[arg(long, default_value_t = 1 << 30)]
+    pub max_file_bytes: u64,
+    /// Most joints a skeleton may have.
+    #[arg(long, default_value_t = 10_000)]
+    pub max_joints: usize,
+    /// Deepest joint nesting a hierarchy may have.
+    #[arg(long, default_value_t = 256)]
+    pub max_depth: usize,
+    /// Most channels a skeleton may have (in all).
+    #[arg(long, default_value_t = 100_000)]
+    pub max_channels: usize,
+}
+
+impl Default for LimitOpts {
+    fn default() -> Self {
+        LimitOpts {
+            max_file_bytes: 1 << 30,
+            max_joints: 10_000,
+            max_depth: 256,
+            max_channels: 100_000,
+        }
+    }
+}
+
+/// The memory budget of the stages that hold n x n matrices (metric, geodesic, mds).
+#[derive(Args, Debug, Clone, Default)]
+pub struct MemoryOpts {
+    /// Memory budget in bytes for the n x n matrices of the metric, geodesic and mds stages,
+    /// checked before they are allocated (default: half of the physical memory, from
+    /// /proc/meminfo, or 8 GiB where that cannot be read).
+    #[arg(long)]
+    pub max_memory: Option<u64>,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,6 +151,10 @@ pub struct MetricOpts {
     /// Weight of the velocity term of the Lee metric.
     #[arg(long, default_value_t = 1.0)]
     pub velocity_weight: f64,
+    /// The Lee metric's weighted joints, for a skeleton no built-in naming profile fits:
+    /// `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left then right).
+    #[arg(long)]
+    pub joint_map: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -181,9 +225,13 @@ pub struct RunArgs {
     pub mds: MdsOpts,
     #[command(flatten)]
     pub sequence: SequenceOpts,
-    /// Output folder (created if missing).
+    /// Output folder (created if missing). The files are written to a staging folder next to
+    /// it and moved in when all are complete; report.json is moved last, so a folder that
+    /// holds report.json holds one complete run.
     #[arg(short, long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
 }
 
 #[derive(Args, Debug)]
@@ -229,6 +277,8 @@ pub struct MetricArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub reuse: bool,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
 }
 
 #[derive(Args, Debug)]
@@ -249,6 +299,8 @@ pub struct GeodesicArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub reuse: bool,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
 }
 
 #[derive(Args, Debug)]
@@ -260,6 +312,8 @@ pub struct MdsArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub reuse: bool,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
 }
 
 #[derive(Args, Debug)]
@@ -297,6 +351,8 @@ pub struct MinKArgs {
     /// Connectivity judged on the union graph or as strong connectivity of the directed one.
     #[arg(long, value_enum, default_value = "union")]
     pub connectivity: ConnectivityArg,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
 }
 
 #[derive(Args, Debug)]

@@ -74,12 +74,35 @@ fn read_options(o: &MotionOpts) -> Result<reseq_mocap::ReadOptions> {
     if o.every == 0 {
         bail!("--every must be at least 1");
     }
+    let l = &o.limits;
     Ok(reseq_mocap::ReadOptions {
         lead_in,
         frame_time: o.frame_time,
         every: o.every,
-        ..Default::default()
+        limits: reseq_mocap::Limits {
+            max_file_bytes: l.max_file_bytes,
+            max_joints: l.max_joints,
+            max_depth: l.max_depth,
+            max_channels: l.max_channels,
+        },
     })
+}
+
+/// A BVH error, with the flag that raises the limit when a limit was hit: the mocap crate
+/// knows its limits but not the command line that sets them.
+fn mocap_error(e: reseq_mocap::MocapError) -> anyhow::Error {
+    use reseq_mocap::MocapError as M;
+    let flag = match &e {
+        M::FileTooLarge { .. } => Some("--max-file-bytes"),
+        M::TooManyJoints { .. } => Some("--max-joints"),
+        M::TooDeep { .. } => Some("--max-depth"),
+        M::TooManyChannels { .. } => Some("--max-channels"),
+        _ => None,
+    };
+    match flag {
+        Some(flag) => anyhow!("{e} (raise the limit with {flag})"),
+        None => e.into(),
+    }
 }
 
 fn tangent_settings(o: &TangentOpts) -> reseq_tangent::TangentSettings {
@@ -101,7 +124,39 @@ fn metric_settings(o: &MetricOpts) -> Result<reseq_metric::MetricSettings> {
             MetricArg::Lee => artifacts::Metric::Lee,
         },
         velocity_weight: o.velocity_weight,
-        joint_map: None,
+        joint_map: o.joint_map.as_deref().map(parse_joint_map).transpose()?,
+    })
+}
+
+/// `hips=L,R knees=L,R shoulders=L,R elbows=L,R`, the form `JointMap` displays as (and records
+/// in the artifact header).
+fn parse_joint_map(text: &str) -> Result<reseq_metric::JointMap> {
+    let usage = "--joint-map must be `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, \
+                 left then right)";
+    let mut found: [Option<[String; 2]>; 4] = Default::default();
+    let roles = ["hips", "knees", "shoulders", "elbows"];
+    for part in text.split_whitespace() {
+        let (role, names) =
+            part.split_once('=').ok_or_else(|| anyhow!("{usage}; `{part}` has no `=`"))?;
+        let at = roles
+            .iter()
+            .position(|r| *r == role)
+            .ok_or_else(|| anyhow!("{usage}; unknown role `{role}`"))?;
+        let (l, r) = names
+            .split_once(',')
+            .filter(|(l, r)| !l.is_empty() && !r.is_empty() && !r.contains(','))
+            .ok_or_else(|| anyhow!("{usage}; `{part}` must name two joints, `L,R`"))?;
+        if found[at].replace([l.to_owned(), r.to_owned()]).is_some() {
+            bail!("{usage}; `{role}` is given twice");
+        }
+    }
+    let [hips, knees, shoulders, elbows] = found;
+    let missing = |i: usize| anyhow!("{usage}; `{}` is missing", roles[i]);
+    Ok(reseq_metric::JointMap {
+        hips: hips.ok_or_else(|| missing(0))?,
+        knees: knees.ok_or_else(|| missing(1))?,
+        shoulders: shoulders.ok_or_else(|| missing(2))?,
+        elbows: elbows.ok_or_else(|| missing(3))?,
     })
 }
 
@@ -162,6 +217,14 @@ fn sequence_settings(o: &SequenceOpts) -> reseq_sequence::SequenceSettings {
 
 /// Checks frame numbers against the motion before the expensive stages run.
 fn check_frames(o: &SequenceOpts, n: usize) -> Result<()> {
+    // The graph stage refuses one frame too (it has no neighbours); saying so here, before
+    // the other stages run, can also say why there is only one.
+    if n < 2 {
+        bail!(
+            "the motion has {n} frame(s) after the lead-in is dropped and --every is applied; \
+             re-sequencing needs at least 2 (try --lead-in keep, or a smaller --every)"
+        );
+    }
     let named = [("--start", o.start), ("--end", o.end)]
         .into_iter()
         .chain(o.via.iter().map(|&v| ("--via", v)));
@@ -176,6 +239,49 @@ fn check_frames(o: &SequenceOpts, n: usize) -> Result<()> {
     }
     if o.frames == Some(0) {
         bail!("--frames must be at least 1");
+    }
+    Ok(())
+}
+
+// ---------- the memory budget of the dense stages ----------
+
+/// How many n x n matrices of f64 are alive at once at the peak of each dense stage (an
+/// estimate, by reading the stage code: scratch space of the libraries is not counted).
+mod buffers {
+    /// The matrix and its encoded artifact bytes.
+    pub const METRIC: u64 = 2;
+    /// The matrix and its encoded artifact bytes.
+    pub const GEODESIC: u64 = 2;
+    /// The geodesic input, the double-centred matrix B, and the eigenvector matrix.
+    pub const MDS: u64 = 3;
+    /// `run` keeps the distances and geodesics for the final write while mds holds B and the
+    /// eigenvectors.
+    pub const RUN: u64 = 4;
+}
+
+/// Half of the physical memory (MemTotal of /proc/meminfo), or 8 GiB where that cannot be
+/// read.
+fn default_memory_budget() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| {
+            let line = text.lines().find_map(|l| l.strip_prefix("MemTotal:"))?;
+            line.trim().strip_suffix("kB")?.trim().parse::<u64>().ok()
+        })
+        .map_or(8 << 30, |kb| kb.saturating_mul(1024) / 2)
+}
+
+/// Fails before a dense stage allocates `buffers` n x n matrices of f64 that would not fit
+/// the budget, rather than letting the allocator abort the process (or the machine swap).
+fn check_memory(stage: &str, n: usize, buffers: u64, o: &MemoryOpts) -> Result<()> {
+    let budget = o.max_memory.unwrap_or_else(default_memory_budget);
+    let need = (n as u128) * (n as u128) * 8 * u128::from(buffers);
+    if need > u128::from(budget) {
+        bail!(
+            "{stage} on {n} frames needs about {need} bytes ({buffers} matrices of \
+             {n} x {n} 8-byte numbers) but the memory budget is {budget} bytes: raise it with \
+             --max-memory BYTES, or use fewer frames (--every N when parsing, or a shorter clip)"
+        );
     }
     Ok(())
 }
@@ -200,7 +306,8 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
                     .len();
                 if size > read.limits.max_file_bytes {
                     bail!(
-                        "{}: {size} bytes is over the {}-byte limit for a BVH file",
+                        "{}: {size} bytes is over the {}-byte limit for a BVH file (raise the \
+                         limit with --max-file-bytes)",
                         p.display(),
                         read.limits.max_file_bytes
                     );
@@ -210,7 +317,10 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
                 header = header
                     .setting(&format!("source.{i}"), p.display())
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
-                motions.push(reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)?);
+                motions.push(
+                    reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)
+                        .map_err(mocap_error)?,
+                );
             }
             if motions.len() == 1 {
                 motions.pop().ok_or_else(|| anyhow!("no clip given"))?
@@ -220,7 +330,7 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
         }
         Source::Embedded { name, bytes } => {
             header = header.setting("source.0", name).setting("source.0.blake3", blake3_hex(bytes));
-            reseq_mocap::parse_bvh(bytes, name, &read)?
+            reseq_mocap::parse_bvh(bytes, name, &read).map_err(mocap_error)?
         }
     };
     Loaded::new(header, motion)
@@ -245,7 +355,16 @@ fn stage_metric(
     let header = reseq_metric::header(&s)
         .input(artifacts::ArtifactKind::Motion, motion.digest)
         .input(artifacts::ArtifactKind::Tangent, tangent.digest);
-    Loaded::new(header, reseq_metric::distances(&motion.payload, &tangent.payload, &s)?)
+    let d =
+        reseq_metric::distances(&motion.payload, &tangent.payload, &s).map_err(|e| match e {
+            // The metric crate asks for a joint map; say how to give one here.
+            reseq_metric::MetricError::NoProfile { .. } => anyhow!(
+            "{e}. Give it with --joint-map 'hips=L,R knees=L,R shoulders=L,R elbows=L,R', or use \
+             --metric l2"
+        ),
+            e => e.into(),
+        })?;
+    Loaded::new(header, d)
 }
 
 fn stage_graph(d: &Loaded<artifacts::Distances>, o: &GraphOpts) -> Result<Loaded<Graph>> {
@@ -324,16 +443,50 @@ impl Staging {
         self.dir.path().join(name)
     }
 
-    /// Moves every staged file into the target folder, each by an atomic rename.
+    /// Moves the staged files into the target folder so that a run killed at any instant
+    /// leaves either the previous complete outputs or the new complete outputs, or (in a
+    /// folder that already held files) a folder without report.json.
+    ///
+    /// A new or empty target is replaced by the staging folder in one atomic rename. Into a
+    /// folder that holds files (perhaps the user's own, which must not be lost) every file
+    /// is renamed on its own, report.json removed first and moved in last: report.json is
+    /// the mark of a folder whose files all come from one complete run.
     fn commit(self) -> Result<()> {
         let out = |e: std::io::Error| OutputError(format!("{}: {e}", self.target.display()));
+        let empty = match std::fs::read_dir(&self.target) {
+            Ok(mut entries) => entries.next().is_none(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+            Err(e) => return Err(out(e).into()),
+        };
+        if empty {
+            // The staging folder was made private (0700); give it a folder's usual mode.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                std::fs::set_permissions(self.dir.path(), std::fs::Permissions::from_mode(0o755))
+                    .map_err(out)?;
+            }
+            // rename(2) replaces an empty folder; if the target appeared meanwhile (or the
+            // platform refuses), fall through to moving the files one by one.
+            if std::fs::rename(self.dir.path(), &self.target).is_ok() {
+                // The staging folder is gone; `TempDir`'s drop must not look for it.
+                let _ = self.dir.keep();
+                return Ok(());
+            }
+        }
         std::fs::create_dir_all(&self.target).map_err(out)?;
+        let report = std::ffi::OsStr::new("report.json");
+        match std::fs::remove_file(self.target.join(report)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(out(e).into()),
+            _ => {}
+        }
         let mut names: Vec<_> = std::fs::read_dir(self.dir.path())
             .map_err(out)?
             .map(|e| e.map(|e| e.file_name()))
             .collect::<std::io::Result<_>>()
             .map_err(out)?;
-        names.sort();
+        // Sorted for a fixed order, report.json last.
+        names.sort_by_key(|n| (n.as_os_str() == report, n.clone()));
         for name in names {
             std::fs::rename(self.dir.path().join(&name), self.target.join(&name)).map_err(out)?;
         }
@@ -350,9 +503,14 @@ pub fn run_all(a: &RunArgs) -> Result<()> {
 pub fn demo(a: &DemoArgs) -> Result<()> {
     let run = RunArgs {
         clips: vec![],
-        motion: MotionOpts { lead_in: "auto".into(), frame_time: None, every: 1 },
+        motion: MotionOpts {
+            lead_in: "auto".into(),
+            frame_time: None,
+            every: 1,
+            limits: LimitOpts::default(),
+        },
         tangent: TangentOpts { global: GlobalArg::Exclude },
-        metric: MetricOpts { metric: MetricArg::Lee, velocity_weight: 1.0 },
+        metric: MetricOpts { metric: MetricArg::Lee, velocity_weight: 1.0, joint_map: None },
         graph: GraphOpts {
             method: MethodArg::StIsomap,
             st_variant: VariantArg::Jenkins,
@@ -365,6 +523,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         mds: MdsOpts { dims: "auto".into() },
         sequence: SequenceOpts { start: 10, end: 200, frames: Some(240), via: vec![] },
         out: a.out.clone(),
+        memory: MemoryOpts::default(),
     };
     let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
     print_summary(&report, &a.out);
@@ -398,7 +557,7 @@ fn timed<T>(
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
     let t0 = Instant::now();
-    let value = f()?;
+    let value = f().with_context(|| format!("{stage} stage"))?;
     times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
     Ok(value)
 }
@@ -414,6 +573,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
 
     let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
     check_frames(&a.sequence, motion.payload.frames)?;
+    // The node count after --keep-largest is not known yet; the frame count bounds it.
+    check_memory("`reseq run`", motion.payload.frames, buffers::RUN, &a.memory)?;
     let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
     let distances = timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric))?;
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
@@ -485,7 +646,10 @@ pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let expected = reseq_tangent::header(&tangent_settings(&a.tangent))
         .input(artifacts::ArtifactKind::Motion, motion.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_tangent(&motion, &a.tangent))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        stage_tangent(&motion, &a.tangent)
+            .with_context(|| format!("tangent stage on {}", a.motion.display()))
+    })
 }
 
 pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
@@ -495,28 +659,42 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     let expected = reseq_metric::header(&s)
         .input(artifacts::ArtifactKind::Motion, motion.digest)
         .input(artifacts::ArtifactKind::Tangent, tangent.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_metric(&motion, &tangent, &a.metric))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        check_memory("the metric stage", motion.payload.frames, buffers::METRIC, &a.memory)?;
+        stage_metric(&motion, &tangent, &a.metric).with_context(|| {
+            format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
+        })
+    })
 }
 
 pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
     let d = Loaded::<artifacts::Distances>::read(&a.distances)?;
     let expected = reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_graph(&d, &a.graph))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        stage_graph(&d, &a.graph)
+            .with_context(|| format!("graph stage on {}", a.distances.display()))
+    })
 }
 
 pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let expected = reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default())
         .input(artifacts::ArtifactKind::Graph, g.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_geodesic(&g))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        check_memory("the geodesic stage", g.payload.nodes(), buffers::GEODESIC, &a.memory)?;
+        stage_geodesic(&g).with_context(|| format!("geodesic stage on {}", a.graph.display()))
+    })
 }
 
 pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
     let s = mds_settings(&a.mds)?;
     let geo = Loaded::<Geodesics>::read(&a.geodesics)?;
     let expected = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_mds(&geo, &a.mds))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        check_memory("the mds stage", geo.payload.nodes(), buffers::MDS, &a.memory)?;
+        stage_mds(&geo, &a.mds).with_context(|| format!("mds stage on {}", a.geodesics.display()))
+    })
 }
 
 pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
@@ -526,7 +704,11 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     let expected = reseq_sequence::header(&sequence_settings(&a.sequence))
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
-    stage_cmd(&a.out, a.reuse, expected, || stage_sequence(&g, &e, &a.sequence))
+    stage_cmd(&a.out, a.reuse, expected, || {
+        stage_sequence(&g, &e, &a.sequence).with_context(|| {
+            format!("sequence stage on {} and {}", a.graph.display(), a.embedding.display())
+        })
+    })
 }
 
 pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
@@ -541,13 +723,14 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
 pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
     let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
-    let tangent = stage_tangent(&motion, &a.tangent)?;
-    let d = stage_metric(&motion, &tangent, &a.metric)?;
+    check_memory("the metric stage", motion.payload.frames, buffers::METRIC, &a.memory)?;
+    let tangent = stage_tangent(&motion, &a.tangent).context("tangent stage")?;
+    let d = stage_metric(&motion, &tangent, &a.metric).context("metric stage")?;
     let connectivity = match a.connectivity {
         ConnectivityArg::Union => artifacts::Connectivity::Union,
         ConnectivityArg::Strong => artifacts::Connectivity::Strong,
     };
-    let k = reseq_graph::min_k(&d.payload, &s, connectivity)?;
+    let k = reseq_graph::min_k(&d.payload, &s, connectivity).context("graph stage")?;
     println!("{k}");
     Ok(())
 }

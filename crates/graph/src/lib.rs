@@ -113,6 +113,12 @@ pub enum GraphError {
     BadDivisor { name: &'static str, value: f64 },
     #[error("tvwin must be at least 1 frame")]
     ZeroTvwin,
+    #[error(
+        "the edge between frames {i} and {j} has weight {weight}: its distance {distance} \
+         divided by c_atn = {c_atn} or c_ctn = {c_ctn} is not finite; use larger divisors \
+         (--c-atn, --c-ctn)"
+    )]
+    NonFiniteWeight { i: usize, j: usize, weight: f64, distance: f64, c_atn: f64, c_ctn: f64 },
     #[error("invalid distance matrix: {0}")]
     InvalidDistances(String),
     #[error(
@@ -151,6 +157,23 @@ pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
     // then auto falls back to the largest k and the component check below reports it.
     let k = k.unwrap_or(n - 1);
     let rows = undirected(n, &st.directed(p.kind, k));
+    // A tiny divisor (c_atn or c_ctn near the smallest positive f64) turns a finite distance
+    // into an infinite weight. Refuse it here: a Graph with such a weight fails
+    // `Payload::validate`, so it would be written but never read back, and the error would
+    // surface in the next stage, blaming the graph file rather than the setting.
+    for (i, row) in rows.iter().enumerate() {
+        if let Some(&(j, weight)) = row.iter().find(|e| !e.1.is_finite()) {
+            let j = j as usize;
+            return Err(GraphError::NonFiniteWeight {
+                i,
+                j,
+                weight,
+                distance: d.values[i * n + j],
+                c_atn: p.c_atn,
+                c_ctn: p.c_ctn,
+            });
+        }
+    }
     let mut uf = UnionFind::<u32>::new(n);
     let mut components = n;
     for (i, row) in rows.iter().enumerate() {

@@ -534,3 +534,22 @@ proptest! {
         }
     }
 }
+
+/// Regression: a divisor so small that distance / divisor overflows gave a graph with an
+/// infinite edge weight, which was written but failed `Payload::validate` when the next stage
+/// read it. It is now an error of the graph stage naming the edge and the divisors.
+#[test]
+fn overflowing_divisor_is_an_error_not_an_unreadable_graph() {
+    let d = line(&[0.0, 1.0, 2.5, 4.5, 7.0, 10.0]);
+    for (variant, c_atn, c_ctn) in
+        [(StVariant::Jenkins, Some(1e-320), 10.0), (StVariant::Jenkins, None, 1e-320)]
+    {
+        let s = GraphSettings { c_atn, c_ctn, ..st(variant, 2, 1) };
+        let e = build(&d, &s).unwrap_err();
+        assert!(matches!(e, GraphError::NonFiniteWeight { .. }), "{e}");
+        assert!(e.to_string().contains("--c-atn"), "{e}");
+    }
+    // Small divisors that do not overflow still give a valid graph.
+    let s = GraphSettings { c_atn: Some(1e-300), c_ctn: 1e-300, ..st(StVariant::Jenkins, 2, 1) };
+    build(&d, &s).unwrap().validate().unwrap();
+}

@@ -91,6 +91,12 @@ pub enum MdsError {
     Shape { found: usize, nodes: usize },
     #[error("geodesic distance G[{a}][{b}] = {value} is not a finite non-negative number")]
     BadValue { a: usize, b: usize, value: f64 },
+    #[error(
+        "geodesic distances up to {max:e} are too large for MDS, which squares and sums them \
+         over {nodes} nodes (the squares would overflow); the distances must stay below \
+         {limit:e}: scale the input distances down"
+    )]
+    TooLarge { max: f64, nodes: usize, limit: f64 },
     #[error("the geodesic matrix has a nonzero diagonal: G[{a}][{a}] = {value}")]
     NonzeroDiagonal { a: usize, value: f64 },
     #[error("the geodesic matrix is not symmetric: G[{a}][{b}] = {ab} but G[{b}][{a}] = {ba}")]
@@ -192,12 +198,14 @@ fn check_geodesics(g: &Geodesics) -> Result<(), MdsError> {
     if g.values.len() != n.saturating_mul(n) {
         return Err(MdsError::Shape { found: g.values.len(), nodes: n });
     }
+    let mut max = 0.0f64;
     for a in 0..n {
         let row = &g.values[a * n..(a + 1) * n];
         for (b, &v) in row.iter().enumerate() {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(MdsError::BadValue { a, b, value: v });
             }
+            max = max.max(v);
         }
         if row[a] != 0.0 {
             return Err(MdsError::NonzeroDiagonal { a, value: row[a] });
@@ -208,6 +216,13 @@ fn check_geodesics(g: &Geodesics) -> Result<(), MdsError> {
                 return Err(MdsError::NotSymmetric { a, b, ab, ba });
             }
         }
+    }
+    // B sums n squares per row (and its eigenvalues reach n max^2): finite values whose
+    // squares overflow gave an infinite B, and the eigensolver then failed with a bare
+    // "NoConvergence" that did not say why. A factor 4 leaves room for the sums in B.
+    let limit = (f64::MAX / (4.0 * n as f64)).sqrt();
+    if max >= limit {
+        return Err(MdsError::TooLarge { max, nodes: n, limit });
     }
     Ok(())
 }

@@ -430,3 +430,22 @@ fn subspace_path_embedding_is_exact_on_a_plane_and_deterministic_across_threads(
     assert!(e1.residual_variance[1] < 1e-12);
     assert!(distance_error(&e1, &g) < 1e-9);
 }
+
+/// Regression: geodesic distances near 1e160 are finite, but their squares overflow, and the
+/// eigensolver failed on the infinite B with "NoConvergence". Now the check names the cause.
+#[test]
+fn distances_whose_squares_overflow_are_a_clear_error() {
+    let mut g = geodesics_from_points(&line_points(12, 1));
+    for v in &mut g.values {
+        *v *= 1e160;
+    }
+    let e = embed(&g, &MdsSettings::default()).unwrap_err();
+    assert!(matches!(e, MdsError::TooLarge { nodes: 12, .. }), "{e}");
+    assert!(e.to_string().contains("too large"), "{e}");
+    // 1e140 squares and sums fine, and the line is still recovered in one dimension.
+    let mut g = geodesics_from_points(&line_points(12, 1));
+    for v in &mut g.values {
+        *v *= 1e140;
+    }
+    assert_eq!(embed(&g, &MdsSettings::default()).unwrap().elbow, 1);
+}
