@@ -12,6 +12,8 @@
 //! recorded by the stages that read it (see [`InputRef`]).
 
 mod envelope;
+pub mod euler;
+pub mod kinematics;
 mod payloads;
 pub mod quat;
 mod settings;

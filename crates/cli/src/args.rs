@@ -50,6 +50,12 @@ pub enum Command {
     Inspect(InspectArgs),
     /// Write the matrix an artifact holds as .npy or .csv.
     Export(ExportArgs),
+    /// Print the motion-quality figures (METHOD section 9) of any BVH file.
+    Quality(crate::quality_cmd::QualityArgs),
+    /// Render a stick-figure preview (GIF) or contact sheet (PNG) of a clip or a run.
+    Render(crate::render_cmd::RenderArgs),
+    /// Plot a run's embedding with its graph and path, and its residual variance.
+    Plot(crate::render_cmd::PlotArgs),
 }
 
 #[derive(Args, Debug, Clone)]

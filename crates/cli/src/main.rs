@@ -6,6 +6,8 @@
 mod args;
 mod export;
 mod inspect;
+mod quality_cmd;
+mod render_cmd;
 mod report;
 mod stages;
 
@@ -62,5 +64,8 @@ fn run(cli: args::Cli) -> Result<()> {
         args::Command::MinK(a) => stages::cmd_min_k(&a),
         args::Command::Inspect(a) => inspect::inspect(&a.artifact),
         args::Command::Export(a) => export::export(&a),
+        args::Command::Quality(a) => quality_cmd::run(&a),
+        args::Command::Render(a) => render_cmd::render(&a),
+        args::Command::Plot(a) => render_cmd::plot(&a),
     }
 }

@@ -7,12 +7,11 @@
 
 mod backend;
 mod error;
-mod euler;
 mod parse;
 mod write;
 
 pub use error::MocapError;
-pub use euler::{euler_to_quat, quat_to_euler, rotation_order};
+pub use reseq_artifacts::euler::{euler_to_quat, quat_to_euler, rotation_order};
 pub use write::{write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
@@ -246,7 +245,10 @@ fn build_motion(
         channels.extend_from_slice(row);
         for (j, joint) in skeleton.joints.iter().enumerate() {
             let at = offsets[j];
-            let mut q = euler::joint_rotation(&joint.channels, &row[at..at + joint.channels.len()]);
+            let mut q = reseq_artifacts::euler::joint_rotation(
+                &joint.channels,
+                &row[at..at + joint.channels.len()],
+            );
             if kept > 0 && quat::dot(rotations[(kept - 1) * m + j], q) < 0.0 {
                 q = quat::neg(q);
             }

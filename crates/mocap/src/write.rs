@@ -4,8 +4,8 @@
 //! decimal that parses back to the same double and never uses an exponent. So a row copied
 //! from the source comes back bit for bit when the written file is parsed again.
 
-use crate::euler::rotation_order;
 use crate::MocapError;
+use reseq_artifacts::euler::rotation_order;
 use reseq_artifacts::{Motion, Skeleton};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;

@@ -4,15 +4,15 @@
 //! (already rotated) axes: `Zrotation Yrotation Xrotation` is `Rz * Ry * Rx` (METHOD
 //! section 1). Angles are degrees in the file.
 
-use reseq_artifacts::quat::{self, Quat};
-use reseq_artifacts::{Channel, Joint};
+use crate::quat::{self, Quat};
+use crate::{Channel, Joint};
 
 const AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 /// The rotation of one joint from its channel values (`values[k]` belongs to `channels[k]`):
 /// the product, left to right, of the rotation channels' axis rotations. Position channels
 /// are skipped; a joint without rotation channels gets the identity.
-pub(crate) fn joint_rotation(channels: &[Channel], values: &[f64]) -> Quat {
+pub fn joint_rotation(channels: &[Channel], values: &[f64]) -> Quat {
     let mut q = quat::IDENTITY;
     for (c, &v) in channels.iter().zip(values) {
         if c.is_rotation() {
