@@ -1,9 +1,409 @@
-//! `cargo xtask fuzz`: run each fuzz target for a fixed time.
+//! `cargo xtask fuzz --seconds N`: run each fuzz target in `fuzz/` for N seconds, one after
+//! the other, and fail if any of them crashed.
+//!
+//! The fuzzer is cargo-fuzz (libFuzzer, coverage guided) with AddressSanitizer, on the stable
+//! toolchain. cargo-fuzz passes nightly-only rustc flags (`-Zsanitizer=address`); stable
+//! rustc accepts them with `RUSTC_BOOTSTRAP=1`, and stable's rust-std ships the ASan runtime,
+//! so no nightly toolchain is needed. What this task runs, per target, from the repo root:
+//!
+//! ```text
+//! RUSTC_BOOTSTRAP=1 cargo fuzz run --fuzz-dir fuzz -a TARGET fuzz/corpus/TARGET -- \
+//!     -max_total_time=N -max_len=16384 -timeout=10 -rss_limit_mb=2048 \
+//!     -malloc_limit_mb=512 -print_final_stats=1
+//! ```
+//!
+//! `-a` builds with debug assertions and overflow checks. A crash leaves its input in
+//! `fuzz/artifacts/TARGET/`; replay it with `RUSTC_BOOTSTRAP=1 cargo fuzz run --fuzz-dir fuzz
+//! -a TARGET FILE`, then fix the bug and commit the input under `fixtures/bad/fuzz_*`, where
+//! the bad-input tests run it. cargo-fuzz itself: `cargo install cargo-fuzz --locked`.
+//!
+//! The seed corpus is written into `fuzz/corpus/TARGET/` (gitignored) before every run: for
+//! `bvh_reader` the files of `fixtures/bad/*.bvh` and the clips `fixtures/*.bvh` cut to a
+//! few frames; for `artifact_decoder` `fixtures/bad/*.art` and one small valid artifact of
+//! every kind. What libFuzzer adds to the corpus stays for the next run.
+//!
+//! `RESEQ_FUZZ_STRICT_BACKEND=1` in the environment makes `bvh_reader` also count a clip the
+//! validator accepts but bvh_anim reads differently as a crash (see fuzz/README.md).
 
-use anyhow::{bail, Result};
-use std::path::Path;
+use anyhow::{bail, Context, Result};
+use reseq_artifacts::{
+    self as artifacts, Channel, Distances, Embedding, Geodesics, GlobalDof, Graph, Header, Joint,
+    Method, Metric, Motion, Path as FramePath, Skeleton, Tangent,
+};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+const TARGETS: [&str; 2] = ["bvh_reader", "artifact_decoder"];
+
+/// libFuzzer flags besides the run time: inputs up to 16 KiB; an input that runs 10 s is a
+/// hang, an allocation over 512 MiB from inputs that small is a hostile-size bug.
+const LIBFUZZER_FLAGS: [&str; 5] = [
+    "-max_len=16384",
+    "-timeout=10",
+    "-rss_limit_mb=2048",
+    "-malloc_limit_mb=512",
+    "-print_final_stats=1",
+];
+
+struct Outcome {
+    target: &'static str,
+    executions: Option<u64>,
+    /// Inputs libFuzzer saved as crash, timeout, out-of-memory or leak.
+    crashes: Vec<String>,
+    log: PathBuf,
+}
 
 pub fn run(root: &Path, seconds: u64) -> Result<()> {
-    let _ = (root, seconds);
-    bail!("cargo xtask fuzz is not implemented yet")
+    if seconds == 0 {
+        bail!("--seconds must be at least 1");
+    }
+    let fuzz_dir = root.join("fuzz");
+    let installed = Command::new("cargo")
+        .args(["fuzz", "--version"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !installed {
+        bail!("cargo-fuzz is not installed: run `cargo install cargo-fuzz --locked` first");
+    }
+    write_seeds(root, &fuzz_dir)?;
+
+    println!("building the fuzz targets (cargo fuzz build, AddressSanitizer, debug assertions)");
+    let status = cargo_fuzz(root)
+        .args(["build", "--fuzz-dir"])
+        .arg(&fuzz_dir)
+        .arg("-a")
+        .status()
+        .context("running cargo fuzz build")?;
+    if !status.success() {
+        bail!("cargo fuzz build failed ({status})");
+    }
+
+    let logs = fuzz_dir.join("logs");
+    std::fs::create_dir_all(&logs)?;
+    let mut outcomes = Vec::new();
+    for target in TARGETS {
+        println!("fuzzing {target} for {seconds} s");
+        outcomes.push(run_target(root, &fuzz_dir, &logs, target, seconds)?);
+    }
+
+    println!("\n{:<18} {:>8} {:>12} {:>8}", "target", "seconds", "executions", "crashes");
+    for o in &outcomes {
+        let execs = o.executions.map_or_else(|| "?".to_owned(), |e| e.to_string());
+        println!("{:<18} {seconds:>8} {execs:>12} {:>8}", o.target, o.crashes.len());
+    }
+    let crashed: Vec<String> = outcomes
+        .iter()
+        .filter(|o| !o.crashes.is_empty())
+        .map(|o| format!("{}: {} (log {})", o.target, o.crashes.join(", "), o.log.display()))
+        .collect();
+    if !crashed.is_empty() {
+        bail!(
+            "the fuzzer found crashes:\n  {}\nreplay one with `RUSTC_BOOTSTRAP=1 cargo fuzz run \
+             --fuzz-dir fuzz -a TARGET FILE`; once fixed, add the input to fixtures/bad/ as \
+             fuzz_<what-is-wrong>.bvh or .art",
+            crashed.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
+/// `cargo` with the environment cargo-fuzz needs on a stable toolchain.
+fn cargo_fuzz(root: &Path) -> Command {
+    let mut cmd = Command::new("cargo");
+    cmd.arg("fuzz").current_dir(root).env("RUSTC_BOOTSTRAP", "1");
+    cmd
+}
+
+fn run_target(
+    root: &Path,
+    fuzz_dir: &Path,
+    logs: &Path,
+    target: &'static str,
+    seconds: u64,
+) -> Result<Outcome> {
+    let log = logs.join(format!("{target}.log"));
+    let out = File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+    let err = out.try_clone()?;
+    let status = cargo_fuzz(root)
+        .args(["run", "--fuzz-dir"])
+        .arg(fuzz_dir)
+        .args(["-a", target])
+        .arg(fuzz_dir.join("corpus").join(target))
+        .arg("--")
+        .arg(format!("-max_total_time={seconds}"))
+        .args(LIBFUZZER_FLAGS)
+        .stdout(out)
+        .stderr(err)
+        .status()
+        .context("running cargo fuzz run")?;
+    let text =
+        std::fs::read_to_string(&log).with_context(|| format!("reading {}", log.display()))?;
+    let outcome = Outcome {
+        target,
+        executions: executions(&text),
+        crashes: crash_files(&text, &fuzz_dir.join("artifacts").join(target)),
+        log,
+    };
+    if !status.success() && outcome.crashes.is_empty() {
+        let tail: Vec<&str> = text.lines().rev().take(20).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        bail!(
+            "cargo fuzz run {target} failed ({status}) without saving a crash; end of {}:\n{}",
+            outcome.log.display(),
+            tail.join("\n")
+        );
+    }
+    Ok(outcome)
+}
+
+/// The executions count from libFuzzer's final statistics (`-print_final_stats=1`), or
+/// failing that from its `Done N runs` line.
+fn executions(log: &str) -> Option<u64> {
+    let stat = log.lines().rev().find_map(|l| {
+        l.strip_prefix("stat::number_of_executed_units:").and_then(|v| v.trim().parse().ok())
+    });
+    stat.or_else(|| {
+        log.lines().rev().find_map(|l| {
+            l.strip_prefix("Done ").and_then(|r| r.split_whitespace().next()?.parse().ok())
+        })
+    })
+}
+
+/// Inputs libFuzzer wrote as failures (`Test unit written to PATH`), slow units excepted.
+fn crash_files(log: &str, artifact_dir: &Path) -> Vec<String> {
+    let mut files: Vec<String> = log
+        .lines()
+        .filter_map(|l| l.split_once("Test unit written to ").map(|(_, p)| p.trim()))
+        .filter(|p| {
+            !Path::new(p).file_name().is_some_and(|n| n.to_string_lossy().starts_with("slow-unit-"))
+        })
+        .map(|p| {
+            // libFuzzer prints the path relative to cargo-fuzz's working directory.
+            let path = Path::new(p);
+            match path.file_name() {
+                Some(n) if !path.exists() => artifact_dir.join(n).display().to_string(),
+                _ => p.to_owned(),
+            }
+        })
+        .collect();
+    files.dedup();
+    files
+}
+
+/// Writes the seed corpus of every target (same names each time, so re-runs overwrite).
+fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
+    let corpus = fuzz_dir.join("corpus");
+    let bvh_dir = corpus.join("bvh_reader");
+    let art_dir = corpus.join("artifact_decoder");
+    std::fs::create_dir_all(&bvh_dir)?;
+    std::fs::create_dir_all(&art_dir)?;
+    let write = |dir: &Path, name: String, bytes: &[u8]| -> Result<()> {
+        let path = dir.join(format!("seed-{name}"));
+        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+    };
+
+    let fixtures = root.join("fixtures");
+    for path in sorted_files(&fixtures, "bvh")? {
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        write(&bvh_dir, file_name(&path), cut_to_frames(&text, 4).as_bytes())?;
+    }
+    // One real CMU clip, when the shared clips are there (their skeleton differs).
+    let cmu = root.join("../shared/mocap/cmu/bvh");
+    if let Some(path) = sorted_files(&cmu, "bvh").unwrap_or_default().first() {
+        let text = String::from_utf8_lossy(&std::fs::read(path)?).into_owned();
+        write(&bvh_dir, file_name(path), cut_to_frames(&text, 4).as_bytes())?;
+    }
+    let bad = fixtures.join("bad");
+    for path in sorted_files(&bad, "bvh")? {
+        write(&bvh_dir, file_name(&path), &std::fs::read(&path)?)?;
+    }
+    for path in sorted_files(&bad, "art")? {
+        write(&art_dir, file_name(&path), &std::fs::read(&path)?)?;
+    }
+    for (name, bytes) in valid_artifacts()? {
+        write(&art_dir, format!("valid_{name}.art"), &bytes)?;
+    }
+    Ok(())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+fn sorted_files(dir: &Path, ext: &str) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == ext))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// A clip cut to its first `keep` frames (fixture clips are too long to fuzz quickly).
+fn cut_to_frames(text: &str, keep: usize) -> String {
+    let Some(at) = text.find("\nMOTION") else { return text.to_owned() };
+    let (hierarchy, motion) = text.split_at(at + 1);
+    let mut lines = motion.lines();
+    let mut out = hierarchy.to_owned();
+    for _ in 0..3 {
+        // MOTION, Frames:, Frame Time:
+        if let Some(l) = lines.next() {
+            if l.starts_with("Frames:") {
+                out.push_str(&format!("Frames: {keep}\n"));
+            } else {
+                out.push_str(l);
+                out.push('\n');
+            }
+        }
+    }
+    for l in lines.take(keep) {
+        out.push_str(l);
+        out.push('\n');
+    }
+    out
+}
+
+/// One small valid artifact of every kind, for the decoder's seeds.
+fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
+    fn enc<P: artifacts::Payload>(p: &P) -> Result<(&'static str, Vec<u8>)> {
+        let header = Header::new(P::KIND, "xtask-fuzz", "0").setting("seed", 1);
+        let (bytes, _) = artifacts::encode(&header, p)?;
+        Ok((P::KIND.name(), bytes))
+    }
+    let frames = 2;
+    let motion = Motion {
+        sources: vec!["seed.bvh".into()],
+        skeleton: Skeleton {
+            joints: vec![
+                Joint {
+                    name: "hip".into(),
+                    parent: None,
+                    offset: [0.0; 3],
+                    channels: vec![
+                        Channel::Xposition,
+                        Channel::Yposition,
+                        Channel::Zposition,
+                        Channel::Zrotation,
+                        Channel::Xrotation,
+                        Channel::Yrotation,
+                    ],
+                    end_site: None,
+                },
+                Joint {
+                    name: "knee".into(),
+                    parent: Some(0),
+                    offset: [0.0, -4.0, 0.0],
+                    channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
+                    end_site: Some([0.0, -5.0, 1.0]),
+                },
+            ],
+        },
+        frame_time: 0.01,
+        frames,
+        channels: (0..frames * 9).map(|i| i as f64 * 0.5).collect(),
+        rotations: vec![[1.0, 0.0, 0.0, 0.0]; frames * 2],
+        root_positions: vec![[0.0, 1.0, 2.0], [4.5, 5.0, 5.5]],
+        height: 9.0,
+        clip_starts: vec![0],
+        source_frames: vec![0, 1],
+        lead_in_dropped: vec![0],
+        every: 1,
+    };
+    let d = vec![0.0, 1.5, 1.5, 0.0];
+    Ok(vec![
+        enc(&motion)?,
+        enc(&Tangent {
+            frames: 2,
+            dim: 3,
+            values: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0],
+            global: GlobalDof::Exclude,
+        })?,
+        enc(&Distances {
+            frames: 2,
+            values: d.clone(),
+            metric: Metric::Lee,
+            global: GlobalDof::Include,
+            frame_time: 0.01,
+            clip_starts: vec![0],
+        })?,
+        enc(&Graph {
+            frames: vec![0, 1],
+            row_offsets: vec![0, 1, 2],
+            neighbours: vec![1, 0],
+            weights: vec![1.5, 1.5],
+            method: Method::StIsomap,
+            variant: Some(artifacts::StVariant::Jenkins),
+            k: 1,
+            min_k: 1,
+            components: 1,
+            total_frames: 2,
+            tvwin: 1,
+            frame_time: 0.01,
+            clip_starts: vec![0],
+        })?,
+        enc(&Geodesics { frames: vec![0, 1], values: d })?,
+        enc(&Embedding {
+            frames: vec![0, 1],
+            dims: 1,
+            coords: vec![-0.75, 0.75],
+            eigenvalues: vec![1.125],
+            residual_variance: vec![0.0],
+            elbow: 1,
+        })?,
+        enc(&FramePath {
+            frames: vec![0, 1, 0],
+            waypoints: vec![0, 0],
+            cost: 3.0,
+            jumps: 1,
+            total_frames: 2,
+        })?,
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use reseq_artifacts::ArtifactKind;
+
+    #[test]
+    fn parses_libfuzzer_output() {
+        let log = "#2\tINITED cov: 10\nDone 16199 runs in 21 second(s)\n\
+                   stat::number_of_executed_units: 16199\nstat::average_exec_per_sec:     771\n";
+        assert_eq!(executions(log), Some(16199));
+        assert_eq!(executions("Done 42 runs in 1 second(s)\n"), Some(42));
+        assert_eq!(executions("error: could not compile\n"), None);
+        let dir = Path::new("/nonexistent/artifacts/t");
+        let log = "==1== ERROR: libFuzzer: deadly signal\nartifact_prefix='x/'; Test unit \
+                   written to fuzz/artifacts/t/crash-abc\nartifact_prefix='x/'; Test unit \
+                   written to fuzz/artifacts/t/slow-unit-def\n";
+        assert_eq!(crash_files(log, dir), vec!["/nonexistent/artifacts/t/crash-abc".to_owned()]);
+    }
+
+    #[test]
+    fn seeds_are_valid_and_cut() {
+        // One of each kind, in ArtifactKind::ALL order, each passing `validate`.
+        let all = valid_artifacts().unwrap();
+        let kinds: Vec<&str> = all.iter().map(|(n, _)| *n).collect();
+        let expected: Vec<&str> = ArtifactKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(kinds, expected);
+        let b = |i: usize| &all[i].1[..];
+        artifacts::decode::<Motion>(b(0)).unwrap();
+        artifacts::decode::<Tangent>(b(1)).unwrap();
+        artifacts::decode::<Distances>(b(2)).unwrap();
+        artifacts::decode::<Graph>(b(3)).unwrap();
+        artifacts::decode::<Geodesics>(b(4)).unwrap();
+        artifacts::decode::<Embedding>(b(5)).unwrap();
+        artifacts::decode::<FramePath>(b(6)).unwrap();
+        let text = "HIERARCHY\nROOT a\n{\n}\nMOTION\nFrames: 3\nFrame Time: 0.1\n1\n2\n3\n";
+        assert_eq!(
+            cut_to_frames(text, 2),
+            "HIERARCHY\nROOT a\n{\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1\n2\n"
+        );
+    }
 }

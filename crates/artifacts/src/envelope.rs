@@ -1,7 +1,7 @@
 //! The envelope: framing, checksum, bincode encoding with a size limit, atomic writes.
 
 use crate::{ArtifactKind, Payload};
-use serde::{Deserialize, Serialize};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Write;
@@ -120,6 +120,47 @@ fn config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<{ MAX_ARTIFACT_BYTES as usize }>()
 }
 
+/// Decodes `body` with a bincode limit scaled to the body's length.
+///
+/// bincode allocates a string's announced length before reading it, refusing only lengths
+/// over the configured limit; so with the fixed 16 GiB limit a 90-byte file could make it
+/// allocate gigabytes (found by the `artifact_decoder` fuzz target), which aborts the process
+/// where memory is short. Through serde, bincode counts every decoded value against the limit
+/// and never gives it back: a string its length, a number its size in memory, at most 8 bytes
+/// for each byte of body (a one-byte varint decoded as a u64) in reseq's types. A limit of 8
+/// times the body length therefore never refuses a valid body, and bounds any allocation by
+/// 32 times the body (the limit is a const generic, hence a ladder of powers of 4).
+fn decode_body<T: DeserializeOwned>(body: &[u8]) -> Result<(T, usize), Problem> {
+    fn with<T: DeserializeOwned, const LIMIT: usize>(
+        body: &[u8],
+    ) -> Result<(T, usize), bincode::error::DecodeError> {
+        bincode::serde::decode_from_slice(body, bincode::config::standard().with_limit::<LIMIT>())
+    }
+    let need = (body.len() as u64).saturating_mul(8);
+    let decoded = match need {
+        n if n <= 1 << 12 => with::<T, { 1 << 12 }>(body),
+        n if n <= 1 << 14 => with::<T, { 1 << 14 }>(body),
+        n if n <= 1 << 16 => with::<T, { 1 << 16 }>(body),
+        n if n <= 1 << 18 => with::<T, { 1 << 18 }>(body),
+        n if n <= 1 << 20 => with::<T, { 1 << 20 }>(body),
+        n if n <= 1 << 22 => with::<T, { 1 << 22 }>(body),
+        n if n <= 1 << 24 => with::<T, { 1 << 24 }>(body),
+        n if n <= 1 << 26 => with::<T, { 1 << 26 }>(body),
+        n if n <= 1 << 28 => with::<T, { 1 << 28 }>(body),
+        n if n <= 1 << 30 => with::<T, { 1 << 30 }>(body),
+        n if n <= 1 << 32 => with::<T, { 1 << 32 }>(body),
+        _ => with::<T, { MAX_ARTIFACT_BYTES as usize }>(body),
+    };
+    decoded.map_err(|e| match e {
+        bincode::error::DecodeError::LimitExceeded => Problem::Decode(format!(
+            "a length inside the contents announces more data than the {}-byte body can hold \
+             (LimitExceeded)",
+            body.len()
+        )),
+        e => Problem::Decode(e.to_string()),
+    })
+}
+
 /// Encodes a payload into artifact bytes; returns the bytes and their digest.
 pub fn encode<P: Payload>(header: &Header, payload: &P) -> Result<(Vec<u8>, Digest), Problem> {
     if header.kind != P::KIND {
@@ -169,8 +210,7 @@ pub fn read_header(bytes: &[u8]) -> Result<(Header, Digest), Problem> {
     let (kind, _) = check_prefix(bytes)?;
     let digest = verify_checksum(bytes)?;
     let body = &bytes[PREFIX_LEN..bytes.len() - DIGEST_LEN];
-    let (header, _): (Header, usize) = bincode::serde::decode_from_slice(body, config())
-        .map_err(|e| Problem::Decode(e.to_string()))?;
+    let (header, _): (Header, usize) = decode_body(body)?;
     if header.kind != kind {
         return Err(Problem::KindMismatch { header: header.kind, envelope: kind });
     }
@@ -194,9 +234,7 @@ pub fn decode<P: Payload>(bytes: &[u8]) -> Result<(Header, P, Digest), Problem> 
     }
     let digest = verify_checksum(bytes)?;
     let body = &bytes[PREFIX_LEN..bytes.len() - DIGEST_LEN];
-    let ((header, payload), used): ((Header, P), usize) =
-        bincode::serde::decode_from_slice(body, config())
-            .map_err(|e| Problem::Decode(e.to_string()))?;
+    let ((header, payload), used): ((Header, P), usize) = decode_body(body)?;
     if used != body.len() {
         return Err(Problem::Decode(format!(
             "{} unexpected bytes after the payload",
@@ -326,6 +364,61 @@ mod tests {
         let digest = *blake3::hash(&bytes).as_bytes();
         bytes.extend_from_slice(&digest);
         assert!(matches!(decode::<Tangent>(&bytes), Err(Problem::Decode(_))));
+    }
+
+    /// An envelope of `kind` around `body`, with a valid checksum.
+    fn sealed(kind: ArtifactKind, body: &[u8]) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        bytes.extend_from_slice(&MAGIC);
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.push(kind as u8);
+        bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(body);
+        let digest = *blake3::hash(&bytes).as_bytes();
+        bytes.extend_from_slice(&digest);
+        bytes
+    }
+
+    #[test]
+    fn a_forged_string_length_is_refused_before_allocating() {
+        // Found by the artifact_decoder fuzz target: a settings key of 1.6 GB in a 90-byte
+        // body was allocated in full (under the old 16 GiB limit) before the read failed.
+        // Now the limit follows the body's length, so bincode refuses the length itself.
+        for claim in [1u64 << 20, 1_687_657_100, (16u64 << 30) - 1] {
+            let mut body = vec![1u8, 4]; // kind Tangent, producer of 4 bytes
+            body.extend_from_slice(b"fuzz");
+            body.extend_from_slice(&[1, b'0', 1]); // version "0", one setting
+            body.push(0xfd); // the key's length, a u64
+            body.extend_from_slice(&claim.to_le_bytes());
+            body.extend_from_slice(b"abc");
+            let bytes = sealed(ArtifactKind::Tangent, &body);
+            for result in [decode::<Tangent>(&bytes).map(|_| ()), read_header(&bytes).map(|_| ())] {
+                match result {
+                    Err(Problem::Decode(m)) => assert!(m.contains("LimitExceeded"), "{claim}: {m}"),
+                    other => panic!("{claim}: {other:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_scaled_limit_accepts_valid_bodies_of_every_size() {
+        // Path frames of value 0 are one body byte each but claim 8 bytes of the limit: the
+        // densest claims reseq's types make. Sizes cross several rungs of the ladder.
+        let header = Header::new(ArtifactKind::Path, "test", "0");
+        for len in (0..5000).step_by(37).chain([511, 512, 513, 2047, 2048, 2049, 70_000]) {
+            let path = crate::Path {
+                frames: vec![0; len.max(1)],
+                waypoints: vec![0; len],
+                cost: 0.0,
+                jumps: 0,
+                total_frames: 1,
+            };
+            let (bytes, _) = encode(&header, &path).unwrap();
+            let (_, back, _) = decode::<crate::Path>(&bytes).unwrap();
+            assert_eq!(back, path);
+            read_header(&bytes).unwrap();
+        }
     }
 
     #[test]

@@ -72,10 +72,11 @@ pub(crate) fn cross_check(text: &str, file: &str, ours: &Parsed) -> Result<(), M
     let mut at = 0;
     for (i, (ours_j, theirs_j)) in joints.iter().zip(&theirs).enumerate() {
         let t = theirs_j.data();
-        // bvh_anim splits header lines at `:` as well as whitespace, so it keeps only the part
-        // of a name before a colon (`mixamorig:Hips` -> `mixamorig`). Our name is the whole
+        // bvh_anim splits header lines at `:` as well as whitespace and drops empty fields,
+        // so it keeps only the first non-empty part of a name (`mixamorig:Hips` ->
+        // `mixamorig`, `:knee` -> `knee`, the latter found by fuzzing). Our name is the whole
         // token; compare what bvh_anim can represent.
-        let comparable = ours_j.name.split(':').next().unwrap_or("");
+        let comparable = ours_j.name.split(':').find(|s| !s.is_empty()).unwrap_or("");
         if t.name().as_bytes() != comparable.as_bytes() {
             return Err(mismatch(format!(
                 "joint {i} is `{}`, bvh_anim read `{}`",
