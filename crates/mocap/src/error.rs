@@ -1,4 +1,4 @@
-//! The errors of reading, concatenating and writing BVH.
+//! The errors of reading (BVH, ASF/AMC), concatenating and writing BVH.
 //!
 //! Every problem with the text of a file names the file and the 1-based line, so a message
 //! reads like `16_15.bvh:503: motion line has 95 numbers, expected 96`.
@@ -10,7 +10,7 @@ pub enum MocapError {
     // ----- reading the file ---------------------------------------------------------------
     #[error("{path}: cannot read: {error}")]
     Io { path: String, error: std::io::Error },
-    #[error("{file}: file is {size} bytes, over the {limit}-byte limit for BVH files")]
+    #[error("{file}: file is {size} bytes, over the {limit}-byte limit for input files")]
     FileTooLarge { file: String, size: u64, limit: u64 },
     #[error("{file}: file is empty")]
     Empty { file: String },
@@ -113,6 +113,44 @@ pub enum MocapError {
     TruncatedMotion { file: String, line: usize, found: usize, expected: usize },
     #[error("{file}:{line}: more motion lines than the {expected} that `Frames:` announces")]
     ExtraMotionLines { file: String, line: usize, expected: usize },
+
+    // ----- ASF/AMC (Acclaim) files --------------------------------------------------------
+    #[error("{file}:{line}: {message}")]
+    AcclaimSyntax { file: String, line: usize, message: String },
+    #[error("{file}:{line}: unknown {context} `{found}` (expected {expected})")]
+    AcclaimKeyword {
+        file: String,
+        line: usize,
+        context: &'static str,
+        found: String,
+        expected: &'static str,
+    },
+    #[error("{file}: no `{section}` section")]
+    AcclaimMissingSection { file: String, section: &'static str },
+    #[error("{file}:{line}: {what} needs {expected} numbers, found {found}")]
+    AcclaimValueCount { file: String, line: usize, what: String, expected: usize, found: usize },
+    #[error("{file}:{line}: unknown bone `{name}` (not defined in {asf})")]
+    UnknownBone { file: String, line: usize, name: String, asf: String },
+    #[error("{file}:{line}: bone `{name}` is already defined on line {first_line}")]
+    DuplicateBone { file: String, line: usize, name: String, first_line: usize },
+    #[error("{file}:{line}: bone `{name}` has no parent in `:hierarchy`")]
+    BoneWithoutParent { file: String, line: usize, name: String },
+    #[error("{file}:{line}: bone `{name}` is already a child of `{parent}` (line {first_line}); a bone has one parent")]
+    SecondParent { file: String, line: usize, name: String, parent: String, first_line: usize },
+    #[error("{file}:{line}: bone `{name}` is its own ancestor: `:hierarchy` has a cycle that does not reach `root`")]
+    HierarchyCycle { file: String, line: usize, name: String },
+    #[error("{file}:{line}: dof `{dof}` of bone `{bone}` is not supported ({why})")]
+    UnsupportedDof { file: String, line: usize, bone: String, dof: String, why: &'static str },
+    #[error("{file}:{line}: frame number `{found}` out of sequence, expected {expected}")]
+    FrameOutOfSequence { file: String, line: usize, found: String, expected: String },
+    #[error("{file}:{line}: frame {frame} has no line for bone `{bone}`")]
+    MissingBoneInFrame { file: String, line: usize, frame: u64, bone: String },
+    #[error(
+        "{file}:{line}: bone `{bone}` appears twice in frame {frame} (first on line {first_line})"
+    )]
+    DuplicateBoneInFrame { file: String, line: usize, frame: u64, bone: String, first_line: usize },
+    #[error("{file}: no frames (an AMC file lists a frame number, then one line per bone)")]
+    NoAmcFrames { file: String },
 
     // ----- skeleton and settings ----------------------------------------------------------
     #[error("{file}: rest-pose height {height} is not positive (the skeleton is flat in Y)")]

@@ -1,15 +1,20 @@
 //! BVH reading and writing: BVH text to a Motion artifact and chosen frames back to BVH.
+//! CMU's native ASF/AMC pairs are read into the same Motion ([`read_asf_amc_files`]).
 //!
 //! Reading (METHOD section 1) goes through our own validating parser first, which refuses
 //! every malformed input with the file and line, then through bvh_anim 0.4 (inside a panic
 //! guard) whose result is cross-checked against ours. Channel values are kept as the f64
 //! nearest to the decimal text, so that writing (METHOD section 10) reproduces them exactly.
 
+mod amc;
+mod asf;
+mod asf_amc;
 mod backend;
 mod error;
 mod parse;
 mod write;
 
+pub use asf_amc::{parse_asf_amc, read_asf_amc_files};
 pub use error::MocapError;
 pub use reseq_artifacts::euler::{euler_to_quat, quat_to_euler, rotation_order};
 pub use write::{write_bvh, write_bvh_rows};
