@@ -75,6 +75,7 @@ pub fn run_stages(motion: &artifacts::Motion, s: RunSettings) -> RunOutput {
         end: s.end,
         min_frames: s.min_frames,
         via: vec![],
+        ..Default::default()
     };
     let path = through_artifact(
         reseq_sequence::header(&ss),

@@ -42,7 +42,10 @@ pub enum Command {
     Mds(MdsArgs),
     /// Stage 7: the re-sequenced path.
     Sequence(SequenceArgs),
-    /// Write the BVH for a motion artifact and a path artifact.
+    /// Post-process a path: root re-integration and transition blending (a motion artifact).
+    Postprocess(PostprocessArgs),
+    /// Write the BVH for a motion artifact and a path artifact, or for a post-processed
+    /// motion artifact alone (all its frames).
     WriteBvh(WriteBvhArgs),
     /// Print the minimum k that gives one connected neighbourhood graph.
     MinK(MinKArgs),
@@ -212,6 +215,59 @@ pub struct SequenceOpts {
     /// Frames the path must pass through, in order (comma separated).
     #[arg(long, value_delimiter = ',')]
     pub via: Vec<usize>,
+    /// `paper`: shortest path over the graph's edges in either direction (the paper).
+    /// `forward`: only normal playback (frame i to i+1, within a clip) and transitions to the
+    /// frame after a non-trivial neighbour, so the motion never plays backwards.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub playback: PlaybackArg,
+    /// Forward playback: extra cost of each transition, in embedding units, on top of its
+    /// embedding distance (0: the shortest forward path; larger: fewer jumps).
+    #[arg(long, default_value_t = 0.0)]
+    pub jump_cost: f64,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlaybackArg {
+    Paper,
+    Forward,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RootArg {
+    Source,
+    Reintegrate,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlendArg {
+    None,
+    Inertialize,
+    Crossfade,
+}
+
+/// Post-processing of the re-sequenced clip (beyond the paper). With every option at its
+/// default nothing is post-processed.
+#[derive(Args, Debug, Clone)]
+pub struct PostOpts {
+    /// Root translation and heading: `source` (copied from each frame, the paper) or
+    /// `reintegrate` (the floor-plane translation and heading rebuilt by integrating each
+    /// chosen frame's displacement along the new sequence: no back-and-forth sliding).
+    #[arg(long, value_enum, default_value = "source")]
+    pub root: RootArg,
+    /// Smoothing at every jump: `none`, `inertialize` (Bollo: the offset to the new frame
+    /// decays to zero over the window) or `crossfade` (Kovar: slerp from the old clip's
+    /// continuation to the new clip over the window).
+    #[arg(long, value_enum, default_value = "none")]
+    pub blend: BlendArg,
+    /// Length of a blend in seconds.
+    #[arg(long, default_value_t = 0.2)]
+    pub blend_window: f64,
+}
+
+impl Default for PostOpts {
+    fn default() -> Self {
+        PostOpts { root: RootArg::Source, blend: BlendArg::None, blend_window: 0.2 }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -231,6 +287,10 @@ pub struct RunArgs {
     pub mds: MdsOpts,
     #[command(flatten)]
     pub sequence: SequenceOpts,
+    /// With any post-process on, `run` also writes the post-processed motion as output.art
+    /// and resequenced.bvh from it.
+    #[command(flatten)]
+    pub post: PostOpts,
     /// Output folder (created if missing). The files are written to a staging folder next to
     /// it and moved in when all are complete; report.json is moved last, so a folder that
     /// holds report.json holds one complete run.
@@ -335,9 +395,27 @@ pub struct SequenceArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct WriteBvhArgs {
+pub struct PostprocessArgs {
+    /// The source motion artifact (motion.art).
     pub motion: PathBuf,
+    /// The path artifact (path.art).
     pub path: PathBuf,
+    #[command(flatten)]
+    pub post: PostOpts,
+    /// Output motion artifact (write its BVH with `reseq write-bvh output.art -o out.bvh`).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub reuse: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct WriteBvhArgs {
+    /// A motion artifact.
+    pub motion: PathBuf,
+    /// A path artifact: its frames of the motion are written. Without it every frame of the
+    /// motion is written in order (for a post-processed output.art).
+    pub path: Option<PathBuf>,
     #[arg(short, long)]
     pub out: PathBuf,
 }

@@ -60,6 +60,7 @@ fn run(cli: args::Cli) -> Result<()> {
         args::Command::Geodesic(a) => stages::cmd_geodesic(&a),
         args::Command::Mds(a) => stages::cmd_mds(&a),
         args::Command::Sequence(a) => stages::cmd_sequence(&a),
+        args::Command::Postprocess(a) => stages::cmd_postprocess(&a),
         args::Command::WriteBvh(a) => stages::cmd_write_bvh(&a),
         args::Command::MinK(a) => stages::cmd_min_k(&a),
         args::Command::Inspect(a) => inspect::inspect(&a.artifact),

@@ -1,15 +1,111 @@
-//! `reseq quality`: the motion-quality figures of any BVH file.
+//! `reseq quality`: the motion-quality figures (METHOD section 9) of any BVH file.
+//!
+//! The file is scored as it is: by default no lead-in is dropped, the clip is its own
+//! discontinuity reference, and with no source frame numbers jumps and backward steps are
+//! unknown (null).
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
+use reseq_quality::{Quality, QualitySettings};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct QualityArgs {
     /// The BVH file to score.
     pub clip: PathBuf,
+    /// Lead-in handling: `keep` (default) scores every frame as written, `auto` drops the
+    /// cgspeed reference pose and ease-in, a number drops exactly that many frames.
+    #[arg(long, default_value = "keep")]
+    pub lead_in: String,
+    /// Override the file's frame time in seconds (speeds are per second).
+    #[arg(long)]
+    pub frame_time: Option<f64>,
+    /// Contact threshold for foot skate, in file units above the clip's lowest foot height
+    /// (default: 0.05 of the rest-pose height).
+    #[arg(long)]
+    pub foot_height: Option<f64>,
+    /// The two foot joints, `LEFT,RIGHT` (default: lFoot/rFoot, LeftFoot/RightFoot,
+    /// LeftAnkle/RightAnkle or lfoot/rfoot, whichever pair the skeleton has).
+    #[arg(long)]
+    pub feet: Option<String>,
+    /// Print the figures as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn lead_in(s: &str) -> Result<reseq_mocap::LeadIn> {
+    Ok(match s {
+        "auto" => reseq_mocap::LeadIn::Auto,
+        "keep" => reseq_mocap::LeadIn::Keep,
+        n => reseq_mocap::LeadIn::Drop(n.parse().map_err(|_| {
+            anyhow!("--lead-in must be `auto`, `keep` or a number of frames, not `{n}`")
+        })?),
+    })
+}
+
+fn feet(s: &str) -> Result<[String; 2]> {
+    match s.split(',').map(str::trim).collect::<Vec<_>>()[..] {
+        [l, r] if !l.is_empty() && !r.is_empty() => Ok([l.to_owned(), r.to_owned()]),
+        _ => bail!("--feet must be two joint names, `LEFT,RIGHT`, not `{s}`"),
+    }
 }
 
 pub fn run(a: &QualityArgs) -> Result<()> {
-    bail!("reseq quality is not implemented yet ({})", a.clip.display())
+    // Settings first, so a bad flag fails before the file is read.
+    let opts = reseq_mocap::ReadOptions {
+        lead_in: lead_in(&a.lead_in)?,
+        frame_time: a.frame_time,
+        ..reseq_mocap::ReadOptions::default()
+    };
+    opts.validate()?;
+    let settings = QualitySettings {
+        tvwin: None,
+        foot_height: a.foot_height,
+        feet: a.feet.as_deref().map(feet).transpose()?,
+    };
+    let motion = reseq_mocap::read_bvh_file(&a.clip, &opts)
+        .with_context(|| format!("cannot read {}", a.clip.display()))?;
+    let q = reseq_quality::quality(&motion, None, &motion, &settings)
+        .with_context(|| format!("cannot score {}", a.clip.display()))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&q)?);
+    } else {
+        print!("{}", table(&a.clip.display().to_string(), &q));
+    }
+    Ok(())
+}
+
+fn table(name: &str, q: &Quality) -> String {
+    let count = |v: Option<usize>| {
+        v.map_or_else(|| "n/a (source frames unknown)".into(), |v| v.to_string())
+    };
+    let rows: Vec<(&str, String, &str)> = vec![
+        ("frames", q.frames.to_string(), ""),
+        ("jumps", count(q.jumps), ""),
+        ("backward steps", count(q.backward_steps), ""),
+        ("discontinuity mean", format!("{:.4}", q.discontinuity_mean), "x median step"),
+        ("discontinuity max", format!("{:.4}", q.discontinuity_max), "x median step"),
+        ("root sliding", format!("{:.6}", q.root_sliding), "H/s"),
+        (
+            "foot skate",
+            q.foot_skate.map_or_else(
+                || format!("n/a ({})", q.foot_skate_note.as_deref().unwrap_or("unknown")),
+                |v| format!("{v:.6}"),
+            ),
+            if q.foot_skate.is_some() { "H/s" } else { "" },
+        ),
+    ];
+    let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let mut out = format!("{name}\n");
+    for (label, value, unit) in rows {
+        let line = format!("  {label:<width$}  {value} {unit}");
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    let feet = q.feet.as_ref().map_or_else(|| "none".to_owned(), |f| f.join(", "));
+    out.push_str(&format!(
+        "  (Lee weights: {} profile; feet: {feet}; contact within {:.4} units)\n",
+        q.profile, q.foot_height
+    ));
+    out
 }

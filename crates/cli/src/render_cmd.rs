@@ -1,25 +1,135 @@
 //! `reseq render` and `reseq plot`: previews and figures of a clip or a run.
+//!
+//! The drawing is in the reseq-render crate; this file only reads inputs and writes files.
 
-use anyhow::{bail, Result};
+use crate::OutputError;
+use anyhow::{bail, Context, Result};
 use clap::Args;
-use std::path::PathBuf;
+use reseq_render::{self as render, PreviewOptions, RunDir, Sequence, SheetOptions};
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A BVH clip or a run folder.
+    /// A BVH clip or a run folder written by `reseq run`.
     pub input: PathBuf,
+    /// Write the animated stick-figure preview (GIF) here [default for a run folder:
+    /// <run>/preview.gif].
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
+    /// Also write a contact sheet: a PNG grid of evenly spaced frames.
+    #[arg(long)]
+    pub sheet: Option<PathBuf>,
+    /// Run folder only: the source clip and the result side by side.
+    #[arg(long)]
+    pub compare: bool,
+    /// Width of one panel in pixels.
+    #[arg(long, default_value_t = 480)]
+    pub width: u32,
+    /// Height of one panel in pixels.
+    #[arg(long, default_value_t = 360)]
+    pub height: u32,
+    /// Play at no more than this many frames per second (frames are skipped).
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    /// At most this many GIF frames (longer motions are sampled more sparsely).
+    #[arg(long, default_value_t = 300)]
+    pub max_frames: usize,
+    /// Frames in the contact sheet.
+    #[arg(long, default_value_t = 12)]
+    pub sheet_frames: usize,
 }
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
     /// A run folder written by `reseq run`.
     pub run: PathBuf,
+    /// Folder for embedding.svg/png and residual_variance.svg/png [default: the run folder].
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    reseq_artifacts::write_atomic_bytes(path, bytes).map_err(|e| OutputError(e.to_string()))?;
+    Ok(())
 }
 
 pub fn render(a: &RenderArgs) -> Result<()> {
-    bail!("reseq render is not implemented yet ({})", a.input.display())
+    let preview = PreviewOptions {
+        panel_width: a.width,
+        panel_height: a.height,
+        max_fps: a.fps,
+        max_frames: a.max_frames,
+    };
+    let sheet = SheetOptions { count: a.sheet_frames, ..SheetOptions::default() };
+    let is_run = a.input.is_dir();
+    if a.compare && !is_run {
+        bail!("--compare needs a run folder (source and result); {} is a clip", a.input.display());
+    }
+    let out = match (&a.out, &a.sheet) {
+        (Some(o), _) => Some(o.clone()),
+        (None, None) if is_run => Some(a.input.join("preview.gif")),
+        (None, None) => bail!("give -o FILE.gif and/or --sheet FILE.png for a clip"),
+        (None, Some(_)) => None,
+    };
+
+    // Keep the loaded data alive while the panels borrow it.
+    let run;
+    let clip;
+    let panels: Vec<Sequence> = if is_run {
+        run = RunDir::load(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
+        if a.compare {
+            vec![run.source(), run.result()]
+        } else {
+            vec![run.result()]
+        }
+    } else {
+        clip = reseq_mocap::read_bvh_file(&a.input, &reseq_mocap::ReadOptions::default())?;
+        let name = a
+            .input
+            .file_name()
+            .map_or_else(|| a.input.display().to_string(), |n| n.to_string_lossy().into_owned());
+        vec![Sequence::clip(name, &clip)]
+    };
+
+    if let Some(out) = out {
+        let gif = render::preview_gif(&panels, &preview)?;
+        write(&out, &gif)?;
+        let info = render::gif_info(&gif)?;
+        println!(
+            "wrote {} ({}x{}, {} frames)",
+            out.display(),
+            info.width,
+            info.height,
+            info.delays.len()
+        );
+    }
+    if let Some(path) = &a.sheet {
+        let png = render::contact_sheet_png(&panels, &sheet)?;
+        write(path, &png)?;
+        let (w, h) = render::png_size(&png)?;
+        println!("wrote {} ({w}x{h})", path.display());
+    }
+    Ok(())
 }
 
 pub fn plot(a: &PlotArgs) -> Result<()> {
-    bail!("reseq plot is not implemented yet ({})", a.run.display())
+    let run = RunDir::load(&a.run).with_context(|| format!("reading {}", a.run.display()))?;
+    let (Some(graph), Some(embedding)) = (&run.graph, &run.embedding) else {
+        bail!("{} has no graph.art or no embedding.art to plot", a.run.display());
+    };
+    let dir = a.out.clone().unwrap_or_else(|| a.run.clone());
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| OutputError(format!("cannot create {}: {e}", dir.display())))?;
+    let figures = [
+        ("embedding", render::embedding_plot(graph, embedding, &run.path)?),
+        ("residual_variance", render::residual_variance_plot(embedding)?),
+    ];
+    for (name, f) in figures {
+        let svg = dir.join(format!("{name}.svg"));
+        write(&svg, f.svg.as_bytes())?;
+        let png = dir.join(format!("{name}.png"));
+        write(&png, &f.png)?;
+        println!("wrote {} and {}", svg.display(), png.display());
+    }
+    Ok(())
 }

@@ -5,7 +5,7 @@ use reseq_artifacts::{Embedding, Graph, Motion, Path};
 use serde::Serialize;
 
 /// Every file `reseq run` writes into its output folder.
-pub const OUTPUT_FILES: [&str; 9] = [
+pub const OUTPUT_FILES: [&str; 10] = [
     "motion.art",
     "tangent.art",
     "distances.art",
@@ -15,7 +15,11 @@ pub const OUTPUT_FILES: [&str; 9] = [
     "path.art",
     "resequenced.bvh",
     "report.json",
+    "report.html",
 ];
+
+/// The post-processed motion that `reseq run` writes as well when a post-process is on.
+pub const POSTPROCESS_FILE: &str = "output.art";
 
 #[derive(Serialize)]
 pub struct StageTime {
@@ -44,6 +48,17 @@ pub struct Settings {
     pub end: usize,
     pub min_frames: Option<usize>,
     pub via: Vec<usize>,
+    /// `paper` or `forward`.
+    pub playback: String,
+    pub jump_cost: f64,
+    /// Root post-process: `source` or `reintegrate`.
+    pub root: String,
+    /// Blend at jumps: `none`, `inertialize` or `crossfade`.
+    pub blend: String,
+    pub blend_window: f64,
+    /// True when a post-process was on: output.art was written and resequenced.bvh is made
+    /// from it.
+    pub post_processed: bool,
 }
 
 #[derive(Serialize)]
@@ -74,6 +89,15 @@ pub struct Report {
     pub waypoints: Vec<usize>,
     /// Output steps that are not the next source frame.
     pub jumps: usize,
+    /// Forward playback: the temporal window (frames) that made neighbours trivial (the
+    /// graph's tvwin, or for Isomap the ST-Isomap default floor(0.15 s / frame time)).
+    pub forward_tvwin: Option<usize>,
+    /// Motion-quality figures (METHOD section 9) of the written BVH, scored against the source.
+    pub quality: Option<reseq_quality::Quality>,
+    /// The same figures of the source clip itself: the baseline the output compares with.
+    pub source_quality: Option<reseq_quality::Quality>,
+    /// Why the figures are missing, when they are.
+    pub quality_note: Option<String>,
     pub stage_seconds: Vec<StageTime>,
 }
 
@@ -84,8 +108,11 @@ impl Report {
         graph: &Graph,
         embedding: &Embedding,
         path: &Path,
+        forward_tvwin: Option<usize>,
         stage_seconds: Vec<StageTime>,
     ) -> Report {
+        let post_processed = a.post.root != crate::args::RootArg::Source
+            || a.post.blend != crate::args::BlendArg::None;
         let st = a.graph.method == crate::args::MethodArg::StIsomap;
         Report {
             settings: Settings {
@@ -108,6 +135,12 @@ impl Report {
                 end: a.sequence.end,
                 min_frames: a.sequence.frames,
                 via: a.sequence.via.clone(),
+                playback: graph_name(&a.sequence.playback),
+                jump_cost: a.sequence.jump_cost,
+                root: graph_name(&a.post.root),
+                blend: graph_name(&a.post.blend),
+                blend_window: a.post.blend_window,
+                post_processed,
             },
             frames: motion.frames,
             lead_in_dropped: motion.lead_in_dropped.clone(),
@@ -126,6 +159,10 @@ impl Report {
             path_cost: path.cost,
             waypoints: path.waypoints.clone(),
             jumps: path.jumps,
+            forward_tvwin,
+            quality: None,
+            source_quality: None,
+            quality_note: None,
             stage_seconds,
         }
     }

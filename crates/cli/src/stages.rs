@@ -206,13 +206,39 @@ fn mds_settings(o: &MdsOpts) -> Result<reseq_mds::MdsSettings> {
     Ok(reseq_mds::MdsSettings { dims })
 }
 
-fn sequence_settings(o: &SequenceOpts) -> reseq_sequence::SequenceSettings {
-    reseq_sequence::SequenceSettings {
+fn sequence_settings(o: &SequenceOpts) -> Result<reseq_sequence::SequenceSettings> {
+    if !(o.jump_cost.is_finite() && o.jump_cost >= 0.0) {
+        bail!("--jump-cost must be a finite number >= 0, not {}", o.jump_cost);
+    }
+    Ok(reseq_sequence::SequenceSettings {
         start: o.start,
         end: o.end,
         min_frames: o.frames,
         via: o.via.clone(),
+        playback: match o.playback {
+            PlaybackArg::Paper => reseq_sequence::Playback::Paper,
+            PlaybackArg::Forward => reseq_sequence::Playback::Forward,
+        },
+        jump_cost: o.jump_cost,
+    })
+}
+
+fn post_settings(o: &PostOpts) -> Result<reseq_postprocess::PostSettings> {
+    if !(o.blend_window.is_finite() && o.blend_window >= 0.0) {
+        bail!("--blend-window must be a finite number of seconds >= 0, not {}", o.blend_window);
     }
+    Ok(reseq_postprocess::PostSettings {
+        root: match o.root {
+            RootArg::Source => reseq_postprocess::RootMode::Source,
+            RootArg::Reintegrate => reseq_postprocess::RootMode::Reintegrate,
+        },
+        blend: match o.blend {
+            BlendArg::None => reseq_postprocess::Blend::None,
+            BlendArg::Inertialize => reseq_postprocess::Blend::Inertialize,
+            BlendArg::Crossfade => reseq_postprocess::Blend::Crossfade,
+        },
+        blend_window: o.blend_window,
+    })
 }
 
 /// Checks frame numbers against the motion before the expensive stages run.
@@ -300,26 +326,44 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
     let motion = match source {
         Source::Files(paths) => {
             let mut motions = Vec::with_capacity(paths.len());
+            // An `.amc` takes its skeleton from the nearest `.asf` before it on the command
+            // line, so `05.asf 05_01.amc 05_14.amc` is a two-clip library.
+            let mut skeleton: Option<(&PathBuf, Vec<u8>)> = None;
             for (i, p) in paths.iter().enumerate() {
-                let size = std::fs::metadata(p)
-                    .with_context(|| format!("cannot read {}", p.display()))?
-                    .len();
-                if size > read.limits.max_file_bytes {
-                    bail!(
-                        "{}: {size} bytes is over the {}-byte limit for a BVH file (raise the \
-                         limit with --max-file-bytes)",
-                        p.display(),
-                        read.limits.max_file_bytes
-                    );
-                }
-                let bytes =
-                    std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let bytes = read_input(p, &read)?;
                 header = header
                     .setting(&format!("source.{i}"), p.display())
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
-                motions.push(
-                    reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)
-                        .map_err(mocap_error)?,
+                match extension(p).as_str() {
+                    "asf" => skeleton = Some((p, bytes)),
+                    "amc" => {
+                        let Some((asf, asf_bytes)) = &skeleton else {
+                            bail!(
+                                "{}: an .amc motion needs its .asf skeleton before it on the                                  command line (for example `16.asf 16_15.amc`)",
+                                p.display()
+                            );
+                        };
+                        motions.push(
+                            reseq_mocap::parse_asf_amc(
+                                asf_bytes,
+                                &asf.display().to_string(),
+                                &bytes,
+                                &p.display().to_string(),
+                                &read,
+                            )
+                            .map_err(mocap_error)?,
+                        );
+                    }
+                    _ => motions.push(
+                        reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)
+                            .map_err(mocap_error)?,
+                    ),
+                }
+            }
+            if let (Some((asf, _)), true) = (&skeleton, motions.is_empty()) {
+                bail!(
+                    "{}: an .asf skeleton needs at least one .amc motion after it",
+                    asf.display()
                 );
             }
             if motions.len() == 1 {
@@ -334,6 +378,24 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
         }
     };
     Loaded::new(header, motion)
+}
+
+/// The lower-case extension of a path ("" when it has none).
+fn extension(p: &Path) -> String {
+    p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+}
+
+/// Reads an input file after checking its size against the limit, before allocating.
+fn read_input(p: &Path, read: &reseq_mocap::ReadOptions) -> Result<Vec<u8>> {
+    let size = std::fs::metadata(p).with_context(|| format!("cannot read {}", p.display()))?.len();
+    if size > read.limits.max_file_bytes {
+        bail!(
+            "{}: {size} bytes is over the {}-byte limit for an input file (raise the limit              with --max-file-bytes)",
+            p.display(),
+            read.limits.max_file_bytes
+        );
+    }
+    std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))
 }
 
 fn blake3_hex(bytes: &[u8]) -> String {
@@ -390,11 +452,29 @@ fn stage_sequence(
     e: &Loaded<Embedding>,
     o: &SequenceOpts,
 ) -> Result<Loaded<PathArt>> {
-    let s = sequence_settings(o);
+    let s = sequence_settings(o)?;
     let header = reseq_sequence::header(&s)
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
     Loaded::new(header, reseq_sequence::resequence(&g.payload, &e.payload, &s)?)
+}
+
+fn stage_postprocess(
+    motion: &Loaded<Motion>,
+    path: &Loaded<PathArt>,
+    o: &PostOpts,
+) -> Result<Loaded<Motion>> {
+    let s = post_settings(o)?;
+    let header = reseq_postprocess::header(&s)
+        .input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Path, path.digest);
+    Loaded::new(header, reseq_postprocess::postprocess(&motion.payload, &path.payload, &s)?)
+}
+
+/// BVH text of every frame of a motion, in order (a post-processed output clip).
+fn bvh_text_all(motion: &Motion) -> Result<String> {
+    let frames: Vec<usize> = (0..motion.frames).collect();
+    Ok(reseq_mocap::write_bvh(motion, &frames)?)
 }
 
 fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
@@ -521,7 +601,15 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             keep_largest: false,
         },
         mds: MdsOpts { dims: "auto".into() },
-        sequence: SequenceOpts { start: 10, end: 200, frames: Some(240), via: vec![] },
+        sequence: SequenceOpts {
+            start: 10,
+            end: 200,
+            frames: Some(240),
+            via: vec![],
+            playback: PlaybackArg::Paper,
+            jump_cost: 0.0,
+        },
+        post: PostOpts::default(),
         out: a.out.clone(),
         memory: MemoryOpts::default(),
     };
@@ -548,7 +636,30 @@ fn print_summary(r: &Report, out: &Path) {
         r.jumps,
         r.path_cost
     );
-    println!("Wrote {}: {}", out.display(), crate::report::OUTPUT_FILES.join(", "));
+    match (&r.quality, &r.source_quality) {
+        (Some(q), Some(src)) => println!(
+            "quality (source in brackets): backward steps {}, discontinuity mean {:.3} max {:.3} \
+             [{:.3} {:.3}], root sliding {:.4} [{:.4}] body heights/s",
+            q.backward_steps.unwrap_or(0),
+            q.discontinuity_mean,
+            q.discontinuity_max,
+            src.discontinuity_mean,
+            src.discontinuity_max,
+            q.root_sliding,
+            src.root_sliding
+        ),
+        _ => {
+            if let Some(note) = &r.quality_note {
+                println!("quality figures not computed: {note}");
+            }
+        }
+    }
+    let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
+    if r.settings.post_processed {
+        let at = files.iter().position(|f| *f == "resequenced.bvh").unwrap_or(files.len());
+        files.insert(at, crate::report::POSTPROCESS_FILE);
+    }
+    println!("Wrote {}: {}", out.display(), files.join(", "));
 }
 
 fn timed<T>(
@@ -568,6 +679,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     metric_settings(&a.metric)?;
     graph_settings(&a.graph)?;
     mds_settings(&a.mds)?;
+    sequence_settings(&a.sequence)?;
+    let post = post_settings(&a.post)?;
     let staging = Staging::new(&a.out)?;
     let mut times = Vec::new();
 
@@ -581,7 +694,15 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph))?;
     let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
     let path = timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, &a.sequence))?;
-    let bvh = timed(&mut times, "write-bvh", || bvh_text(&motion.payload, &path.payload))?;
+    let output = if post.is_off() {
+        None
+    } else {
+        Some(timed(&mut times, "postprocess", || stage_postprocess(&motion, &path, &a.post))?)
+    };
+    let bvh = timed(&mut times, "write-bvh", || match &output {
+        Some(out) => bvh_text_all(&out.payload),
+        None => bvh_text(&motion.payload, &path.payload),
+    })?;
 
     let t0 = Instant::now();
     motion.write(&staging.path("motion.art"))?;
@@ -591,15 +712,58 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     geodesics.write(&staging.path("geodesics.art"))?;
     embedding.write(&staging.path("embedding.art"))?;
     path.write(&staging.path("path.art"))?;
+    if let Some(out) = &output {
+        out.write(&staging.path(crate::report::POSTPROCESS_FILE))?;
+    }
     write_text(&staging.path("resequenced.bvh"), &bvh)?;
     times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
 
-    let report =
-        Report::new(a, &motion.payload, &graph.payload, &embedding.payload, &path.payload, times);
+    let forward_tvwin = (a.sequence.playback == PlaybackArg::Forward)
+        .then(|| reseq_sequence::forward_tvwin(&graph.payload));
+    let mut report = Report::new(
+        a,
+        &motion.payload,
+        &graph.payload,
+        &embedding.payload,
+        &path.payload,
+        forward_tvwin,
+        times,
+    );
+    match score_output(&bvh, &motion.payload, &path.payload) {
+        Ok((output, source)) => {
+            report.quality = Some(output);
+            report.source_quality = Some(source);
+        }
+        // The figures describe the result; a skeleton they cannot score is no reason to fail.
+        Err(note) => report.quality_note = Some(note),
+    }
     let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
     write_text(&staging.path("report.json"), &(json + "\n"))?;
+    // report.html reads the staged artifacts and report.json, so it comes last.
+    let html =
+        reseq_render::report_html(staging.dir.path()).context("cannot render report.html")?;
+    write_text(&staging.path(reseq_render::REPORT_FILE), &html)?;
     staging.commit()?;
     Ok(report)
+}
+
+/// Quality figures of the written BVH (re-read, so they score exactly what is in the file,
+/// post-processed rows included) and of the source as a baseline.
+fn score_output(
+    bvh: &str,
+    source: &Motion,
+    path: &PathArt,
+) -> std::result::Result<(reseq_quality::Quality, reseq_quality::Quality), String> {
+    let keep =
+        reseq_mocap::ReadOptions { lead_in: reseq_mocap::LeadIn::Keep, ..Default::default() };
+    let written = reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep)
+        .map_err(|e| e.to_string())?;
+    let settings = reseq_quality::QualitySettings::default();
+    let output = reseq_quality::quality(&written, Some(&path.frames), source, &settings)
+        .map_err(|e| e.to_string())?;
+    let baseline =
+        reseq_quality::quality(source, None, source, &settings).map_err(|e| e.to_string())?;
+    Ok((output, baseline))
 }
 
 // ---------- one subcommand per stage ----------
@@ -701,7 +865,7 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let e = Loaded::<Embedding>::read(&a.embedding)?;
     check_frames(&a.sequence, g.payload.total_frames)?;
-    let expected = reseq_sequence::header(&sequence_settings(&a.sequence))
+    let expected = reseq_sequence::header(&sequence_settings(&a.sequence)?)
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
@@ -711,12 +875,31 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     })
 }
 
-pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
+pub fn cmd_postprocess(a: &PostprocessArgs) -> Result<()> {
+    let s = post_settings(&a.post)?;
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let path = Loaded::<PathArt>::read(&a.path)?;
-    let text = bvh_text(&motion.payload, &path.payload)?;
+    let expected = reseq_postprocess::header(&s)
+        .input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Path, path.digest);
+    stage_cmd(&a.out, a.reuse, expected, || {
+        stage_postprocess(&motion, &path, &a.post).with_context(|| {
+            format!("postprocess stage on {} and {}", a.motion.display(), a.path.display())
+        })
+    })
+}
+
+pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
+    let motion = Loaded::<Motion>::read(&a.motion)?;
+    let (text, frames) = match &a.path {
+        Some(p) => {
+            let path = Loaded::<PathArt>::read(p)?;
+            (bvh_text(&motion.payload, &path.payload)?, path.payload.frames.len())
+        }
+        None => (bvh_text_all(&motion.payload)?, motion.payload.frames),
+    };
     write_text(&a.out, &text)?;
-    println!("wrote {} ({} frames)", a.out.display(), path.payload.frames.len());
+    println!("wrote {} ({frames} frames)", a.out.display());
     Ok(())
 }
 

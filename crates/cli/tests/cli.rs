@@ -52,7 +52,7 @@ fn assert_bad_input(o: &Output, out: &Path, must_mention: &[&str]) {
     }
 }
 
-const RUN_FILES: [&str; 9] = [
+const RUN_FILES: [&str; 10] = [
     "motion.art",
     "tangent.art",
     "distances.art",
@@ -62,6 +62,7 @@ const RUN_FILES: [&str; 9] = [
     "path.art",
     "resequenced.bvh",
     "report.json",
+    "report.html",
 ];
 
 #[test]

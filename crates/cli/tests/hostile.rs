@@ -451,7 +451,7 @@ fn assert_deterministic(clip: &str, extra: &[&str], runs: &[&[&str]]) {
         args.extend_from_slice(extra);
         assert_ok(&reseq(&args));
         let files = run_files(&out);
-        assert_eq!(files.len(), 9, "{:?}", files.iter().map(|f| &f.0).collect::<Vec<_>>());
+        assert_eq!(files.len(), 10, "{:?}", files.iter().map(|f| &f.0).collect::<Vec<_>>());
         match &first {
             None => first = Some(files),
             Some(want) => {
@@ -610,7 +610,7 @@ fn killed_run_leaves_no_partial_folder() {
     assert_ok(&reseq(&args(&out).iter().map(String::as_str).collect::<Vec<_>>()));
     let full_time = t0.elapsed();
     let complete = run_files(&out);
-    assert_eq!(complete.len(), 9);
+    assert_eq!(complete.len(), 10);
     std::fs::remove_dir_all(&out).unwrap();
 
     let kill_at = |delay: Duration| {
@@ -655,10 +655,10 @@ fn killed_run_leaves_no_partial_folder() {
             assert!(previous.contains(f) || complete.contains(f), "{} is partial", f.0);
         }
         if now.iter().any(|f| f.0 == "report.json") {
-            assert!(now == previous || now.len() == 10, "report.json beside a mix of runs");
+            assert!(now == previous || now.len() == 11, "report.json beside a mix of runs");
             let from_new: Vec<_> = now.iter().filter(|f| complete.contains(f)).collect();
             assert!(
-                now == previous || from_new.len() == 9,
+                now == previous || from_new.len() == 10,
                 "report.json is present but not every file is from the new run"
             );
         }

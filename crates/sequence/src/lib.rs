@@ -4,12 +4,37 @@
 //! the Euclidean distance of its two nodes in the embedding (not the graph weight). The path
 //! visits `start`, each `via` frame in order, then `end`; when it is shorter than
 //! `min_frames`, keyframes are added as further waypoints (see [`resequence`]).
+//!
+//! Forward mode (METHOD section 7, beyond the paper): the same search over a directed graph
+//! whose edges are normal playback `i -> i+1` (never across a clip boundary) and transitions
+//! `i -> j+1` for every non-trivial graph neighbour `j` of `i`, so that the local motion never
+//! plays backwards. A transition costs its embedding distance plus `jump_cost`.
 
 use reseq_artifacts::{ArtifactKind, Embedding, Graph, Header, Path};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+/// How the path may move through the frames (METHOD section 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Playback {
+    /// The paper: any graph edge, in either direction (reproduction; the default).
+    #[default]
+    Paper,
+    /// Normal playback `i -> i+1` plus transitions `i -> j+1` to the frame after a
+    /// non-trivial neighbour `j` of `i`.
+    Forward,
+}
+
+impl Playback {
+    pub fn name(self) -> &'static str {
+        match self {
+            Playback::Paper => "paper",
+            Playback::Forward => "forward",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SequenceSettings {
     /// First frame of the path (a motion frame number).
     pub start: usize,
@@ -19,6 +44,14 @@ pub struct SequenceSettings {
     pub min_frames: Option<usize>,
     /// Frames the path must visit, in order, between `start` and `end`.
     pub via: Vec<usize>,
+    /// Paper (any graph edge) or forward playback.
+    pub playback: Playback,
+    /// Forward mode: extra cost of each transition, in embedding units, added to its
+    /// embedding distance (finite, >= 0). Default 0: embedding distances have the units of
+    /// the data, so no other constant would mean the same on every clip; with 0 the forward
+    /// path is simply the shortest in the embedding, and raising it trades jumps for length.
+    /// Unused in paper mode (recorded all the same).
+    pub jump_cost: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +87,20 @@ pub enum SequenceError {
     TooLong { wanted: usize, reached: usize, nodes: usize },
     #[error("the path cost is not finite (embedding coordinates too large)")]
     InfiniteCost,
+    #[error("the jump cost must be a finite number >= 0, not {0}")]
+    BadJumpCost(f64),
+    #[error(
+        "no forward path from frame {from} to frame {to}: playing forward (frame i to i+1, or \
+         a transition to the frame after a non-trivial neighbour) never reaches it; the first \
+         frame of a clip is only reachable as the start (try --playback paper, another end \
+         frame, or a larger k)"
+    )]
+    ForwardUnreachable { from: usize, to: usize },
+    #[error(
+        "cannot reach {wanted} frames playing forward: with every frame that the path can \
+         reach and leave as a waypoint it has {reached} frames"
+    )]
+    ForwardTooLong { wanted: usize, reached: usize },
 }
 
 /// The artifact header for a path made with `settings`.
@@ -68,6 +115,23 @@ pub fn header(settings: &SequenceSettings) -> Header {
         .setting("end", settings.end)
         .setting("min_frames", min_frames)
         .setting("via", via.join(","))
+        .setting("playback", settings.playback.name())
+        .setting("jump_cost", settings.jump_cost)
+}
+
+/// The temporal window that decides which neighbours are trivial in forward mode: the graph's
+/// own `tvwin` (ST-Isomap), or for an Isomap graph (whose `tvwin` is 0) the ST-Isomap default
+/// `floor(0.15 s / dt)`, at least 1 (with the graph stage's 1e-9 rounding allowance).
+pub fn forward_tvwin(g: &Graph) -> usize {
+    if g.tvwin > 0 {
+        return g.tvwin;
+    }
+    if !(g.frame_time.is_finite() && g.frame_time > 0.0) {
+        return 1;
+    }
+    let w = (0.15 / g.frame_time + 1e-9).floor();
+    // Saturating float-to-int cast; a huge window only means every neighbour is trivial.
+    (w as usize).max(1)
 }
 
 /// The paper-mode path from `s.start` through `s.via` to `s.end` (METHOD section 7).
@@ -81,13 +145,29 @@ pub fn header(settings: &SequenceSettings) -> Header {
 /// every node is a waypoint; if the path is still too short then, the request is an error.
 /// (A new waypoint can shorten the path in frames, since legs are shortest in cost, not in
 /// hops; the loop keeps going until the length is reached or the nodes run out.)
+///
+/// Forward mode plans over the directed graph of [`Playback::Forward`] (see [`forward_tvwin`]
+/// for the trivial-neighbour window). Besides `|j - i| > tvwin`, a transition `i -> j+1` must
+/// not land in `[i - tvwin, i)`: that step would be a backward step of METHOD section 9 (it
+/// happens for `j = i - tvwin - 1`). Keyframes are chosen as in paper mode but only among
+/// nodes that the previous waypoint reaches and that reach the end, since a forward path
+/// cannot visit every node (a clip's first frame has no incoming edge). `Path::cost` is the
+/// sum of the edge costs, jump costs included.
 pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path, SequenceError> {
+    if !(s.jump_cost.is_finite() && s.jump_cost >= 0.0) {
+        return Err(SequenceError::BadJumpCost(s.jump_cost));
+    }
     check_inputs(g, e)?;
     let start = node_of(g, "start", s.start)?;
     let end = node_of(g, "end", s.end)?;
     let via = s.via.iter().map(|&f| node_of(g, "via", f)).collect::<Result<Vec<_>, _>>()?;
 
-    let planner = Planner { g, e };
+    let adjacency = match s.playback {
+        Playback::Paper => paper_adjacency(g),
+        Playback::Forward => forward_adjacency(g, forward_tvwin(g)),
+    };
+    let forward = s.playback == Playback::Forward;
+    let planner = Planner { g, e, adjacency: &adjacency, jump_cost: s.jump_cost, forward };
     let mut waypoints: Vec<usize> = std::iter::once(start).chain(via).chain([end]).collect();
     let mut legs = waypoints
         .windows(2)
@@ -102,13 +182,27 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
         for &w in &waypoints {
             planner.add_waypoint(w, &mut is_waypoint, &mut nearest);
         }
+        // Forward mode: the nodes from which the end can be reached.
+        let reaches_end = forward.then(|| planner.reachable(end, true));
         while path_len(&legs) < wanted {
-            let Some(k) = farthest(&is_waypoint, &nearest) else {
-                return Err(SequenceError::TooLong { wanted, reached: path_len(&legs), nodes: n });
-            };
-            planner.add_waypoint(k, &mut is_waypoint, &mut nearest);
             // Insert k just before the end: the last leg (prev -> end) becomes prev -> k -> end.
             let prev = waypoints[waypoints.len() - 2];
+            let candidate: Vec<bool> = match &reaches_end {
+                None => is_waypoint.iter().map(|w| !w).collect(),
+                Some(to_end) => {
+                    let from_prev = planner.reachable(prev, false);
+                    (0..n).map(|a| !is_waypoint[a] && from_prev[a] && to_end[a]).collect()
+                }
+            };
+            let Some(k) = farthest(&candidate, &nearest) else {
+                let reached = path_len(&legs);
+                return Err(if forward {
+                    SequenceError::ForwardTooLong { wanted, reached }
+                } else {
+                    SequenceError::TooLong { wanted, reached, nodes: n }
+                });
+            };
+            planner.add_waypoint(k, &mut is_waypoint, &mut nearest);
             let last = waypoints.len() - 1;
             waypoints.insert(last, k);
             legs.pop();
@@ -125,6 +219,9 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
     let mut cost = 0.0;
     for w in nodes.windows(2) {
         cost += distance(e.point(w[0]), e.point(w[1]));
+        if forward && !is_playback(g, w[0], w[1]) {
+            cost += s.jump_cost;
+        }
     }
     if !cost.is_finite() {
         return Err(SequenceError::InfiniteCost);
@@ -207,11 +304,70 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
-/// The node with the largest distance to its nearest waypoint (ties: the lowest index).
-fn farthest(is_waypoint: &[bool], nearest: &[f64]) -> Option<usize> {
+/// True when node `b` holds the frame after node `a`'s in the same clip.
+fn is_playback(g: &Graph, a: usize, b: usize) -> bool {
+    let (fa, fb) = (g.frames[a], g.frames[b]);
+    fb == fa + 1 && g.clip_starts.binary_search(&fb).is_err()
+}
+
+/// One directed edge of the search graph.
+#[derive(Clone, Copy)]
+struct Arc {
+    to: usize,
+    /// A forward-mode transition (pays the jump cost).
+    transition: bool,
+}
+
+/// Paper mode: every graph edge, in the graph's own (increasing node) order.
+fn paper_adjacency(g: &Graph) -> Vec<Vec<Arc>> {
+    (0..g.nodes())
+        .map(|a| g.edges(a).map(|(to, _)| Arc { to, transition: false }).collect())
+        .collect()
+}
+
+/// Forward mode: `i -> i+1` inside a clip, and `i -> j+1` for each graph neighbour `j` of `i`
+/// with `|j - i| > tvwin` whose next frame is in `j`'s clip and kept, unless `j+1` falls in
+/// `[i - tvwin, i)` (a local reversal). Arcs are sorted by target node.
+fn forward_adjacency(g: &Graph, tvwin: usize) -> Vec<Vec<Arc>> {
+    let n = g.nodes();
+    let next = |a: usize| -> Option<usize> {
+        let f = g.frames[a] + 1;
+        if f >= g.total_frames || g.clip_starts.binary_search(&f).is_ok() {
+            return None;
+        }
+        g.node_of_frame(f)
+    };
+    (0..n)
+        .map(|a| {
+            let fi = g.frames[a];
+            let mut arcs: Vec<Arc> = Vec::new();
+            if let Some(b) = next(a) {
+                arcs.push(Arc { to: b, transition: false });
+            }
+            for (j, _) in g.edges(a) {
+                if g.frames[j].abs_diff(fi) <= tvwin {
+                    continue;
+                }
+                let Some(b) = next(j) else { continue };
+                let fb = g.frames[b];
+                if fb < fi && fb + tvwin >= fi {
+                    continue;
+                }
+                arcs.push(Arc { to: b, transition: true });
+            }
+            arcs.sort_by_key(|arc| arc.to);
+            arcs.dedup_by_key(|arc| arc.to);
+            arcs
+        })
+        .collect()
+}
+
+/// The node with the largest distance to its nearest waypoint among the candidates (ties:
+/// the lowest index).
+fn farthest(candidate: &[bool], nearest: &[f64]) -> Option<usize> {
     let mut best: Option<usize> = None;
     for (a, &d) in nearest.iter().enumerate() {
-        if !is_waypoint[a] && best.is_none_or(|b| d > nearest[b]) {
+        if candidate[a] && best.is_none_or(|b| d > nearest[b]) {
             best = Some(a);
         }
     }
@@ -221,6 +377,9 @@ fn farthest(is_waypoint: &[bool], nearest: &[f64]) -> Option<usize> {
 struct Planner<'a> {
     g: &'a Graph,
     e: &'a Embedding,
+    adjacency: &'a [Vec<Arc>],
+    jump_cost: f64,
+    forward: bool,
 }
 
 /// A heap entry: the smallest cost pops first, ties by the lower node.
@@ -242,6 +401,37 @@ impl PartialOrd for Entry {
 }
 
 impl Planner<'_> {
+    /// Nodes reachable from `from` along the arcs (`reverse`: the nodes that reach `from`).
+    fn reachable(&self, from: usize, reverse: bool) -> Vec<bool> {
+        let n = self.adjacency.len();
+        let mut incoming: Vec<Vec<usize>> = Vec::new();
+        if reverse {
+            incoming = vec![Vec::new(); n];
+            for (a, arcs) in self.adjacency.iter().enumerate() {
+                for arc in arcs {
+                    incoming[arc.to].push(a);
+                }
+            }
+        }
+        let mut seen = vec![false; n];
+        seen[from] = true;
+        let mut stack = vec![from];
+        while let Some(u) = stack.pop() {
+            let next: Vec<usize> = if reverse {
+                incoming[u].clone()
+            } else {
+                self.adjacency[u].iter().map(|arc| arc.to).collect()
+            };
+            for v in next {
+                if !seen[v] {
+                    seen[v] = true;
+                    stack.push(v);
+                }
+            }
+        }
+        seen
+    }
+
     fn add_waypoint(&self, w: usize, is_waypoint: &mut [bool], nearest: &mut [f64]) {
         is_waypoint[w] = true;
         let pw = self.e.point(w);
@@ -250,7 +440,8 @@ impl Planner<'_> {
         }
     }
 
-    /// The least-cost node path `from ..= to` (Dijkstra, edge cost = embedding distance).
+    /// The least-cost node path `from ..= to` (Dijkstra, edge cost = embedding distance, plus
+    /// the jump cost on a forward transition).
     /// On an exactly equal tentative cost the lower-indexed predecessor is kept, so among
     /// equal-cost paths the one through lower-indexed predecessors wins.
     fn shortest(&self, from: usize, to: usize) -> Result<Vec<usize>, SequenceError> {
@@ -273,11 +464,12 @@ impl Planner<'_> {
                 break;
             }
             let pu = self.e.point(u);
-            for (v, _) in self.g.edges(u) {
+            for &Arc { to: v, transition } in &self.adjacency[u] {
                 if done[v] {
                     continue;
                 }
-                let c = cost + distance(pu, self.e.point(v));
+                let step = distance(pu, self.e.point(v));
+                let c = if transition { cost + (step + self.jump_cost) } else { cost + step };
                 if c < dist[v] {
                     dist[v] = c;
                     pred[v] = u;
@@ -288,9 +480,11 @@ impl Planner<'_> {
             }
         }
         if !done[to] {
-            return Err(SequenceError::Unreachable {
-                from: self.g.frames[from],
-                to: self.g.frames[to],
+            let (from, to) = (self.g.frames[from], self.g.frames[to]);
+            return Err(if self.forward {
+                SequenceError::ForwardUnreachable { from, to }
+            } else {
+                SequenceError::Unreachable { from, to }
             });
         }
         let mut path = vec![to];

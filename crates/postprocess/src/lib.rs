@@ -1,0 +1,610 @@
+//! Post-processing of a re-sequenced clip (METHOD section 8, beyond the paper).
+//!
+//! Input: the source [`Motion`] and a [`Path`] (source frames in output order). Output: a new
+//! `Motion` for the output clip, whose channel rows are what a BVH writer copies.
+//!
+//! - **Root re-integration** ([`RootMode::Reintegrate`]): the root's floor-plane (X, Z)
+//!   translation and heading (yaw about world Y; BVH is Y up) are rebuilt by integrating each
+//!   chosen source frame's root displacement `r[f+1] - r[f]` (the backward difference at a
+//!   clip's last frame), expressed in that frame's heading frame, along the output; the
+//!   heading by integrating the source yaw change likewise. Height, pitch and roll come from
+//!   the source frame. The output starts at the first output frame's source pose.
+//!
+//!   Heading: the root rotation `R` is split by a swing-twist decomposition about world Y,
+//!   `R = Yaw(psi) * Rest`, with the twist `Yaw(psi)` the normalised `(w, 0, y, 0)` part of
+//!   `R` (so `psi = 2 atan2(y, w)`) and `Rest = Yaw(psi)^-1 R` the pitch and roll. Re-
+//!   integration only ever pre-multiplies a yaw, `R' = Yaw(theta) * R`, which keeps `Rest`.
+//!
+//!   Integration is exact along a run of consecutive source frames: there the integrated
+//!   displacements telescope, so the run is the source run under one rigid floor-plane motion
+//!   (turn `theta` about Y, then a shift), which is how it is computed. The first run keeps
+//!   `theta = 0` and no shift, so its rows are copied from the source unchanged; each jump
+//!   starts a new run placed where the integrated step from the frame before the jump leads.
+//!
+//! - **Transition blending** at every jump (consecutive output frames that are not
+//!   consecutive in one source clip), over `blend_window` seconds:
+//!   - [`Blend::Inertialize`] (Bollo, GDC 2016/2018): at the jump the offset from the new
+//!     target frame to the pose the output was heading to (the continuation: the frame after
+//!     the one before the jump, extrapolated at a clip's end) is taken per joint as a rotation
+//!     vector (twice the half-angle log of `C * X^-1`) and for the root position, with its
+//!     velocity (offset at the jump minus the offset between the frame before the jump and
+//!     the frame before the target). It decays to zero with a quintic polynomial, value and
+//!     velocity matched at the jump, zero acceleration at both ends, and value, velocity and
+//!     acceleration zero at the end of the window (a quintic, not a spring, because it
+//!     reaches zero exactly: after the window the output IS the target).
+//!   - [`Blend::Crossfade`] (Kovar, Gleicher & Pighin): per joint a slerp, and for the root
+//!     position a lerp, from the continuation of the clip before the jump to the clip after
+//!     it, with weight `3u^2 - 2u^3` of the new clip at `u = elapsed / window`; the first
+//!     blended frame is the old clip's next frame, and from the end of the window on the
+//!     output is the new clip.
+//!
+//!   Both blend the output of re-integration. A jump inside an active blend starts a new one
+//!   from the output as shown: the continuation is the previous run carrying the offset that
+//!   the last output frame had from it.
+//!
+//! A frame that no post-process changes (in the first run and outside every blend window)
+//! has its channel row copied bit for bit from the source, so the identity re-sequence comes
+//! out unchanged. Computed rows hold Euler angles in each joint's own channel order,
+//! continuous with the previous output frame; non-root position channels are copied.
+
+use reseq_artifacts::euler::{joint_rotation, quat_to_euler, rotation_order};
+use reseq_artifacts::quat::{self, Quat};
+use reseq_artifacts::{ArtifactKind, Header, Motion, Path, Payload};
+
+/// What happens to the root's floor-plane translation and heading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RootMode {
+    /// As in the source frames (the paper).
+    #[default]
+    Source,
+    /// Rebuilt by integrating the source frames' displacements along the output.
+    Reintegrate,
+}
+
+impl RootMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            RootMode::Source => "source",
+            RootMode::Reintegrate => "reintegrate",
+        }
+    }
+}
+
+/// How a jump is smoothed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Blend {
+    #[default]
+    None,
+    Inertialize,
+    Crossfade,
+}
+
+impl Blend {
+    pub fn name(self) -> &'static str {
+        match self {
+            Blend::None => "none",
+            Blend::Inertialize => "inertialize",
+            Blend::Crossfade => "crossfade",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PostSettings {
+    pub root: RootMode,
+    pub blend: Blend,
+    /// Length of a blend in seconds (finite, >= 0; 0 turns blending off).
+    pub blend_window: f64,
+}
+
+impl Default for PostSettings {
+    fn default() -> Self {
+        PostSettings { root: RootMode::Source, blend: Blend::None, blend_window: 0.2 }
+    }
+}
+
+impl PostSettings {
+    /// True when no post-process is on (the output would be the source rows unchanged).
+    pub fn is_off(&self) -> bool {
+        self.root == RootMode::Source && self.blend == Blend::None
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PostError {
+    #[error("the blend window must be a finite number of seconds >= 0, not {0}")]
+    BadWindow(f64),
+    #[error("the source motion is inconsistent: {0}")]
+    BadMotion(String),
+    #[error("the path has no frames")]
+    EmptyPath,
+    #[error(
+        "the path indexes {path} motion frames but the motion has {motion}: they come from \
+         different runs"
+    )]
+    PathMismatch { path: usize, motion: usize },
+    #[error("path frame {frame} is past the motion's {frames} frames")]
+    FrameOutOfRange { frame: usize, frames: usize },
+    #[error(
+        "joint `{joint}` rotates but does not have exactly one rotation channel per axis, so \
+         its computed rotation cannot be written as Euler angles"
+    )]
+    RotationOrder { joint: String },
+    #[error("output frame {frame} has a non-finite channel value (source values too large)")]
+    NotFinite { frame: usize },
+}
+
+/// The artifact header of a post-processed motion, with every setting.
+pub fn header(settings: &PostSettings) -> Header {
+    Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .setting("root", settings.root.name())
+        .setting("blend", settings.blend.name())
+        .setting("blend_window", settings.blend_window)
+}
+
+/// One pose: per joint its local rotation, and the root translation.
+#[derive(Debug, Clone, PartialEq)]
+struct Pose {
+    rot: Vec<Quat>,
+    pos: [f64; 3],
+}
+
+const Y_AXIS: [f64; 3] = [0.0, 1.0, 0.0];
+
+fn yaw_quat(theta: f64) -> Quat {
+    quat::from_axis_angle(Y_AXIS, theta)
+}
+
+/// The yaw (about world Y) of a rotation, from its swing-twist decomposition (crate docs).
+fn yaw_of(q: Quat) -> f64 {
+    if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
+        // A half turn about a horizontal axis: the twist is undefined; call it no yaw.
+        return 0.0;
+    }
+    2.0 * q[2].atan2(q[0])
+}
+
+/// An angle moved into (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let r = a - tau * (a / tau).round();
+    if r <= -std::f64::consts::PI {
+        r + tau
+    } else {
+        r
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// `a^k` for a unit quaternion, along the shortest arc.
+fn qpow(a: Quat, k: f64) -> Quat {
+    quat::exp(scale(quat::log(quat::fold(a)), k))
+}
+
+/// Rotation vector (radians, axis times angle) of the shortest arc of `q`.
+fn rotvec(q: Quat) -> [f64; 3] {
+    scale(quat::log(quat::fold(q)), 2.0)
+}
+
+fn from_rotvec(v: [f64; 3]) -> Quat {
+    quat::exp(scale(v, 0.5))
+}
+
+fn slerp(a: Quat, b: Quat, w: f64) -> Quat {
+    quat::mul(a, qpow(quat::relative(a, b), w))
+}
+
+/// A rigid floor-plane motion of the root: turn by `theta` about Y, then place the source
+/// point `src_anchor` at `out_anchor` (X and Z; the height is kept).
+#[derive(Debug, Clone, Copy)]
+struct Placement {
+    theta: f64,
+    src_anchor: [f64; 3],
+    out_anchor: [f64; 3],
+    identity: bool,
+}
+
+impl Placement {
+    const IDENTITY: Placement =
+        Placement { theta: 0.0, src_anchor: [0.0; 3], out_anchor: [0.0; 3], identity: true };
+
+    fn turn(&self, v: [f64; 3]) -> [f64; 3] {
+        if self.identity {
+            v
+        } else {
+            quat::rotate(yaw_quat(self.theta), v)
+        }
+    }
+
+    fn position(&self, p: [f64; 3]) -> [f64; 3] {
+        if self.identity {
+            return p;
+        }
+        let v = self.turn(sub(p, self.src_anchor));
+        [self.out_anchor[0] + v[0], p[1], self.out_anchor[2] + v[2]]
+    }
+
+    fn apply(&self, mut pose: Pose) -> Pose {
+        if self.identity {
+            return pose;
+        }
+        if let Some(root) = pose.rot.first_mut() {
+            *root = quat::mul(yaw_quat(self.theta), *root);
+        }
+        pose.pos = self.position(pose.pos);
+        pose
+    }
+}
+
+/// Read access to the source frames, clip aware.
+struct Source<'a> {
+    m: &'a Motion,
+    joints: usize,
+}
+
+impl Source<'_> {
+    fn clip_start(&self, f: usize) -> usize {
+        let k = self.m.clip_starts.partition_point(|&s| s <= f);
+        if k == 0 {
+            0
+        } else {
+            self.m.clip_starts[k - 1]
+        }
+    }
+
+    /// One past the last frame of `f`'s clip.
+    fn clip_end(&self, f: usize) -> usize {
+        let k = self.m.clip_starts.partition_point(|&s| s <= f);
+        self.m.clip_starts.get(k).copied().unwrap_or(self.m.frames)
+    }
+
+    fn is_playback(&self, a: usize, b: usize) -> bool {
+        b == a + 1 && b < self.clip_end(a)
+    }
+
+    fn pose(&self, f: usize) -> Pose {
+        let j = self.joints;
+        Pose { rot: self.m.rotations[f * j..(f + 1) * j].to_vec(), pos: self.m.root_positions[f] }
+    }
+
+    /// The pose `k` frames after `f` in its clip, extrapolated at constant velocity (from the
+    /// clip's last two frames) past the clip's end.
+    fn ahead(&self, f: usize, k: usize) -> Pose {
+        let end = self.clip_end(f);
+        if f + k < end {
+            return self.pose(f + k);
+        }
+        let last = end - 1;
+        let steps = (f + k - last) as f64;
+        self.extrapolate(last, last.checked_sub(1).filter(|&p| p >= self.clip_start(f)), steps)
+    }
+
+    /// The pose one frame before `f` in its clip, extrapolated backwards at a clip's start.
+    fn behind(&self, f: usize) -> Pose {
+        if f > self.clip_start(f) {
+            return self.pose(f - 1);
+        }
+        let next = Some(f + 1).filter(|&n| n < self.clip_end(f));
+        self.extrapolate(f, next, 1.0)
+    }
+
+    /// `steps` frames on from `at`, continuing the motion from `from` to `at` (held when there
+    /// is no `from`: a one-frame clip).
+    fn extrapolate(&self, at: usize, from: Option<usize>, steps: f64) -> Pose {
+        let here = self.pose(at);
+        let Some(from) = from else { return here };
+        let before = self.pose(from);
+        let rot = here
+            .rot
+            .iter()
+            .zip(&before.rot)
+            .map(|(&q, &p)| quat::mul(q, qpow(quat::relative(p, q), steps)))
+            .collect();
+        Pose { rot, pos: add(here.pos, scale(sub(here.pos, before.pos), steps)) }
+    }
+
+    /// Root displacement of frame `f` in the floor plane: forward difference, backward at a
+    /// clip's last frame, zero in a one-frame clip.
+    fn displacement(&self, f: usize) -> [f64; 3] {
+        let r = &self.m.root_positions;
+        let d = if f + 1 < self.clip_end(f) {
+            sub(r[f + 1], r[f])
+        } else if f > self.clip_start(f) {
+            sub(r[f], r[f - 1])
+        } else {
+            [0.0; 3]
+        };
+        [d[0], 0.0, d[2]]
+    }
+
+    fn yaw(&self, f: usize) -> f64 {
+        yaw_of(self.m.rotation(f, 0))
+    }
+
+    /// The yaw change of frame `f`, differenced like [`Source::displacement`].
+    fn yaw_delta(&self, f: usize) -> f64 {
+        if f + 1 < self.clip_end(f) {
+            wrap(self.yaw(f + 1) - self.yaw(f))
+        } else if f > self.clip_start(f) {
+            wrap(self.yaw(f) - self.yaw(f - 1))
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A blend in progress.
+enum Active {
+    /// Offsets (rotation vectors per joint, then the root position) and their velocities per
+    /// frame, decaying from output frame `start`.
+    Inertial { start: usize, x0: Vec<[f64; 3]>, v0: Vec<[f64; 3]> },
+    /// A cross-fade from the run before the jump (last source frame `from`, placed by
+    /// `placement`, carrying `carry`) to the output, from output frame `start`.
+    Fade { start: usize, from: usize, placement: Placement, carry: Option<Carry> },
+}
+
+/// The offset of a shown pose from the raw pose under it: per joint `shown * raw^-1`, and the
+/// root position difference.
+#[derive(Clone)]
+struct Carry {
+    rot: Vec<Quat>,
+    pos: [f64; 3],
+}
+
+impl Carry {
+    fn between(shown: &Pose, raw: &Pose) -> Carry {
+        let rot = shown.rot.iter().zip(&raw.rot).map(|(&s, &r)| quat::mul(s, quat::conj(r)));
+        Carry { rot: rot.collect(), pos: sub(shown.pos, raw.pos) }
+    }
+
+    fn apply(&self, mut p: Pose) -> Pose {
+        for (q, &c) in p.rot.iter_mut().zip(&self.rot) {
+            *q = quat::mul(c, *q);
+        }
+        p.pos = add(p.pos, self.pos);
+        p
+    }
+}
+
+/// Quintic decay of an offset with value `x0` and velocity `v0` (per frame) over `window`
+/// frames: `x0 H0(u) + v0 window H1(u)`, `u = t / window`, with `H0 = 1 - 10u^3 + 15u^4 -
+/// 6u^5` and `H1 = u - 6u^3 + 8u^4 - 3u^5` (value and velocity matched at 0, acceleration 0
+/// at 0; value, velocity and acceleration 0 at 1).
+fn decay(x0: f64, v0: f64, t: f64, window: f64) -> f64 {
+    let u = t / window;
+    let (u3, u4, u5) = (u * u * u, u * u * u * u, u * u * u * u * u);
+    x0 * (1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5)
+        + v0 * window * (u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5)
+}
+
+/// The post-processed output clip of `path` through `source` (see the crate docs).
+pub fn postprocess(
+    source: &Motion,
+    path: &Path,
+    settings: &PostSettings,
+) -> Result<Motion, PostError> {
+    let window = settings.blend_window;
+    if !(window.is_finite() && window >= 0.0) {
+        return Err(PostError::BadWindow(window));
+    }
+    source.validate().map_err(PostError::BadMotion)?;
+    if path.frames.is_empty() {
+        return Err(PostError::EmptyPath);
+    }
+    if path.total_frames != source.frames {
+        return Err(PostError::PathMismatch { path: path.total_frames, motion: source.frames });
+    }
+    if let Some(&frame) = path.frames.iter().find(|&&f| f >= source.frames) {
+        return Err(PostError::FrameOutOfRange { frame, frames: source.frames });
+    }
+    let frames = &path.frames;
+    let n = frames.len();
+    let src = Source { m: source, joints: source.joint_count() };
+
+    // Placement of each output frame's run (identity throughout without re-integration).
+    let jump: Vec<bool> =
+        (0..n).map(|t| t > 0 && !src.is_playback(frames[t - 1], frames[t])).collect();
+    let mut placement = vec![Placement::IDENTITY; n];
+    for t in 1..n {
+        placement[t] = if !jump[t] || settings.root == RootMode::Source {
+            placement[t - 1]
+        } else {
+            let prev = placement[t - 1];
+            let (fp, f0) = (frames[t - 1], frames[t]);
+            let out_prev = prev.position(source.root_positions[fp]);
+            let out_anchor = add(out_prev, prev.turn(src.displacement(fp)));
+            let theta = wrap(prev.theta + src.yaw(fp) + src.yaw_delta(fp) - src.yaw(f0));
+            Placement { theta, src_anchor: source.root_positions[f0], out_anchor, identity: false }
+        };
+    }
+    let raw = |t: usize| placement[t].apply(src.pose(frames[t]));
+
+    // Blending, frame by frame; `shown[t]` is None for a frame copied from the source.
+    let window_frames = window / source.frame_time;
+    let blending = settings.blend != Blend::None && window_frames > 0.0;
+    let mut shown: Vec<Option<Pose>> = Vec::with_capacity(n);
+    let mut last_pose: Option<Pose> = None; // the output pose of frame t - 1
+    let mut active: Option<Active> = None;
+    for t in 0..n {
+        let target = raw(t);
+        if blending && jump[t] {
+            let prev_raw = raw(t - 1);
+            let prev_shown = last_pose.clone().unwrap_or_else(|| prev_raw.clone());
+            let carry = shown[t - 1].is_some().then(|| Carry::between(&prev_shown, &prev_raw));
+            let cont = |k: usize| {
+                let p = placement[t - 1].apply(src.ahead(frames[t - 1], k));
+                match &carry {
+                    Some(c) => c.apply(p),
+                    None => p,
+                }
+            };
+            active = Some(match settings.blend {
+                Blend::Crossfade => Active::Fade {
+                    start: t,
+                    from: frames[t - 1],
+                    placement: placement[t - 1],
+                    carry,
+                },
+                _ => {
+                    let heading_to = cont(1);
+                    let before_target = placement[t].apply(src.behind(frames[t]));
+                    let offset = |a: &Pose, b: &Pose| -> Vec<[f64; 3]> {
+                        let mut o: Vec<[f64; 3]> = a
+                            .rot
+                            .iter()
+                            .zip(&b.rot)
+                            .map(|(&x, &y)| rotvec(quat::mul(x, quat::conj(y))))
+                            .collect();
+                        o.push(sub(a.pos, b.pos));
+                        o
+                    };
+                    let x0 = offset(&heading_to, &target);
+                    let x_prev = offset(&prev_shown, &before_target);
+                    let v0 = x0.iter().zip(&x_prev).map(|(&a, &b)| sub(a, b)).collect();
+                    Active::Inertial { start: t, x0, v0 }
+                }
+            });
+        }
+        let elapsed = |start: usize| (t - start) as f64;
+        let mut expired = false;
+        let out = match &active {
+            Some(Active::Inertial { start, x0, v0 }) if elapsed(*start) < window_frames => {
+                let e = elapsed(*start);
+                let o = |k: usize| -> [f64; 3] {
+                    [0, 1, 2].map(|c| decay(x0[k][c], v0[k][c], e, window_frames))
+                };
+                let joints = target.rot.len();
+                let rot =
+                    (0..joints).map(|j| quat::mul(from_rotvec(o(j)), target.rot[j])).collect();
+                Some(Pose { rot, pos: add(target.pos, o(joints)) })
+            }
+            Some(Active::Fade { start, from, placement: pl, carry })
+                if elapsed(*start) < window_frames =>
+            {
+                let e = elapsed(*start);
+                let u = e / window_frames;
+                let w = u * u * (3.0 - 2.0 * u);
+                let mut old = pl.apply(src.ahead(*from, 1 + (t - start)));
+                if let Some(c) = carry {
+                    old = c.apply(old);
+                }
+                let rot = old.rot.iter().zip(&target.rot).map(|(&a, &b)| slerp(a, b, w)).collect();
+                let pos = add(old.pos, scale(sub(target.pos, old.pos), w));
+                Some(Pose { rot, pos })
+            }
+            _ => {
+                expired = true;
+                (!placement[t].identity).then_some(target.clone())
+            }
+        };
+        if expired {
+            active = None;
+        }
+        last_pose = Some(out.clone().unwrap_or(target));
+        shown.push(out);
+    }
+
+    build(source, frames, &shown)
+}
+
+/// The output Motion: copied rows where `shown` is None, computed rows elsewhere.
+fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Motion, PostError> {
+    let skeleton = &source.skeleton;
+    let c = skeleton.channel_count();
+    let m = source.joint_count();
+    let offsets = skeleton.channel_offsets();
+    let orders: Vec<_> = skeleton.joints.iter().map(rotation_order).collect();
+    let n = frames.len();
+    let mut channels: Vec<f64> = Vec::with_capacity(n * c);
+    let mut rotations: Vec<Quat> = Vec::with_capacity(n * m);
+    let mut root_positions = Vec::with_capacity(n);
+    for (t, (&f, pose)) in frames.iter().zip(shown).enumerate() {
+        let mut row = source.channel_row(f).to_vec();
+        if let Some(pose) = pose {
+            for (j, joint) in skeleton.joints.iter().enumerate() {
+                let at = offsets[j];
+                let chans = &joint.channels;
+                if j == 0 {
+                    for (k, ch) in chans.iter().enumerate() {
+                        if !ch.is_rotation() {
+                            row[at + k] = pose.pos[ch.axis()];
+                        }
+                    }
+                }
+                if !chans.iter().any(|ch| ch.is_rotation()) {
+                    continue;
+                }
+                let Some(order) = orders[j] else {
+                    return Err(PostError::RotationOrder { joint: joint.name.clone() });
+                };
+                let slots: Vec<usize> =
+                    (0..chans.len()).filter(|&k| chans[k].is_rotation()).collect();
+                let previous = (t > 0).then(|| {
+                    let prev = &channels[(t - 1) * c..t * c];
+                    [0, 1, 2].map(|i| prev[at + slots[i]])
+                });
+                let e = quat_to_euler(pose.rot[j], order, previous);
+                for (i, &k) in slots.iter().enumerate() {
+                    row[at + k] = e[i];
+                }
+            }
+            if row.iter().any(|v| !v.is_finite()) {
+                return Err(PostError::NotFinite { frame: t });
+            }
+        }
+        // Rotations as the parser would compute them from the row, sign continuous.
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            let at = offsets[j];
+            let mut q = if pose.is_some() {
+                joint_rotation(&joint.channels, &row[at..at + joint.channels.len()])
+            } else {
+                source.rotation(f, j)
+            };
+            if t > 0 && quat::dot(rotations[(t - 1) * m + j], q) < 0.0 {
+                q = quat::neg(q);
+            }
+            rotations.push(q);
+        }
+        let root_pos = if pose.is_some() {
+            let mut p = [0.0; 3];
+            for (ch, &v) in skeleton.joints[0].channels.iter().zip(&row) {
+                if !ch.is_rotation() {
+                    p[ch.axis()] = v;
+                }
+            }
+            p
+        } else {
+            source.root_positions[f]
+        };
+        root_positions.push(root_pos);
+        channels.extend_from_slice(&row);
+    }
+    Ok(Motion {
+        sources: source.sources.clone(),
+        skeleton: skeleton.clone(),
+        frame_time: source.frame_time,
+        frames: n,
+        channels,
+        rotations,
+        root_positions,
+        height: source.height,
+        clip_starts: vec![0],
+        source_frames: frames.to_vec(),
+        lead_in_dropped: vec![0],
+        every: 1,
+    })
+}
+
+#[cfg(test)]
+mod tests;

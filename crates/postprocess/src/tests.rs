@@ -1,0 +1,407 @@
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
+
+use super::*;
+use reseq_artifacts::{Channel, Joint, Skeleton};
+
+use Channel::{Xposition, Xrotation, Yposition, Yrotation, Zposition, Zrotation};
+
+/// Root (positions, then Y X Z rotations) and one leg (Z X Y rotations). Row layout:
+/// `[x, y, z, ry, rx, rz, leg_z, leg_x, leg_y]`.
+fn skeleton() -> Skeleton {
+    Skeleton {
+        joints: vec![
+            Joint {
+                name: "hips".into(),
+                parent: None,
+                offset: [0.0; 3],
+                channels: vec![Xposition, Yposition, Zposition, Yrotation, Xrotation, Zrotation],
+                end_site: None,
+            },
+            Joint {
+                name: "leg".into(),
+                parent: Some(0),
+                offset: [0.0, -10.0, 0.0],
+                channels: vec![Zrotation, Xrotation, Yrotation],
+                end_site: Some([0.0, -10.0, 0.0]),
+            },
+        ],
+    }
+}
+
+const LEG_Z: usize = 6;
+
+/// A Motion from channel rows, with rotations and root positions as the parser makes them.
+fn motion(rows: &[[f64; 9]], clip_starts: Vec<usize>) -> Motion {
+    let skeleton = skeleton();
+    let offsets = skeleton.channel_offsets();
+    let mut rotations: Vec<Quat> = Vec::new();
+    for (f, row) in rows.iter().enumerate() {
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            let at = offsets[j];
+            let mut q = joint_rotation(&joint.channels, &row[at..at + joint.channels.len()]);
+            if f > 0 && quat::dot(rotations[(f - 1) * 2 + j], q) < 0.0 {
+                q = quat::neg(q);
+            }
+            rotations.push(q);
+        }
+    }
+    Motion {
+        sources: vec!["synthetic".into()],
+        skeleton,
+        frame_time: 1.0 / 30.0,
+        frames: rows.len(),
+        channels: rows.iter().flatten().copied().collect(),
+        rotations,
+        root_positions: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(),
+        height: 20.0,
+        clip_starts,
+        source_frames: (0..rows.len()).collect(),
+        lead_in_dropped: vec![0],
+        every: 1,
+    }
+}
+
+fn path(frames: Vec<usize>, total_frames: usize) -> Path {
+    Path { frames, waypoints: vec![], cost: 0.0, jumps: 0, total_frames }
+}
+
+fn settings(root: RootMode, blend: Blend, blend_window: f64) -> PostSettings {
+    PostSettings { root, blend, blend_window }
+}
+
+fn all_settings() -> Vec<PostSettings> {
+    let mut out = Vec::new();
+    for root in [RootMode::Source, RootMode::Reintegrate] {
+        for blend in [Blend::None, Blend::Inertialize, Blend::Crossfade] {
+            for w in [0.2, 1.0] {
+                out.push(settings(root, blend, w));
+            }
+        }
+    }
+    out
+}
+
+/// A wobbly walk along the heading (yaw 30 degrees plus a sway).
+fn walk(n: usize) -> Vec<[f64; 9]> {
+    (0..n)
+        .map(|f| {
+            let t = f as f64;
+            [
+                3.0 + 0.75 * t,
+                30.0 + (t / 3.0).sin(),
+                -2.0 + 1.3 * t,
+                30.0 + 5.0 * (t / 5.0).sin(),
+                3.0 * (t / 2.0).sin(),
+                2.0 * (t / 4.0).cos(),
+                40.0 * (t / 4.0).sin(),
+                10.0 * (t / 3.0).cos(),
+                -5.0,
+            ]
+        })
+        .collect()
+}
+
+fn row(m: &Motion, t: usize) -> &[f64] {
+    m.channel_row(t)
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn the_identity_resequence_is_unchanged_bit_for_bit() {
+    let src = motion(&walk(40), vec![0]);
+    let two_clips = motion(&walk(40), vec![0, 20]);
+    let cases = [
+        (&src, (0..40).collect::<Vec<_>>()),
+        (&src, (5..=30).collect()),
+        (&two_clips, (2..=15).collect()),
+        (&two_clips, (22..=39).collect()),
+    ];
+    for (m, frames) in cases {
+        for s in all_settings() {
+            let out = postprocess(m, &path(frames.clone(), m.frames), &s).unwrap();
+            assert_eq!(out.frames, frames.len());
+            out.validate().unwrap();
+            for (t, &f) in frames.iter().enumerate() {
+                assert_eq!(bits(row(&out, t)), bits(row(m, f)), "{s:?} frame {t}");
+                assert_eq!(out.root_positions[t], m.root_positions[f]);
+                for j in 0..2 {
+                    assert_eq!(out.rotation(t, j), m.rotation(f, j), "{s:?} frame {t} joint {j}");
+                }
+            }
+            assert_eq!(out.source_frames, frames);
+            assert_eq!(out.clip_starts, vec![0]);
+            assert_eq!((out.frame_time, out.height), (m.frame_time, m.height));
+        }
+    }
+    // Crossing a clip boundary is a jump: with a post-process on, the rows change.
+    let frames: Vec<usize> = (15..=25).collect();
+    let s = settings(RootMode::Reintegrate, Blend::None, 0.2);
+    let out = postprocess(&two_clips, &path(frames, 40), &s).unwrap();
+    assert_ne!(bits(row(&out, 6)), bits(row(&two_clips, 21)));
+}
+
+fn heading_dir(psi_degrees: f64) -> [f64; 3] {
+    let p = psi_degrees.to_radians();
+    [p.sin(), 0.0, p.cos()]
+}
+
+/// A walk at constant speed `v` along its heading, which turns `turn` degrees per frame from
+/// `psi0`; the root pitches back and forth (pitch does not change the heading).
+fn heading_walk(n: usize, psi0: f64, turn: f64, v: f64) -> Vec<[f64; 9]> {
+    let mut pos = [10.0, 35.0, -4.0];
+    (0..n)
+        .map(|f| {
+            let t = f as f64;
+            let psi = psi0 + turn * t;
+            let row = [
+                pos[0],
+                35.0 + (t / 2.0).sin(),
+                pos[2],
+                psi,
+                4.0 * t.sin(),
+                0.0,
+                30.0 * (t / 3.0).sin(),
+                5.0,
+                0.0,
+            ];
+            let d = heading_dir(psi);
+            pos = [pos[0] + v * d[0], pos[1], pos[2] + v * d[2]];
+            row
+        })
+        .collect()
+}
+
+fn planar_step(m: &Motion, t: usize) -> [f64; 2] {
+    let (a, b) = (m.root_positions[t - 1], m.root_positions[t]);
+    [b[0] - a[0], b[2] - a[2]]
+}
+
+#[test]
+fn a_straight_walk_stays_straight_and_keeps_its_speed_when_reordered() {
+    let (v, psi) = (2.0, 30.0);
+    let src = motion(&heading_walk(30, psi, 0.0, v), vec![0]);
+    // Jumps back and forth, and one from the clip's last frame (backward difference).
+    let frames: Vec<usize> =
+        (0..=14).chain(5..=19).chain(2..=11).chain(25..=29).chain(3..=8).collect();
+    let p = path(frames.clone(), 30);
+    let d = heading_dir(psi);
+    let on_line = |m: &Motion| {
+        (1..m.frames).all(|t| {
+            let s = planar_step(m, t);
+            (s[0] - v * d[0]).abs() < 1e-9 && (s[1] - v * d[2]).abs() < 1e-9
+        })
+    };
+    // Without re-integration the root slides back at every jump.
+    let plain = postprocess(&src, &p, &settings(RootMode::Source, Blend::None, 0.2)).unwrap();
+    assert!(!on_line(&plain));
+    for blend in [Blend::None, Blend::Inertialize, Blend::Crossfade] {
+        let out = postprocess(&src, &p, &settings(RootMode::Reintegrate, blend, 0.2)).unwrap();
+        assert!(on_line(&out), "{blend:?}: the reintegrated walk leaves its line");
+        for (t, &f) in frames.iter().enumerate() {
+            // Heading as in the source.
+            assert!((yaw_of(out.rotation(t, 0)) - psi.to_radians()).abs() < 1e-9);
+            if blend == Blend::None {
+                // Height from the source frame (a blend also smooths the height).
+                assert!((out.root_positions[t][1] - src.root_positions[f][1]).abs() < 1e-9);
+                // The whole pose but the floor position is the source frame's.
+                for k in 3..9 {
+                    assert!((row(&out, t)[k] - row(&src, f)[k]).abs() < 1e-9, "t {t} k {k}");
+                }
+            }
+        }
+        // It starts at the first output frame's source pose, copied.
+        assert_eq!(bits(row(&out, 0)), bits(row(&src, 0)));
+    }
+}
+
+#[test]
+fn a_turning_walk_keeps_its_speed_and_turn_rate_when_reordered() {
+    let (v, turn) = (1.5, 3.0);
+    let src = motion(&heading_walk(30, 10.0, turn, v), vec![0]);
+    let frames: Vec<usize> = (0..=9).chain(20..=28).chain(5..=14).collect();
+    let s = settings(RootMode::Reintegrate, Blend::None, 0.2);
+    let out = postprocess(&src, &path(frames.clone(), 30), &s).unwrap();
+    let angle = |s: [f64; 2]| s[0].atan2(s[1]).to_degrees();
+    for t in 1..out.frames {
+        let step = planar_step(&out, t);
+        assert!((step[0].hypot(step[1]) - v).abs() < 1e-9, "speed at {t}");
+        // The step leaving output frame t-1 points along the output heading there.
+        let heading = yaw_of(out.rotation(t - 1, 0)).to_degrees();
+        assert!((wrap((angle(step) - heading).to_radians())).abs() < 1e-9, "direction at {t}");
+        if t >= 2 {
+            let turned = angle(step) - angle(planar_step(&out, t - 1));
+            assert!((turned - turn).abs() < 1e-9, "turn at {t}: {turned}");
+        }
+    }
+    // The heading keeps turning through the jumps: 10 + 3t degrees at output frame t.
+    for t in 0..out.frames {
+        let expect = (10.0 + turn * t as f64).to_radians();
+        assert!(wrap(yaw_of(out.rotation(t, 0)) - expect).abs() < 1e-9, "heading at {t}");
+    }
+}
+
+/// The leg turns 2 degrees a frame up to frame 50 and 1 degree a frame after; the root
+/// moves 1 unit a frame along X.
+fn two_speeds(n: usize) -> Vec<[f64; 9]> {
+    (0..n)
+        .map(|f| {
+            let t = f as f64;
+            let a = if f < 50 { 2.0 * t } else { 100.0 + (t - 50.0) };
+            [t, 30.0, 0.0, 0.0, 0.0, 0.0, a, 0.0, 0.0]
+        })
+        .collect()
+}
+
+#[test]
+fn an_inertialized_jump_is_smooth_and_reaches_the_target_exactly() {
+    let src = motion(&two_speeds(100), vec![0]);
+    let frames: Vec<usize> = (0..=20).chain(60..=99).collect();
+    let p = path(frames.clone(), 100);
+    let leg = |m: &Motion| (0..m.frames).map(|t| row(m, t)[LEG_Z]).collect::<Vec<_>>();
+    let steps = |a: &[f64]| a.windows(2).map(|w| w[1] - w[0]).collect::<Vec<_>>();
+
+    let plain = leg(&postprocess(&src, &p, &settings(RootMode::Source, Blend::None, 1.0)).unwrap());
+    assert_eq!(steps(&plain)[20], 70.0); // 40 -> 110 degrees at the jump
+
+    let out = postprocess(&src, &p, &settings(RootMode::Source, Blend::Inertialize, 1.0)).unwrap();
+    let a = leg(&out);
+    let d = steps(&a);
+    // Value: the jump frame is the frame the source was heading to (frame 21, 42 degrees).
+    assert!((a[21] - 42.0).abs() < 1e-9, "{}", a[21]);
+    assert!((out.root_positions[21][0] - 21.0).abs() < 1e-9);
+    // First derivative: the steps into the jump frame (d[20]) and out of it (d[21]) match
+    // the 2-degree pre-jump step (without blending d[20] is 70); later steps grow smoothly as
+    // the 68-degree offset decays (bounded below).
+    for k in 19..=21 {
+        assert!((d[k] - 2.0).abs() < 0.05, "step {k}: {}", d[k]);
+    }
+    let dx: Vec<f64> = (1..out.frames).map(|t| planar_step(&out, t)[0]).collect();
+    for k in 19..=21 {
+        assert!((dx[k] - 1.0).abs() < 0.05, "root step {k}: {}", dx[k]);
+    }
+    // Smooth over the whole window: bounded steps and second differences.
+    assert!(d.iter().all(|s| s.abs() < 6.0), "{d:?}");
+    assert!(d.windows(2).all(|w| (w[1] - w[0]).abs() < 1.0), "{d:?}");
+    // The window is 30 frames: from output frame 21 + 30 on, exactly the target rows.
+    for t in 51..out.frames {
+        assert_eq!(bits(row(&out, t)), bits(row(&src, frames[t])), "frame {t}");
+        assert_eq!(out.rotation(t, 1), src.rotation(frames[t], 1));
+    }
+    assert_ne!(bits(row(&out, 50)), bits(row(&src, frames[50])));
+    // Before the jump nothing changed.
+    for t in 0..=20 {
+        assert_eq!(bits(row(&out, t)), bits(row(&src, t)));
+    }
+}
+
+#[test]
+fn an_inertialized_jump_from_a_clips_end_heads_to_the_extrapolated_frame() {
+    // Two clips of 50 frames; the first clip's leg turns 2 degrees a frame.
+    let src = motion(&two_speeds(100), vec![0, 50]);
+    let frames: Vec<usize> = (40..=49).chain(10..=40).collect();
+    let out =
+        postprocess(&src, &path(frames, 100), &settings(RootMode::Source, Blend::Inertialize, 0.5))
+            .unwrap();
+    // Frame "50" of the first clip, extrapolated: 100 degrees, root at x = 50.
+    assert!((row(&out, 10)[LEG_Z] - 100.0).abs() < 1e-9);
+    assert!((out.root_positions[10][0] - 50.0).abs() < 1e-9);
+}
+
+#[test]
+fn crossfade_endpoints_are_the_two_clips() {
+    let src = motion(&two_speeds(100), vec![0]);
+    let frames: Vec<usize> = (0..=20).chain(60..=99).collect();
+    let s = settings(RootMode::Source, Blend::Crossfade, 0.2); // 6 frames
+    let out = postprocess(&src, &path(frames.clone(), 100), &s).unwrap();
+    // First blended frame: the old clip's next frame (21: 42 degrees, x = 21).
+    assert!((row(&out, 21)[LEG_Z] - 42.0).abs() < 1e-9);
+    assert!((out.root_positions[21][0] - 21.0).abs() < 1e-9);
+    // Half way (3 frames on, weight 1/2): between old frame 24 (48) and new frame 63 (113).
+    assert!((row(&out, 24)[LEG_Z] - 80.5).abs() < 1e-9, "{}", row(&out, 24)[LEG_Z]);
+    assert!((out.root_positions[24][0] - 43.5).abs() < 1e-9);
+    // From the end of the window on: the new clip, exactly.
+    for t in 27..out.frames {
+        assert_eq!(bits(row(&out, t)), bits(row(&src, frames[t])), "frame {t}");
+    }
+    assert_ne!(bits(row(&out, 26)), bits(row(&src, frames[26])));
+
+    // From a clip's last frame the old clip is extrapolated (2 degrees a frame past 49).
+    let src = motion(&two_speeds(100), vec![0, 50]);
+    let frames: Vec<usize> = (40..=49).chain(10..=40).collect();
+    let out = postprocess(&src, &path(frames, 100), &s).unwrap();
+    assert!((row(&out, 10)[LEG_Z] - 100.0).abs() < 1e-9);
+    assert!((out.root_positions[10][0] - 50.0).abs() < 1e-9);
+}
+
+#[test]
+fn many_close_jumps_stay_finite_and_continuous() {
+    let src = motion(&walk(60), vec![0, 30]);
+    // A jump every 3 frames, so each blend starts inside the previous one.
+    let frames: Vec<usize> = (0..20)
+        .flat_map(|k| {
+            let f = (k * 7) % 55;
+            [f, f + 1, f + 2]
+        })
+        .collect();
+    for s in all_settings() {
+        let out = postprocess(&src, &path(frames.clone(), 60), &s).unwrap();
+        out.validate().unwrap();
+        assert!(out.channels.iter().all(|v| v.is_finite()));
+        // Euler angles stay continuous (no 360-degree wraps) frame to frame.
+        for t in 1..out.frames {
+            for k in 3..9 {
+                let step = (row(&out, t)[k] - row(&out, t - 1)[k]).abs();
+                assert!(step < 180.0, "{s:?}: channel {k} jumps {step} at {t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn yaw_is_the_twist_about_world_y() {
+    for psi in [-170.0_f64, -30.0, 0.0, 45.0, 120.0] {
+        for swing in [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8]] {
+            let q = quat::mul(yaw_quat(psi.to_radians()), quat::from_axis_angle(swing, 0.4));
+            assert!(wrap(yaw_of(q) - psi.to_radians()).abs() < 1e-12, "{psi} {swing:?}");
+        }
+    }
+    assert_eq!(wrap(3.0 * std::f64::consts::PI), std::f64::consts::PI);
+}
+
+#[test]
+fn bad_input_is_refused() {
+    let src = motion(&walk(10), vec![0]);
+    let s = PostSettings::default();
+    for w in [-0.1, f64::NAN, f64::INFINITY] {
+        let s = PostSettings { blend_window: w, ..PostSettings::default() };
+        let err = postprocess(&src, &path(vec![0, 1], 10), &s).unwrap_err();
+        assert!(matches!(err, PostError::BadWindow(_)), "{err}");
+    }
+    let err = postprocess(&src, &path(vec![], 10), &s).unwrap_err();
+    assert!(matches!(err, PostError::EmptyPath));
+    let err = postprocess(&src, &path(vec![0], 12), &s).unwrap_err();
+    assert!(err.to_string().contains("12 motion frames but the motion has 10"), "{err}");
+    let err = postprocess(&src, &path(vec![0, 10], 10), &s).unwrap_err();
+    assert!(matches!(err, PostError::FrameOutOfRange { frame: 10, frames: 10 }));
+    let mut broken = src.clone();
+    broken.rotations.pop();
+    let err = postprocess(&broken, &path(vec![0], 10), &s).unwrap_err();
+    assert!(matches!(err, PostError::BadMotion(_)));
+}
+
+#[test]
+fn header_records_every_setting() {
+    let h = header(&settings(RootMode::Reintegrate, Blend::Crossfade, 0.25));
+    assert_eq!(h.kind, ArtifactKind::Motion);
+    assert_eq!(h.producer, "reseq-postprocess");
+    let get = |k: &str| h.settings.get(k).unwrap().as_str();
+    assert_eq!(
+        (get("root"), get("blend"), get("blend_window")),
+        ("reintegrate", "crossfade", "0.25")
+    );
+    assert!(PostSettings::default().is_off());
+    assert_eq!(PostSettings::default().blend_window, 0.2);
+}

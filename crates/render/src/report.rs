@@ -1,0 +1,326 @@
+//! report.html: one self-contained page per run (inline CSS, images as data: URIs, no
+//! scripts, no network), with the settings, the figures, the preview and report.json's numbers.
+
+use crate::plots::{embedding_plot, residual_variance_plot};
+use crate::preview::{preview_gif, PreviewOptions};
+use crate::run::RunDir;
+use crate::RenderError;
+use base64::Engine;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The report's file name inside a run folder.
+pub const REPORT_FILE: &str = "report.html";
+
+/// The preview embedded in the report: small, so `reseq run` stays quick and the page light.
+const REPORT_PREVIEW: PreviewOptions =
+    PreviewOptions { panel_width: 320, panel_height: 240, max_fps: 20.0, max_frames: 160 };
+
+/// Long number lists (the path) are cut to this many entries in tables.
+const LIST_LIMIT: usize = 60;
+
+fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+fn data_uri(mime: &str, bytes: &[u8]) -> String {
+    format!("data:{mime};base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes))
+}
+
+fn scalar(v: &Value) -> Option<String> {
+    match v {
+        Value::Null => Some("\u{2014}".into()),
+        Value::Bool(b) => Some(b.to_string()),
+        Value::Number(n) => Some(match n.as_f64() {
+            Some(f) if n.is_f64() => format_float(f),
+            _ => n.to_string(),
+        }),
+        Value::String(s) => Some(s.clone()),
+        _ => None,
+    }
+}
+
+fn format_float(f: f64) -> String {
+    if f == 0.0 || (1e-4..1e6).contains(&f.abs()) {
+        let s = format!("{f:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_owned()
+    } else {
+        format!("{f:.4e}")
+    }
+}
+
+/// Any JSON value as HTML: scalars as text, lists of scalars joined (long ones cut, the full
+/// list in a <details>), lists of objects as a table, objects as a key/value table.
+fn value_html(v: &Value) -> String {
+    if let Some(s) = scalar(v) {
+        return esc(&s);
+    }
+    match v {
+        Value::Array(items) if items.is_empty() => "(none)".into(),
+        Value::Array(items) if items.iter().all(|i| scalar(i).is_some()) => {
+            let all: Vec<String> = items.iter().filter_map(scalar).collect();
+            if all.len() <= LIST_LIMIT {
+                esc(&all.join(", "))
+            } else {
+                format!(
+                    "<details><summary>{} \u{2026} ({} values)</summary><p class=\"list\">{}</p>\
+                     </details>",
+                    esc(&all[..LIST_LIMIT].join(", ")),
+                    all.len(),
+                    esc(&all.join(", "))
+                )
+            }
+        }
+        Value::Array(items) if items.iter().all(Value::is_object) => records_table(items),
+        Value::Array(items) => items.iter().map(value_html).collect::<Vec<_>>().join("<br>"),
+        Value::Object(map) => {
+            let rows: Vec<(String, &Value)> = map.iter().map(|(k, v)| (k.clone(), v)).collect();
+            kv_table(&rows)
+        }
+        _ => String::new(),
+    }
+}
+
+fn kv_table(rows: &[(String, &Value)]) -> String {
+    let mut t = String::from("<table class=\"kv\">");
+    for (k, v) in rows {
+        let _ = write!(t, "<tr><th>{}</th><td>{}</td></tr>", esc(k), value_html(v));
+    }
+    t.push_str("</table>");
+    t
+}
+
+/// A list of objects as one table, columns in first-seen key order (serde_json sorts keys).
+fn records_table(items: &[Value]) -> String {
+    let mut cols: Vec<&str> = Vec::new();
+    for i in items {
+        if let Value::Object(m) = i {
+            for k in m.keys() {
+                if !cols.contains(&k.as_str()) {
+                    cols.push(k);
+                }
+            }
+        }
+    }
+    let mut t = String::from("<table><tr>");
+    for c in &cols {
+        let _ = write!(t, "<th>{}</th>", esc(c));
+    }
+    t.push_str("</tr>");
+    for i in items {
+        t.push_str("<tr>");
+        for c in &cols {
+            let cell = i.get(*c).map(value_html).unwrap_or_default();
+            let _ = write!(t, "<td>{cell}</td>");
+        }
+        t.push_str("</tr>");
+    }
+    t.push_str("</table>");
+    t
+}
+
+const CSS: &str =
+    "body{font-family:'DejaVu Sans',Verdana,sans-serif;margin:2em auto;max-width:1100px;\
+padding:0 1em;color:#222;line-height:1.4}h1{font-size:1.6em;margin-bottom:.2em}\
+h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}\
+table{border-collapse:collapse;margin:.5em 0}th,td{border:1px solid #ddd;padding:.25em .6em;\
+text-align:left;vertical-align:top}th{background:#f4f4f4;font-weight:600}\
+table.kv th{width:14em}td{font-variant-numeric:tabular-nums}.list{max-width:60em;\
+word-wrap:break-word}figure{margin:1em 0}img{max-width:100%;height:auto;border:1px solid #eee}\
+figcaption{color:#555;font-size:.9em}.note{color:#777}nav a{margin-right:1em}";
+
+/// The report of the run folder `run_dir` (motion.art and path.art required; graph.art,
+/// embedding.art, output.art and report.json are used when present).
+///
+/// Costs one small preview GIF (at most 160 frames of 320x240 per panel) and two plots.
+pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
+    let run = RunDir::load(run_dir)?;
+    let report: Option<Value> = match &run.report_json {
+        Some(text) => Some(
+            serde_json::from_str(text)
+                .map_err(|e| RenderError::Inconsistent(format!("report.json is not JSON: {e}")))?,
+        ),
+        None => None,
+    };
+    let sources = run.motion.sources.join(", ");
+    let mut h = String::new();
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
+    let _ = writeln!(h, "<title>reseq run: {}</title>", esc(&sources));
+    let _ = writeln!(h, "<style>{CSS}</style>\n</head>\n<body>");
+    let _ = writeln!(h, "<h1>reseq run: {}</h1>", esc(&sources));
+    let _ = writeln!(
+        h,
+        "<p>{} source frames at {} s per frame; a re-sequenced path of {} frames with {} jumps.</p>",
+        run.motion.frames,
+        format_float(run.motion.frame_time),
+        run.path.frames.len(),
+        run.path.jumps
+    );
+    h.push_str(
+        "<nav><a href=\"#summary\">Summary</a><a href=\"#settings\">Settings</a>\
+         <a href=\"#preview\">Preview</a><a href=\"#figures\">Figures</a>\
+         <a href=\"#numbers\">Numbers</a></nav>\n",
+    );
+
+    // Summary: the top-level scalars of report.json, or what the artifacts say.
+    h.push_str("<h2 id=\"summary\">Summary</h2>\n");
+    let obj = report.as_ref().and_then(Value::as_object);
+    match obj {
+        Some(map) => {
+            let rows: Vec<(String, &Value)> = map
+                .iter()
+                .filter(|(_, v)| scalar(v).is_some())
+                .map(|(k, v)| (k.clone(), v))
+                .collect();
+            h.push_str(&kv_table(&rows));
+        }
+        None => {
+            h.push_str("<p class=\"note\">report.json not found; numbers from the artifacts.</p>");
+            let facts = serde_json::json!({
+                "frames": run.motion.frames,
+                "frame_time": run.motion.frame_time,
+                "path_length": run.path.frames.len(),
+                "path_cost": run.path.cost,
+                "jumps": run.path.jumps,
+            });
+            h.push_str(&value_html(&facts));
+        }
+    }
+    h.push('\n');
+
+    h.push_str("<h2 id=\"settings\">Settings</h2>\n");
+    match obj.and_then(|m| m.get("settings")) {
+        Some(s) => h.push_str(&value_html(s)),
+        None => h.push_str("<p class=\"note\">No settings recorded (report.json missing).</p>"),
+    }
+    h.push('\n');
+
+    h.push_str("<h2 id=\"preview\">Preview</h2>\n");
+    let gif = preview_gif(&[run.source(), run.result()], &REPORT_PREVIEW)?;
+    let _ = writeln!(
+        h,
+        "<figure><img alt=\"stick-figure preview: source and result side by side\" src=\"{}\">\
+         <figcaption>Left: the source motion. Right: the result; frames after a jump are drawn \
+         in orange. Fixed camera; at most {} frames at {} fps.</figcaption></figure>",
+        data_uri("image/gif", &gif),
+        REPORT_PREVIEW.max_frames,
+        REPORT_PREVIEW.max_fps
+    );
+
+    h.push_str("<h2 id=\"figures\">Figures</h2>\n");
+    match (&run.graph, &run.embedding) {
+        (Some(g), Some(e)) => {
+            let emb = embedding_plot(g, e, &run.path)?;
+            let rv = residual_variance_plot(e)?;
+            let _ = writeln!(
+                h,
+                "<figure><img alt=\"the embedding with the neighbourhood graph and the path\" \
+                 src=\"{}\"><figcaption>The embedding: graph edges in blue, frames as dots, the \
+                 re-sequenced path in orange from the green start to the red end.</figcaption>\
+                 </figure>",
+                data_uri("image/png", &emb.png)
+            );
+            let _ = writeln!(
+                h,
+                "<figure><img alt=\"residual variance against dimension\" src=\"{}\">\
+                 <figcaption>Residual variance R(d); the elbow (d = {}) is circled.\
+                 </figcaption></figure>",
+                data_uri("image/png", &rv.png),
+                e.elbow
+            );
+        }
+        _ => h.push_str("<p class=\"note\">graph.art or embedding.art missing: no plots.</p>\n"),
+    }
+
+    h.push_str("<h2 id=\"numbers\">Numbers</h2>\n");
+    if let Some(e) = &run.embedding {
+        h.push_str(
+            "<h3>Eigenvalues and residual variance</h3>\n<table><tr><th>d</th>\
+                    <th>eigenvalue</th><th>R(d)</th></tr>",
+        );
+        let rows = e.eigenvalues.len().max(e.residual_variance.len());
+        for d in 0..rows {
+            let cell = |v: Option<&f64>| v.map_or_else(String::new, |&x| format_float(x));
+            let mark = if d + 1 == e.elbow { " (elbow)" } else { "" };
+            let _ = write!(
+                h,
+                "<tr><td>{}{mark}</td><td>{}</td><td>{}</td></tr>",
+                d + 1,
+                cell(e.eigenvalues.get(d)),
+                cell(e.residual_variance.get(d))
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    if let Some(map) = obj {
+        for (k, v) in map {
+            // Wall times stay in report.json: without them this page is the same bytes for
+            // the same input and settings, like every other output.
+            if k == "settings" || k == "stage_seconds" || scalar(v).is_some() {
+                continue;
+            }
+            let _ = writeln!(h, "<h3>{}</h3>\n{}", esc(k), value_html(v));
+        }
+    }
+    h.push_str("</body>\n</html>\n");
+    Ok(h)
+}
+
+/// Writes report.html into `run_dir` (atomically) and returns its path.
+pub fn write_report_html(run_dir: &Path) -> Result<PathBuf, RenderError> {
+    let html = report_html(run_dir)?;
+    let out = run_dir.join(REPORT_FILE);
+    reseq_artifacts::write_atomic_bytes(&out, html.as_bytes())?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn escapes_markup() {
+        assert_eq!(esc("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;");
+    }
+
+    #[test]
+    fn long_lists_are_cut_with_the_full_list_folded() {
+        let v = Value::Array((0..100).map(Value::from).collect());
+        let html = value_html(&v);
+        assert!(html.starts_with("<details><summary>0, 1,"), "{html}");
+        assert!(html.contains("(100 values)"));
+        assert!(html.contains(", 99</p>"));
+        assert_eq!(value_html(&serde_json::json!([1, 2])), "1, 2");
+    }
+
+    #[test]
+    fn records_become_one_table() {
+        let v = serde_json::json!([{"stage": "parse", "seconds": 0.5}, {"stage": "mds"}]);
+        let html = value_html(&v);
+        // serde_json's map is sorted by key: columns come out alphabetically.
+        assert!(html.contains("<tr><th>seconds</th><th>stage</th></tr>"), "{html}");
+        assert!(html.contains("<tr><td>0.5</td><td>parse</td></tr>"), "{html}");
+        assert!(html.contains("<tr><td></td><td>mds</td></tr>"), "{html}");
+    }
+
+    #[test]
+    fn floats_are_short() {
+        assert_eq!(format_float(0.5), "0.5");
+        assert_eq!(format_float(0.0166667), "0.016667");
+        assert_eq!(format_float(1.5e-7), "1.5000e-7");
+        assert_eq!(format_float(0.0), "0");
+    }
+}
