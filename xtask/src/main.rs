@@ -9,6 +9,7 @@ mod bad_artifacts;
 mod fixtures;
 mod fuzz;
 mod paper;
+mod quality;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -42,6 +43,9 @@ enum Task {
     },
     /// Reproduce the paper's Table 1, Table 2 and Figures 2-3 into paper/out/.
     Paper,
+    /// Score every method x metric x global x playback x post-processing combination on
+    /// real clips and write quality/out/table.md.
+    Quality,
     /// Run every fuzz target for the given number of seconds each.
     Fuzz {
         #[arg(long, default_value_t = 60)]
@@ -54,6 +58,7 @@ fn main() -> Result<()> {
         Task::Pipeline { clip, out, flags } => pipeline(&clip, &out, &flags),
         Task::Fixtures { check } => write_fixtures(check),
         Task::Paper => paper::run(&root()),
+        Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
     }
 }
