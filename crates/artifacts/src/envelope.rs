@@ -291,8 +291,15 @@ pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactErr
         _ => std::path::PathBuf::from("."),
     };
     let io = |e: std::io::Error| err(&name, e.into());
-    let mut tmp =
-        tempfile::Builder::new().prefix(".reseq-").suffix(".tmp").tempfile_in(&dir).map_err(io)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".reseq-").suffix(".tmp");
+    // tempfile creates private (0600) files; an output file gets the usual 0644.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder.tempfile_in(&dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;
     tmp.as_file().sync_all().map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;
@@ -439,5 +446,11 @@ mod tests {
         assert_eq!(back, t);
         let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(leftovers.len(), 1);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644, "outputs must be readable by other users");
+        }
     }
 }

@@ -24,11 +24,13 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Run every stage on a clip: one artifact per stage, resequenced.bvh and report.json.
+    /// Run every stage on a clip: one artifact per stage, resequenced.bvh, report.json and
+    /// report.html.
     Run(RunArgs),
     /// Run the whole pipeline on the built-in synthetic walk and say where the outputs are.
     Demo(DemoArgs),
-    /// Stage 1: parse BVH clip(s) into a motion artifact.
+    /// Stage 1: parse BVH clip(s), or an ASF skeleton and its AMC motion(s), into a motion
+    /// artifact.
     Parse(ParseArgs),
     /// Stage 2: Lee-Shin linearisation of a motion artifact.
     Tangent(TangentArgs),
@@ -272,7 +274,8 @@ impl Default for PostOpts {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// The BVH clip(s); several clips of one skeleton form one frame set.
+    /// The clip(s): BVH files, or `subject.asf trial.amc ...` (each .amc uses the .asf before
+    /// it); several clips of one skeleton form one frame set.
     #[arg(required = true)]
     pub clips: Vec<PathBuf>,
     #[command(flatten)]
