@@ -123,9 +123,11 @@ fn run_folder_renders_compares_plots_and_reports() {
     // report.html: self-contained, every section, deterministic.
     let html = reseq_render::report_html(&dir).unwrap();
     assert_eq!(html, reseq_render::report_html(&dir).unwrap());
-    for section in ["Summary", "Settings", "Preview", "Figures", "Numbers", "stage_seconds"] {
+    for section in ["Summary", "Settings", "Preview", "Figures", "Numbers", "source_quality"] {
         assert!(html.contains(section), "report.html lacks {section}");
     }
+    // Wall times stay in report.json so that the page is deterministic.
+    assert!(!html.contains("stage_seconds"), "report.html shows wall times");
     let clips = format!("<tr><th>clips</th><td>{}</td></tr>", fixture("walk.bvh"));
     assert!(html.contains(&clips), "the settings table lists the clip");
     assert!(html.contains("<tr><th>frames</th><td>360</td></tr>"), "summary numbers");
