@@ -28,7 +28,8 @@
 //!     the one before the jump, extrapolated at a clip's end) is taken per joint as a rotation
 //!     vector (twice the half-angle log of `C * X^-1`) and for the root position, with its
 //!     velocity (offset at the jump minus the offset between the frame before the jump and
-//!     the frame before the target). It decays to zero with a quintic polynomial, value and
+//!     the frame before the target, that one taken as the rotation vector nearest the
+//!     jump's: near a half turn the two shortest arcs can point opposite ways). It decays to zero with a quintic polynomial, value and
 //!     velocity matched at the jump, zero acceleration at both ends, and value, velocity and
 //!     acceleration zero at the end of the window (a quintic, not a spring, because it
 //!     reaches zero exactly: after the window the output IS the target).
@@ -195,6 +196,27 @@ fn qpow(a: Quat, k: f64) -> Quat {
 /// Rotation vector (radians, axis times angle) of the shortest arc of `q`.
 fn rotvec(q: Quat) -> [f64; 3] {
     scale(quat::log(quat::fold(q)), 2.0)
+}
+
+/// The rotation vector of `q` nearest `near`. A turn by `a` about the unit axis `u` has the
+/// rotation vectors `(a + 2 pi k) u` for every integer `k`; `rotvec` gives `|a| <= pi`, and
+/// for `|near| <= pi` the nearest is one of `k = -1, 0, 1` (ties to the shortest arc).
+fn rotvec_near(q: Quat, near: [f64; 3]) -> [f64; 3] {
+    let r = rotvec(q);
+    let a = quat::norm3(r);
+    if a < 1e-12 {
+        // No turn: its other rotation vectors have norm 2 pi, never nearer to `|near| <= pi`.
+        return r;
+    }
+    let turn = scale(r, std::f64::consts::TAU / a);
+    let dist = |v: [f64; 3]| quat::norm3(sub(v, near));
+    let mut best = r;
+    for v in [sub(r, turn), add(r, turn)] {
+        if dist(v) < dist(best) {
+            best = v;
+        }
+    }
+    best
 }
 
 fn from_rotvec(v: [f64; 3]) -> Quat {
@@ -459,18 +481,22 @@ pub fn postprocess(
                 _ => {
                     let heading_to = cont(1);
                     let before_target = placement[t].apply(src.behind(frames[t]));
-                    let offset = |a: &Pose, b: &Pose| -> Vec<[f64; 3]> {
-                        let mut o: Vec<[f64; 3]> = a
-                            .rot
-                            .iter()
-                            .zip(&b.rot)
-                            .map(|(&x, &y)| rotvec(quat::mul(x, quat::conj(y))))
+                    // Per joint the offset `a * b^-1` as a rotation vector, then the root
+                    // position's. At the jump the offset takes the shortest arc; the offset a
+                    // frame earlier only serves to difference the velocity, so it is taken on
+                    // the branch nearest the jump's. (Folding both separately puts two offsets
+                    // near a half turn on opposite sides, a velocity of nearly a full turn a
+                    // frame: the joint then spins through the window.)
+                    let between = |a: Quat, b: Quat| quat::mul(a, quat::conj(b));
+                    let mut x0: Vec<[f64; 3]> = (heading_to.rot.iter().zip(&target.rot))
+                        .map(|(&a, &b)| rotvec(between(a, b)))
+                        .collect();
+                    let mut x_prev: Vec<[f64; 3]> =
+                        (prev_shown.rot.iter().zip(&before_target.rot).zip(&x0))
+                            .map(|((&a, &b), &near)| rotvec_near(between(a, b), near))
                             .collect();
-                        o.push(sub(a.pos, b.pos));
-                        o
-                    };
-                    let x0 = offset(&heading_to, &target);
-                    let x_prev = offset(&prev_shown, &before_target);
+                    x0.push(sub(heading_to.pos, target.pos));
+                    x_prev.push(sub(prev_shown.pos, before_target.pos));
                     let v0 = x0.iter().zip(&x_prev).map(|(&a, &b)| sub(a, b)).collect();
                     Active::Inertial { start: t, x0, v0 }
                 }

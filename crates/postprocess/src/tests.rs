@@ -405,3 +405,191 @@ fn header_records_every_setting() {
     assert!(PostSettings::default().is_off());
     assert_eq!(PostSettings::default().blend_window, 0.2);
 }
+
+/// The turn (radians) between two rotations.
+fn turn(a: Quat, b: Quat) -> f64 {
+    2.0 * quat::dot(a, b).abs().min(1.0).acos()
+}
+
+/// The signed turn (degrees) of the leg about its Z axis from output frame `t - 1` to `t`
+/// (for a leg that only turns about Z).
+fn leg_z_step(m: &Motion, t: usize) -> f64 {
+    let r = quat::fold(quat::relative(m.rotation(t - 1, 1), m.rotation(t, 1)));
+    (2.0 * r[3].atan2(r[0])).to_degrees()
+}
+
+#[test]
+fn rotvec_near_picks_the_branch_nearest_the_reference() {
+    let z = [0.0, 0.0, 1.0];
+    let d = |v: [f64; 3]| v.map(f64::to_degrees);
+    let q = quat::from_axis_angle(z, 179f64.to_radians());
+    let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-9);
+    // Shortest arc +179; nearest -179 (about z) is -181; nearest +170 stays +179.
+    assert!(close(d(rotvec(q)), [0.0, 0.0, 179.0]), "{:?}", d(rotvec(q)));
+    let near = [0.0, 0.0, (-179f64).to_radians()];
+    assert!(close(d(rotvec_near(q, near)), [0.0, 0.0, -181.0]));
+    assert!(close(d(rotvec_near(q, [0.0, 0.0, 170f64.to_radians()])), [0.0, 0.0, 179.0]));
+    // No turn stays zero whatever the reference.
+    assert_eq!(rotvec_near(quat::IDENTITY, [0.0, 0.0, -3.0]), [0.0; 3]);
+}
+
+#[test]
+fn an_inertialized_jump_across_a_half_turn_keeps_its_velocity() {
+    // The leg turns 4 degrees a frame up to frame 50, then 2 a frame from -97 degrees at
+    // frame 60. Jumping from frame 20 (80 degrees) to 60: the offset at the jump, from the
+    // target (-97) to the continuation (frame 21, 84), is 181 = -179 degrees on the shortest
+    // arc, while the offset a frame earlier, frame 20 against frame 59 (-99), is +179. Their
+    // difference must be taken on one branch: -179 - (-181) = 2 degrees a frame (the 4-degree
+    // step before the jump less the target's 2), not -358.
+    let rows: Vec<[f64; 9]> = (0..100)
+        .map(|f| {
+            let t = f as f64;
+            let a = if f < 50 { 4.0 * t } else { 2.0 * t - 217.0 };
+            [t, 30.0, 0.0, 0.0, 0.0, 0.0, a, 0.0, 0.0]
+        })
+        .collect();
+    let src = motion(&rows, vec![0]);
+    let frames: Vec<usize> = (0..=20).chain(60..=99).collect();
+    let s = settings(RootMode::Source, Blend::Inertialize, 1.0); // 30 frames
+    let out = postprocess(&src, &path(frames.clone(), 100), &s).unwrap();
+    let d: Vec<f64> = (1..out.frames).map(|t| leg_z_step(&out, t)).collect(); // d[k]: k -> k+1
+                                                                              // Value: the jump frame shows the continuation, 84 degrees (Euler continuous from 80).
+    assert!((row(&out, 21)[LEG_Z] - 84.0).abs() < 1e-9, "{}", row(&out, 21)[LEG_Z]);
+    // First derivative: 4 degrees a frame into the jump frame and out of it (the quintic's
+    // first step is v0 H1(1/30) W + x0 (H0(1/30) - 1) = 1.98725 + 0.06303 on top of the
+    // target's 2).
+    assert!((d[19] - 4.0).abs() < 1e-9 && (d[20] - 4.0).abs() < 1e-9, "{:?}", &d[19..21]);
+    assert!((d[21] - 4.05028).abs() < 1e-5, "step out of the jump frame: {}", d[21]);
+    // Through the window the leg catches up 179 degrees on top of the target's 2 a frame:
+    // every step is at most 2 + 2 + 1.875 * 179 / 30 = 15.2 degrees, the same sign, and the
+    // steps change by at most 1.3 degrees a frame (the quintic's acceleration: 179 * 5.77 /
+    // 30^2 from x0, and the velocity term's 2 * 4 / 30).
+    assert!(d.iter().all(|&s| (0.0..15.2).contains(&s)), "{d:?}");
+    assert!(d.windows(2).all(|w| (w[1] - w[0]).abs() < 1.3), "{d:?}");
+    let caught_up: f64 = d[21..51].iter().sum::<f64>() - 2.0 * 30.0;
+    assert!((caught_up - 179.0).abs() < 1e-6, "{caught_up}");
+    // From output frame 21 + 30 on, exactly the target rows; before the jump, the source.
+    for t in 51..out.frames {
+        assert_eq!(bits(row(&out, t)), bits(row(&src, frames[t])), "frame {t}");
+    }
+    assert_ne!(bits(row(&out, 50)), bits(row(&src, frames[50])));
+    for t in 0..=20 {
+        assert_eq!(bits(row(&out, t)), bits(row(&src, t)));
+    }
+}
+
+/// A clip whose leg keeps turning (4 +- 2.5 degrees a frame about Z, wobbling about X and Y),
+/// so frames far apart differ by up to a half turn, while the root walks and turns.
+fn spinning_walk(n: usize) -> Vec<[f64; 9]> {
+    (0..n)
+        .map(|f| {
+            let t = f as f64;
+            [
+                0.5 * t,
+                30.0 + (t / 4.0).sin(),
+                0.2 * t,
+                2.0 * t,
+                5.0 * (t / 9.0).sin(),
+                0.0,
+                4.0 * t + 15.0 * (t / 6.0).sin(),
+                20.0 * (t / 7.0).sin(),
+                10.0 * (t / 5.0).cos(),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn close_jumps_with_half_turn_offsets_keep_every_step_within_its_bound() {
+    // The pattern of the 05_20 defect: a run, then the clip played backwards (a jump every
+    // frame: each blend starts from the continuation, so the offset grows by about two source
+    // steps a frame and passes a half turn), then several jumps inside one window.
+    //
+    // Bound. In a blend from output frame s the output is exp(o(e)) * target(t), e = t - s,
+    // o(e) = x0 H0(e/W) + v0 W H1(e/W) (zero from e = W on). Rotations are 1-Lipschitz in
+    // their rotation vectors and the turn is bi-invariant, so a step turns at most the
+    // target's step plus |o(e+1) - o(e)| <= 1.875 |x0| / W + |v0| (max |H0'| = 30/16,
+    // max |H1'| = 1); a jump frame shows the continuation, one source step on. |x0| <= pi
+    // (shortest arc), and v0 is the rotation-vector difference, on one branch, of two offsets
+    // at most two source steps apart (the continuation's step and the target's), with the log
+    // map's stretch at most (pi/2 + S) / cos S within a turn of pi + 2S. So with S the
+    // joint's largest source step, every output step of that joint is at most
+    //   S (1 + 2 (pi/2 + S) / cos S) + 1.875 pi / W.
+    let n = 120;
+    let sources = [motion(&spinning_walk(n), vec![0]), motion(&spinning_walk(n), vec![0, 70])];
+    let largest_step = |m: &Motion, j: usize| -> f64 {
+        let ends = m.clip_starts.iter().skip(1).copied().chain([m.frames]);
+        let clips: Vec<(usize, usize)> = m.clip_starts.iter().copied().zip(ends).collect();
+        clips
+            .iter()
+            .flat_map(|&(a, b)| (a + 1..b).map(move |f| (f - 1, f)))
+            .map(|(a, b)| turn(m.rotation(a, j), m.rotation(b, j)))
+            .fold(0.0, f64::max)
+    };
+    // Every hop target: the offsets at the hops then cover every angle, and where the
+    // continuation and the target turn at different speeds, some offset passes the half turn
+    // between the frame before a hop and the hop.
+    let mut paths: Vec<Vec<usize>> = Vec::new();
+    for s in (30..=70).step_by(10) {
+        for back in [12, 26] {
+            for f in 0..75 {
+                // The last hop lands in 70..80, so its run of 40 stays inside the second clip.
+                let (g, h) = ((f * 7 + 41) % 75, 70 + f % 10);
+                let frames: Vec<usize> = (s - 10..=s)
+                    .chain((s - back..s).rev())
+                    .chain([f, f + 1, g, g + 1, g + 2, h])
+                    .chain(h + 1..h + 40)
+                    .collect();
+                paths.push(frames);
+            }
+        }
+    }
+    let mut largest_offset: f64 = 0.0;
+    for src in &sources {
+        let limit: Vec<f64> = (0..2)
+            .map(|j| {
+                let s = largest_step(src, j);
+                s * (1.0 + 2.0 * (std::f64::consts::FRAC_PI_2 + s) / s.cos())
+            })
+            .collect();
+        for frames in &paths {
+            for root in [RootMode::Source, RootMode::Reintegrate] {
+                for w in [0.2, 0.5, 1.0] {
+                    let s = settings(root, Blend::Inertialize, w);
+                    let out = postprocess(src, &path(frames.clone(), n), &s).unwrap();
+                    let spread = 1.875 * std::f64::consts::PI / (w / src.frame_time);
+                    for t in 1..out.frames {
+                        for j in 0..2 {
+                            let step = turn(out.rotation(t - 1, j), out.rotation(t, j));
+                            assert!(
+                                step <= limit[j] + spread + 1e-9,
+                                "{s:?} {frames:?}: joint {j} turns {} degrees at output frame \
+                                 {t}, bound {}",
+                                step.to_degrees(),
+                                (limit[j] + spread).to_degrees()
+                            );
+                        }
+                        let f = frames[t];
+                        largest_offset =
+                            largest_offset.max(turn(out.rotation(t, 1), src.rotation(f, 1)));
+                    }
+                    // After the last jump's window: the target rows, exactly.
+                    let in_clip = |a: usize, b: usize| b == a + 1 && !src.clip_starts.contains(&b);
+                    let last_jump = (1..frames.len())
+                        .filter(|&t| !in_clip(frames[t - 1], frames[t]))
+                        .max()
+                        .unwrap();
+                    let over = last_jump + (w / src.frame_time).ceil() as usize;
+                    if root == RootMode::Source {
+                        assert!(over < out.frames);
+                        for t in over..out.frames {
+                            assert_eq!(bits(row(&out, t)), bits(row(src, frames[t])));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // The pattern does reach offsets near a half turn (else the test would prove nothing).
+    assert!(largest_offset.to_degrees() > 175.0, "{}", largest_offset.to_degrees());
+}
