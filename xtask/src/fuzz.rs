@@ -346,7 +346,7 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
             frame_time: 0.01,
             clip_starts: vec![0],
         })?,
-        enc(&Geodesics { frames: vec![0, 1], values: d, sources: None })?,
+        enc(&Geodesics { frames: vec![0, 1], values: d })?,
         enc(&Embedding {
             frames: vec![0, 1],
             dims: 1,
