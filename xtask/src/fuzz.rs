@@ -19,7 +19,9 @@
 //!
 //! The seed corpus is written into `fuzz/corpus/TARGET/` (gitignored) before every run: for
 //! `bvh_reader` the files of `fixtures/bad/*.bvh` and the clips `fixtures/*.bvh` cut to a
-//! few frames; for `artifact_decoder` `fixtures/bad/*.art` and one small valid artifact of
+//! few frames; for `asf_amc_reader` CMU's 16.asf with the first frames of 16_15.amc and every
+//! malformed ASF/AMC of `fixtures/bad` with a valid partner; for `artifact_decoder`
+//! `fixtures/bad/*.art` and one small valid artifact of
 //! every kind. What libFuzzer adds to the corpus stays for the next run.
 //!
 //! `RESEQ_FUZZ_STRICT_BACKEND=1` in the environment makes `bvh_reader` also count a clip the
@@ -34,7 +36,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TARGETS: [&str; 2] = ["bvh_reader", "artifact_decoder"];
+const TARGETS: [&str; 3] = ["bvh_reader", "artifact_decoder", "asf_amc_reader"];
 
 /// libFuzzer flags besides the run time: inputs up to 16 KiB; an input that runs 10 s is a
 /// hang, an allocation over 512 MiB from inputs that small is a hostile-size bug.
@@ -198,8 +200,10 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
     let corpus = fuzz_dir.join("corpus");
     let bvh_dir = corpus.join("bvh_reader");
     let art_dir = corpus.join("artifact_decoder");
+    let amc_dir = corpus.join("asf_amc_reader");
     std::fs::create_dir_all(&bvh_dir)?;
     std::fs::create_dir_all(&art_dir)?;
+    std::fs::create_dir_all(&amc_dir)?;
     let write = |dir: &Path, name: String, bytes: &[u8]| -> Result<()> {
         let path = dir.join(format!("seed-{name}"));
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
@@ -227,7 +231,43 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
     for (name, bytes) in valid_artifacts()? {
         write(&art_dir, format!("valid_{name}.art"), &bytes)?;
     }
+    // ASF, NUL, AMC: the real subject-16 skeleton with its first frames, and every malformed
+    // ASF or AMC of fixtures/bad paired with a valid partner.
+    let asf_amc = root.join("../shared/mocap/cmu/asf-amc");
+    if let (Ok(asf), Ok(amc)) =
+        (std::fs::read(asf_amc.join("16.asf")), std::fs::read(asf_amc.join("16_15.amc")))
+    {
+        let short_amc = first_amc_frames(&amc, 3);
+        write(&amc_dir, "16_16_15.asfamc".into(), &[&asf[..], &[0], &short_amc[..]].concat())?;
+        for path in sorted_files(&bad, "asf")? {
+            let bad_asf = std::fs::read(&path)?;
+            write(&amc_dir, file_name(&path), &[&bad_asf[..], &[0], &short_amc[..]].concat())?;
+        }
+        for path in sorted_files(&bad, "amc")? {
+            let bad_amc = std::fs::read(&path)?;
+            write(&amc_dir, file_name(&path), &[&asf[..], &[0], &bad_amc[..]].concat())?;
+        }
+    }
     Ok(())
+}
+
+/// The header of an AMC file and its first `keep` frames (frame records start with a line
+/// that is just the frame number).
+fn first_amc_frames(amc: &[u8], keep: usize) -> Vec<u8> {
+    let text = String::from_utf8_lossy(amc);
+    let mut out = String::new();
+    let mut seen = 0;
+    for line in text.lines() {
+        if line.trim().parse::<u64>().is_ok() {
+            seen += 1;
+            if seen > keep {
+                break;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out.into_bytes()
 }
 
 fn file_name(path: &Path) -> String {
@@ -346,7 +386,7 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
             frame_time: 0.01,
             clip_starts: vec![0],
         })?,
-        enc(&Geodesics { frames: vec![0, 1], values: d })?,
+        enc(&Geodesics { frames: vec![0, 1], values: d, sources: None })?,
         enc(&Embedding {
             frames: vec![0, 1],
             dims: 1,

@@ -6,6 +6,7 @@
 //! - `cargo xtask fixtures [--check]` regenerates the synthetic clips in `fixtures/`.
 
 mod bad_artifacts;
+mod bench;
 mod fixtures;
 mod fuzz;
 mod paper;
@@ -46,6 +47,18 @@ enum Task {
     /// Score every method x metric x global x playback x post-processing combination on
     /// real clips and write quality/out/table.md.
     Quality,
+    /// Time reseq's Isomap (full and landmark) against scikit-learn's; writes bench/out/.
+    Bench {
+        /// Subset sizes in frames (the whole library is always added).
+        #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000")]
+        sizes: Vec<usize>,
+        /// Landmarks of the landmark runs.
+        #[arg(long, default_value_t = 500)]
+        landmarks: usize,
+        /// Largest size scikit-learn runs on.
+        #[arg(long, default_value_t = 10000)]
+        sklearn_max: usize,
+    },
     /// Run every fuzz target for the given number of seconds each.
     Fuzz {
         #[arg(long, default_value_t = 60)]
@@ -60,6 +73,9 @@ fn main() -> Result<()> {
         Task::Paper => paper::run(&root()),
         Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
+        Task::Bench { sizes, landmarks, sklearn_max } => {
+            bench::run(&root(), &bench::BenchOpts { sizes, landmarks, sklearn_max })
+        }
     }
 }
 

@@ -324,19 +324,28 @@ impl Payload for Graph {
     }
 }
 
-/// Shortest-path distances over the graph (METHOD section 5), `nodes x nodes`, symmetric.
+/// Shortest-path distances over the graph (METHOD section 5), `nodes x nodes`, symmetric;
+/// or, for Landmark MDS (METHOD section 6), only the rows of `L` landmark nodes, `L x nodes`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Geodesics {
     pub frames: Vec<usize>,
     pub values: Vec<f64>,
+    /// `None`: all pairs, row `a` is node `a`. `Some(s)`: row `i` holds the distances from
+    /// node `s[i]` (distinct nodes, in the order the landmarks were chosen) to every node.
+    pub sources: Option<Vec<usize>>,
 }
 
 impl Geodesics {
     pub fn nodes(&self) -> usize {
         self.frames.len()
     }
-    pub fn get(&self, a: usize, b: usize) -> f64 {
-        self.values[a * self.frames.len() + b]
+    /// Rows stored: the nodes, or the landmarks.
+    pub fn rows(&self) -> usize {
+        self.sources.as_ref().map_or(self.frames.len(), Vec::len)
+    }
+    /// The distance from the node of row `row` to node `b`.
+    pub fn get(&self, row: usize, b: usize) -> f64 {
+        self.values[row * self.frames.len() + b]
     }
 }
 
@@ -345,7 +354,20 @@ impl Payload for Geodesics {
     fn validate(&self) -> Result<(), String> {
         let n = self.frames.len();
         check_frames_map(&self.frames, n)?;
-        check_len("geodesic matrix", self.values.len(), n.saturating_mul(n))?;
+        if let Some(s) = &self.sources {
+            if s.is_empty() || s.len() > n {
+                return Err(format!("{} landmark rows for {n} nodes", s.len()));
+            }
+            let mut seen = vec![false; n];
+            for &a in s {
+                match seen.get_mut(a) {
+                    None => return Err(format!("landmark node {a} does not exist")),
+                    Some(true) => return Err(format!("landmark node {a} is listed twice")),
+                    Some(x) => *x = true,
+                }
+            }
+        }
+        check_len("geodesic matrix", self.values.len(), self.rows().saturating_mul(n))?;
         if let Some(v) = self.values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(format!("geodesic distance {v} is not a finite non-negative number"));
         }

@@ -196,6 +196,18 @@ pub struct GraphOpts {
     pub keep_largest: bool,
 }
 
+/// Landmark Isomap (METHOD section 6): geodesics from a few landmarks instead of all pairs.
+#[derive(Args, Debug, Clone, Default)]
+pub struct LandmarkOpts {
+    /// Compute geodesics only from L landmarks (max-min choice: the node farthest from node
+    /// 0, then repeatedly the node farthest from those chosen, ties the lowest node) and
+    /// embed every frame by Landmark MDS; the geodesic and mds stages then need memory for
+    /// L x n distances rather than n x n (the distance matrix is still n x n). The residual
+    /// variance is computed on the L x L landmark block. Default: all pairs.
+    #[arg(long)]
+    pub landmarks: Option<usize>,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct MdsOpts {
     /// Embedding dimensions 1..=10, or `auto` for the elbow of the residual variance.
@@ -287,6 +299,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub graph: GraphOpts,
     #[command(flatten)]
+    pub landmarks: LandmarkOpts,
+    #[command(flatten)]
     pub mds: MdsOpts,
     #[command(flatten)]
     pub sequence: SequenceOpts,
@@ -364,6 +378,8 @@ pub struct GraphArgs {
 #[derive(Args, Debug)]
 pub struct GeodesicArgs {
     pub graph: PathBuf,
+    #[command(flatten)]
+    pub landmarks: LandmarkOpts,
     #[arg(short, long)]
     pub out: PathBuf,
     #[arg(long)]

@@ -28,7 +28,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
         }
         ArtifactKind::Geodesics => {
             let (_, g, _) = artifacts::decode::<artifacts::Geodesics>(&bytes).map_err(wrap)?;
-            Matrix { rows: g.nodes(), cols: g.nodes(), values: g.values }
+            Matrix { rows: g.rows(), cols: g.nodes(), values: g.values }
         }
         ArtifactKind::Embedding => {
             let (_, e, _) = artifacts::decode::<artifacts::Embedding>(&bytes).map_err(wrap)?;

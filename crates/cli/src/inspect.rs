@@ -46,7 +46,12 @@ pub fn inspect(path: &Path) -> Result<()> {
         }
         ArtifactKind::Geodesics => {
             let (_, g, _) = artifacts::decode::<artifacts::Geodesics>(&bytes).map_err(wrap)?;
-            format!("{0} x {0} geodesic distances", g.nodes())
+            match &g.sources {
+                None => format!("{0} x {0} geodesic distances", g.nodes()),
+                Some(s) => {
+                    format!("{} landmarks x {} nodes geodesic distances", s.len(), g.nodes())
+                }
+            }
         }
         ArtifactKind::Embedding => {
             let (_, e, _) = artifacts::decode::<artifacts::Embedding>(&bytes).map_err(wrap)?;

@@ -44,6 +44,8 @@ pub struct Settings {
     pub tvwin: Option<usize>,
     pub keep_largest: bool,
     pub dims: String,
+    /// Landmark Isomap: geodesics from this many landmarks (null: all pairs).
+    pub landmarks: Option<usize>,
     pub start: usize,
     pub end: usize,
     pub min_frames: Option<usize>,
@@ -131,6 +133,7 @@ impl Report {
                 tvwin: a.graph.tvwin,
                 keep_largest: a.graph.keep_largest,
                 dims: a.mds.dims.clone(),
+                landmarks: a.landmarks.landmarks,
                 start: a.sequence.start,
                 end: a.sequence.end,
                 min_frames: a.sequence.frames,

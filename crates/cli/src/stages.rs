@@ -206,6 +206,13 @@ fn mds_settings(o: &MdsOpts) -> Result<reseq_mds::MdsSettings> {
     Ok(reseq_mds::MdsSettings { dims })
 }
 
+fn geodesic_settings(o: &LandmarkOpts) -> Result<reseq_geodesic::GeodesicSettings> {
+    if o.landmarks == Some(0) {
+        bail!("--landmarks must be at least 1 (leave it out for all-pairs geodesics)");
+    }
+    Ok(reseq_geodesic::GeodesicSettings { landmarks: o.landmarks })
+}
+
 fn sequence_settings(o: &SequenceOpts) -> Result<reseq_sequence::SequenceSettings> {
     if !(o.jump_cost.is_finite() && o.jump_cost >= 0.0) {
         bail!("--jump-cost must be a finite number >= 0, not {}", o.jump_cost);
@@ -300,16 +307,38 @@ fn default_memory_budget() -> u64 {
 /// Fails before a dense stage allocates `buffers` n x n matrices of f64 that would not fit
 /// the budget, rather than letting the allocator abort the process (or the machine swap).
 fn check_memory(stage: &str, n: usize, buffers: u64, o: &MemoryOpts) -> Result<()> {
+    let cells = (n as u128) * (n as u128) * u128::from(buffers);
+    check_cells(stage, n, cells, &format!("{buffers} matrices of {n} x {n} 8-byte numbers"), o)
+}
+
+/// The budget check for `cells` 8-byte numbers, `what` saying which matrices they are.
+fn check_cells(stage: &str, n: usize, cells: u128, what: &str, o: &MemoryOpts) -> Result<()> {
     let budget = o.max_memory.unwrap_or_else(default_memory_budget);
-    let need = (n as u128) * (n as u128) * 8 * u128::from(buffers);
+    let need = cells * 8;
     if need > u128::from(budget) {
         bail!(
-            "{stage} on {n} frames needs about {need} bytes ({buffers} matrices of \
-             {n} x {n} 8-byte numbers) but the memory budget is {budget} bytes: raise it with \
-             --max-memory BYTES, or use fewer frames (--every N when parsing, or a shorter clip)"
+            "{stage} on {n} frames needs about {need} bytes ({what}) but the memory budget is \
+             {budget} bytes: raise it with --max-memory BYTES, or use fewer frames (--every N \
+             when parsing, or a shorter clip)"
         );
     }
     Ok(())
+}
+
+/// Landmark geodesics: the `L x n` rows and their encoded bytes.
+fn check_landmark_geodesic(stage: &str, n: usize, l: usize, o: &MemoryOpts) -> Result<()> {
+    let l = l.min(n) as u128;
+    let cells = 2 * l * n as u128;
+    check_cells(stage, n, cells, &format!("2 matrices of {l} x {n} 8-byte numbers"), o)
+}
+
+/// Landmark MDS: the `L x n` input, the `L x L` block, B_L and its eigenvectors, and the
+/// coordinates (10 per node).
+fn check_landmark_mds(stage: &str, n: usize, l: usize, o: &MemoryOpts) -> Result<()> {
+    let (l, n128) = (l.min(n) as u128, n as u128);
+    let cells = l * n128 + 3 * l * l + 10 * n128;
+    let what = format!("a {l} x {n} matrix, 3 of {l} x {l} and {n} x 10 coordinates");
+    check_cells(stage, n, cells, &what, o)
 }
 
 // ---------- the stages ----------
@@ -435,10 +464,10 @@ fn stage_graph(d: &Loaded<artifacts::Distances>, o: &GraphOpts) -> Result<Loaded
     Loaded::new(header, reseq_graph::build(&d.payload, &s)?)
 }
 
-fn stage_geodesic(g: &Loaded<Graph>) -> Result<Loaded<Geodesics>> {
-    let header = reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default())
-        .input(artifacts::ArtifactKind::Graph, g.digest);
-    Loaded::new(header, reseq_geodesic::all_pairs(&g.payload)?)
+fn stage_geodesic(g: &Loaded<Graph>, o: &LandmarkOpts) -> Result<Loaded<Geodesics>> {
+    let s = geodesic_settings(o)?;
+    let header = reseq_geodesic::header(&s).input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_geodesic::geodesics(&g.payload, &s)?)
 }
 
 fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> {
@@ -600,6 +629,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             tvwin: None,
             keep_largest: false,
         },
+        landmarks: LandmarkOpts::default(),
         mds: MdsOpts { dims: "auto".into() },
         sequence: SequenceOpts {
             start: 10,
@@ -678,6 +708,7 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     read_options(&a.motion)?;
     metric_settings(&a.metric)?;
     graph_settings(&a.graph)?;
+    geodesic_settings(&a.landmarks)?;
     mds_settings(&a.mds)?;
     sequence_settings(&a.sequence)?;
     let post = post_settings(&a.post)?;
@@ -687,11 +718,28 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
     check_frames(&a.sequence, motion.payload.frames)?;
     // The node count after --keep-largest is not known yet; the frame count bounds it.
-    check_memory("`reseq run`", motion.payload.frames, buffers::RUN, &a.memory)?;
+    let frames = motion.payload.frames;
+    match a.landmarks.landmarks {
+        None => check_memory("`reseq run`", frames, buffers::RUN, &a.memory)?,
+        Some(l) => {
+            if l > frames {
+                bail!("--landmarks {l} is more than the {frames} frames of the motion");
+            }
+            // The distance matrix is still n x n (and its encoded bytes while its digest is
+            // computed); the geodesics and MDS need L x n.
+            let (n, l) = (frames as u128, l as u128);
+            let cells = 2 * n * n + 3 * l * n + 3 * l * l + 10 * n;
+            let what = format!(
+                "2 matrices of {n} x {n} for the distances, and about 3 of {l} x {n} for the \
+                 landmark geodesics and MDS"
+            );
+            check_cells("`reseq run --landmarks`", frames, cells, &what, &a.memory)?
+        }
+    }
     let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
     let distances = timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric))?;
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
-    let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph))?;
+    let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
     let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
     let path = timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, &a.sequence))?;
     let output = if post.is_off() {
@@ -842,12 +890,17 @@ pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
 }
 
 pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
+    let s = geodesic_settings(&a.landmarks)?;
     let g = Loaded::<Graph>::read(&a.graph)?;
-    let expected = reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default())
-        .input(artifacts::ArtifactKind::Graph, g.digest);
+    let expected = reseq_geodesic::header(&s).input(artifacts::ArtifactKind::Graph, g.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        check_memory("the geodesic stage", g.payload.nodes(), buffers::GEODESIC, &a.memory)?;
-        stage_geodesic(&g).with_context(|| format!("geodesic stage on {}", a.graph.display()))
+        let (stage, n) = ("the geodesic stage", g.payload.nodes());
+        match s.landmarks {
+            None => check_memory(stage, n, buffers::GEODESIC, &a.memory)?,
+            Some(l) => check_landmark_geodesic(stage, n, l, &a.memory)?,
+        }
+        stage_geodesic(&g, &a.landmarks)
+            .with_context(|| format!("geodesic stage on {}", a.graph.display()))
     })
 }
 
@@ -856,7 +909,11 @@ pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
     let geo = Loaded::<Geodesics>::read(&a.geodesics)?;
     let expected = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        check_memory("the mds stage", geo.payload.nodes(), buffers::MDS, &a.memory)?;
+        let (stage, n) = ("the mds stage", geo.payload.nodes());
+        match &geo.payload.sources {
+            None => check_memory(stage, n, buffers::MDS, &a.memory)?,
+            Some(s) => check_landmark_mds(stage, n, s.len(), &a.memory)?,
+        }
         stage_mds(&geo, &a.mds).with_context(|| format!("mds stage on {}", a.geodesics.display()))
     })
 }
@@ -916,4 +973,27 @@ pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let k = reseq_graph::min_k(&d.payload, &s, connectivity).context("graph stage")?;
     println!("{k}");
     Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod landmark_tests {
+    use super::*;
+
+    #[test]
+    fn landmark_settings_and_memory_checks() {
+        assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
+        let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
+        assert_eq!(s.landmarks, Some(7));
+        // 100k nodes: all pairs needs 2 x 8e10 bytes, 500 landmarks 2 x 500 x 1e5 x 8 = 8e8.
+        let budget = MemoryOpts { max_memory: Some(1_000_000_000) };
+        assert!(check_memory("geodesic", 100_000, buffers::GEODESIC, &budget).is_err());
+        check_landmark_geodesic("geodesic", 100_000, 500, &budget).unwrap();
+        let tight = MemoryOpts { max_memory: Some(799_999_999) };
+        assert!(check_landmark_geodesic("geodesic", 100_000, 500, &tight).is_err());
+        // mds: 500 x 1e5 + 3 x 500^2 + 10 x 1e5 numbers = 4.1e8 bytes.
+        check_landmark_mds("mds", 100_000, 500, &budget).unwrap();
+        let tight = MemoryOpts { max_memory: Some(400_000_000) };
+        assert!(check_landmark_mds("mds", 100_000, 500, &tight).is_err());
+    }
 }

@@ -1,23 +1,48 @@
-//! All-pairs shortest paths over a neighbourhood graph (METHOD section 5).
+//! Shortest paths over a neighbourhood graph (METHOD section 5, and the landmark geodesics
+//! of section 6).
 //!
-//! Dijkstra from every node over the graph's CSR rows with a binary heap, sources in
-//! parallel. Each source's row is computed serially into its own slice of the output, so the
-//! result does not depend on the number of threads.
+//! Dijkstra from every node (or from `L` landmarks) over the graph's CSR rows with a binary
+//! heap, sources in parallel. Each source's row is computed serially into its own slice of
+//! the output, so the result does not depend on the number of threads.
+//!
+//! Landmarks (de Silva & Tenenbaum's max-min choice): the first landmark is the node farthest
+//! from node 0 (a node on the rim of the data, rather than the arbitrary first frame), each
+//! next one the node farthest from every landmark chosen so far (ties: the lowest index).
+//! The choice needs each landmark's row before the next can be chosen, so it runs one
+//! Dijkstra after another; the output is `L x n`, `O(nL)` memory instead of `O(n^2)`.
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-/// The geodesic stage has no settings; the struct keeps the stage interface uniform.
+/// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct GeodesicSettings {}
+pub struct GeodesicSettings {
+    /// `Some(L)`: only the geodesics from `L` max-min landmarks (`L x n`), for Landmark MDS.
+    pub landmarks: Option<usize>,
+}
 
-/// The header of a geodesics artifact, recording the algorithm.
-pub fn header(_settings: &GeodesicSettings) -> Header {
-    Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+/// The header of a geodesics artifact, recording the algorithm. The landmark setting is
+/// recorded only when set, so all-pairs headers (and digests) are what they always were.
+pub fn header(settings: &GeodesicSettings) -> Header {
+    let h = Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .setting("algorithm", "dijkstra-binary-heap")
-        .setting("symmetrise", "min")
+        .setting("symmetrise", "min");
+    match settings.landmarks {
+        Some(l) => {
+            h.setting("landmarks", l).setting("landmark_choice", "maxmin-from-farthest-of-0")
+        }
+        None => h,
+    }
+}
+
+/// The stage: all pairs, or the landmark rows when `settings.landmarks` is set.
+pub fn geodesics(g: &Graph, settings: &GeodesicSettings) -> Result<Geodesics, GeodesicError> {
+    match settings.landmarks {
+        None => all_pairs(g),
+        Some(l) => landmarks(g, l),
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -31,6 +56,8 @@ pub enum GeodesicError {
          {from} (frame {from_frame}); rebuild the graph with a larger --k or with --keep-largest"
     )]
     Disconnected { from: usize, to: usize, from_frame: usize, to_frame: usize },
+    #[error("--landmarks {landmarks} is out of range: it must be from 1 to the {nodes} nodes")]
+    LandmarksOutOfRange { landmarks: usize, nodes: usize },
 }
 
 /// Shortest-path distances between all pairs of nodes of `g`: dense, zero diagonal, exactly
@@ -63,7 +90,87 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
             values[j * n + i] = m;
         }
     }
-    Ok(Geodesics { frames: g.frames.clone(), values })
+    Ok(Geodesics { frames: g.frames.clone(), values, sources: None })
+}
+
+/// Geodesics from `count` max-min landmarks: row `i` holds the distances from node
+/// `sources[i]` to every node (`count x n`), with `sources` in the order they were chosen.
+///
+/// The landmark block is made exactly symmetric, `G[i][s_j] = G[j][s_i] = min of the two`,
+/// which is what Landmark MDS needs of it; the other entries are Dijkstra's values.
+pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
+    check(g)?;
+    let n = g.nodes();
+    if count == 0 || count > n {
+        return Err(GeodesicError::LandmarksOutOfRange { landmarks: count, nodes: n });
+    }
+    let size = n
+        .checked_mul(count)
+        .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
+    let mut heap = BinaryHeap::new();
+    let disconnected = |from: usize, row: &[f64]| {
+        row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
+            from,
+            to,
+            from_frame: g.frames[from],
+            to_frame: g.frames[to],
+        })
+    };
+    // From node 0 only to find the first landmark: the farthest node (lowest index on ties).
+    let mut row0 = vec![f64::INFINITY; n];
+    dijkstra(g, 0, &mut row0, &mut heap);
+    if let Some(e) = disconnected(0, &row0) {
+        return Err(e);
+    }
+    let mut next = farthest(&row0);
+    drop(row0);
+
+    let mut values = vec![f64::INFINITY; size];
+    // Distance of every node to its nearest chosen landmark.
+    let mut nearest = vec![f64::INFINITY; n];
+    let mut sources = Vec::with_capacity(count);
+    for i in 0..count {
+        let src = next;
+        let row = &mut values[i * n..(i + 1) * n];
+        dijkstra(g, src, row, &mut heap);
+        if let Some(e) = disconnected(src, row) {
+            return Err(e);
+        }
+        for (m, &v) in nearest.iter_mut().zip(row.iter()) {
+            *m = m.min(v);
+        }
+        sources.push(src);
+        // Chosen landmarks are at distance 0 of the set; when every node is (all distances
+        // 0, or count = n) take the lowest-index node not yet chosen, so sources stay distinct.
+        next = farthest(&nearest);
+        if nearest[next] == 0.0 {
+            let mut chosen = vec![false; n];
+            for &s in &sources {
+                chosen[s] = true;
+            }
+            next = chosen.iter().position(|c| !c).unwrap_or(0);
+        }
+    }
+    for i in 0..count {
+        for j in i + 1..count {
+            let (a, b) = (i * n + sources[j], j * n + sources[i]);
+            let m = values[a].min(values[b]);
+            values[a] = m;
+            values[b] = m;
+        }
+    }
+    Ok(Geodesics { frames: g.frames.clone(), values, sources: Some(sources) })
+}
+
+/// The index of the largest value, the lowest index on ties.
+fn farthest(d: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &v) in d.iter().enumerate() {
+        if v > d[best] {
+            best = i;
+        }
+    }
+    best
 }
 
 /// The artifact is untrusted: beyond `Payload::validate` (shapes, finite non-negative

@@ -245,3 +245,94 @@ fn one_thread_and_two_threads_give_identical_bits() {
     let bits = |v: &Geodesics| v.values.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&one), bits(&two));
 }
+
+// ---------- landmarks ----------
+
+fn chain(n: usize) -> Graph {
+    let edges: Vec<_> = (0..n - 1).map(|i| (i, i + 1, 1.0)).collect();
+    graph(n, &edges)
+}
+
+#[test]
+fn landmarks_are_chosen_max_min() {
+    // A chain 0-1-...-9 of unit edges. Farthest from node 0: 9. Farthest from {9}: 0.
+    // Farthest from {9, 0}: nodes 4 and 5 are both 4 away, the lower wins. Then nodes 2, 6
+    // and 7 are 2 away from the set, and 2 wins.
+    let g = chain(10);
+    let geo = landmarks(&g, 4).unwrap();
+    assert_eq!(geo.sources, Some(vec![9, 0, 4, 2]));
+    assert_eq!(geo.values.len(), 4 * 10);
+    geo.validate().unwrap();
+    for (i, &s) in [9usize, 0, 4, 2].iter().enumerate() {
+        for b in 0..10 {
+            assert_eq!(geo.get(i, b), (s as f64 - b as f64).abs());
+        }
+    }
+}
+
+#[test]
+fn landmark_rows_are_the_all_pairs_rows() {
+    let mut r = 12345u64;
+    let mut edges = Vec::new();
+    let n = 60;
+    for a in 0..n {
+        for _ in 0..3 {
+            r = r.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let b = (r >> 33) as usize % n;
+            let w = ((r >> 11) % 1000) as f64 / 100.0;
+            if a != b {
+                edges.push((a.min(b), a.max(b), w));
+            }
+        }
+        if a + 1 < n {
+            edges.push((a, a + 1, 5.0));
+        }
+    }
+    edges.sort_by_key(|x| (x.0, x.1));
+    edges.dedup_by(|x, y| x.0 == y.0 && x.1 == y.1);
+    let g = graph(n, &edges);
+    let full = all_pairs(&g).unwrap();
+    let geo = landmarks(&g, 15).unwrap();
+    let sources = geo.sources.clone().unwrap();
+    for (i, &s) in sources.iter().enumerate() {
+        for b in 0..n {
+            let (x, y) = (geo.get(i, b), full.get(s, b));
+            assert!((x - y).abs() <= 1e-12 * y.max(1.0), "row {s} col {b}: {x} vs {y}");
+        }
+    }
+    // The landmark block is exactly symmetric.
+    for i in 0..15 {
+        for j in 0..15 {
+            assert_eq!(geo.get(i, sources[j]).to_bits(), geo.get(j, sources[i]).to_bits());
+        }
+    }
+    // Every landmark is the farthest node from the ones before it.
+    for (i, &s) in sources.iter().enumerate().skip(1) {
+        let near = |b: usize| (0..i).map(|j| full.get(sources[j], b)).fold(f64::INFINITY, f64::min);
+        let best = (0..n).map(near).fold(0.0, f64::max);
+        assert_eq!(near(s), best, "landmark {i}");
+    }
+    // Deterministic, and the same bits on one thread.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    assert_eq!(pool.install(|| landmarks(&g, 15).unwrap()), geo);
+}
+
+#[test]
+fn all_nodes_as_landmarks_and_bad_counts() {
+    let g = chain(5);
+    let geo = landmarks(&g, 5).unwrap();
+    let mut s = geo.sources.clone().unwrap();
+    s.sort_unstable();
+    assert_eq!(s, vec![0, 1, 2, 3, 4]);
+    // Duplicate frames: every node 0 away from the first landmark; sources stay distinct.
+    let zero = graph(3, &[(0, 1, 0.0), (1, 2, 0.0)]);
+    assert_eq!(landmarks(&zero, 3).unwrap().sources, Some(vec![0, 1, 2]));
+    assert!(matches!(landmarks(&g, 0), Err(GeodesicError::LandmarksOutOfRange { .. })));
+    assert!(matches!(landmarks(&g, 6), Err(GeodesicError::LandmarksOutOfRange { .. })));
+    let split = graph(4, &[(0, 1, 1.0), (2, 3, 1.0)]);
+    assert!(matches!(landmarks(&split, 2), Err(GeodesicError::Disconnected { .. })));
+    let s = GeodesicSettings { landmarks: Some(3) };
+    assert_eq!(geodesics(&g, &s).unwrap().sources.map(|s| s.len()), Some(3));
+    assert_eq!(header(&s).settings["landmarks"], "3");
+    assert!(!header(&GeodesicSettings::default()).settings.contains_key("landmarks"));
+}

@@ -85,6 +85,8 @@ pub enum MdsError {
     DimsOutOfRange(usize),
     #[error("cannot embed in {dims} dimensions: the geodesic matrix has only {nodes} node(s)")]
     TooFewNodes { dims: usize, nodes: usize },
+    #[error("cannot embed in {dims} dimensions from only {landmarks} landmark(s)")]
+    TooFewLandmarks { dims: usize, landmarks: usize },
     #[error("the geodesic matrix has no nodes")]
     Empty,
     #[error("the geodesic matrix has {found} values, expected {nodes} x {nodes}")]
@@ -135,6 +137,9 @@ pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
         if d > n {
             return Err(MdsError::TooFewNodes { dims: d, nodes: n });
         }
+    }
+    if let Some(sources) = &g.sources {
+        return landmark_embed(g, sources, s);
     }
     check_geodesics(g)?;
 
@@ -189,6 +194,114 @@ pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
     };
     let coords = all.chunks_exact(m).flat_map(|row| row[..dims].iter().copied()).collect();
     Ok(Embedding { frames: g.frames.clone(), dims, coords, eigenvalues, residual_variance, elbow })
+}
+
+/// Landmark MDS (de Silva & Tenenbaum; METHOD section 6) from the `L x n` landmark rows.
+///
+/// `Delta` (L x L) holds the squared geodesics among the landmarks, `B_L = -1/2 J Delta J`
+/// and `(l_p, v_p)` its top eigenpairs (a full decomposition: `L` is small). Each node `a`,
+/// with squared distances `delta_a` to the landmarks, goes to
+/// `y_a[p] = -1/2 v_p' (delta_a - mu) / sqrt(l_p)`, `mu` the column means of `Delta`; a
+/// landmark lands exactly where classical MDS of the landmarks puts it. Signs are fixed on
+/// the coordinates of all nodes (largest-magnitude entry positive, ties the lowest node), so
+/// with `L = n` the result is classical MDS. The eigenvalues reported are those of `B_L`, and
+/// the residual variance is computed on the landmark block (the only geodesics there are):
+/// the `L x L` geodesics against the embedding distances among the landmarks.
+fn landmark_embed(
+    g: &Geodesics,
+    sources: &[usize],
+    s: &MdsSettings,
+) -> Result<Embedding, MdsError> {
+    let n = g.nodes();
+    let l = sources.len();
+    if let Dims::Fixed(d) = s.dims {
+        if d > l {
+            return Err(MdsError::TooFewLandmarks { dims: d, landmarks: l });
+        }
+    }
+    let block = check_landmarks(g, sources)?;
+    let m = MAX_DIMS.min(l);
+    let (eigenvalues, vectors) = if l == 1 {
+        (vec![0.0], Mat::<f64>::zeros(1, 1))
+    } else {
+        let b = double_centered(&block);
+        full_top(b.as_ref(), m)?
+    };
+    let l1 = eigenvalues[0];
+    // Rows of L#: v_p / sqrt(l_p), zero for an eigenvalue that counts as zero.
+    let inv: Vec<f64> = eigenvalues
+        .iter()
+        .map(|&e| if e > 0.0 && e > ZERO_EIGENVALUE * l1 { 1.0 / e.sqrt() } else { 0.0 })
+        .collect();
+    let mu: Vec<f64> = (0..l)
+        .map(|i| block.values[i * l..(i + 1) * l].iter().map(|v| v * v).sum::<f64>() / l as f64)
+        .collect();
+    let mut all = vec![0.0; n * m];
+    all.par_chunks_mut(m).enumerate().for_each(|(a, y)| {
+        for (p, yp) in y.iter_mut().enumerate() {
+            let mut dot = 0.0;
+            for i in 0..l {
+                let d = g.values[i * n + a];
+                dot += vectors[(i, p)] * (d * d - mu[i]);
+            }
+            *yp = -0.5 * dot * inv[p];
+        }
+    });
+    // Sign convention on all nodes' coordinates.
+    for p in 0..m {
+        let mut best = 0;
+        for a in 1..n {
+            if all[a * m + p].abs() > all[best * m + p].abs() {
+                best = a;
+            }
+        }
+        if all[best * m + p] < 0.0 {
+            for a in 0..n {
+                all[a * m + p] = -all[a * m + p];
+            }
+        }
+    }
+    let landmark_coords: Vec<f64> =
+        sources.iter().flat_map(|&a| all[a * m..(a + 1) * m].iter().copied()).collect();
+    let residual_variance = residual_variance(&block, &landmark_coords, m);
+    let elbow = elbow(&residual_variance);
+    let dims = match s.dims {
+        Dims::Fixed(d) => d,
+        Dims::Auto => elbow,
+    };
+    let coords = all.chunks_exact(m).flat_map(|row| row[..dims].iter().copied()).collect();
+    Ok(Embedding { frames: g.frames.clone(), dims, coords, eigenvalues, residual_variance, elbow })
+}
+
+/// Landmark rows' preconditions: shape, finite non-negative values, each landmark at
+/// distance 0 of itself; returns the `L x L` landmark block (checked like a full matrix:
+/// zero diagonal, exact symmetry, no overflow).
+fn check_landmarks(g: &Geodesics, sources: &[usize]) -> Result<Geodesics, MdsError> {
+    let n = g.nodes();
+    let l = sources.len();
+    if g.values.len() != l.saturating_mul(n) {
+        return Err(MdsError::Shape { found: g.values.len(), nodes: n });
+    }
+    if let Some((e, &v)) = g.values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(MdsError::BadValue { a: e / n, b: e % n, value: v });
+    }
+    if let Some(&a) = sources.iter().find(|&&a| a >= n) {
+        return Err(MdsError::Shape { found: a, nodes: n });
+    }
+    let mut values = Vec::with_capacity(l * l);
+    for i in 0..l {
+        values.extend(sources.iter().map(|&b| g.values[i * n + b]));
+    }
+    let block = Geodesics { frames: sources.to_vec(), values, sources: None };
+    check_geodesics(&block)?;
+    // Every node's squared distances enter the placement too: bound them like the block.
+    let max = g.values.iter().fold(0.0f64, |a, &b| a.max(b));
+    let limit = (f64::MAX / (4.0 * n.max(l) as f64)).sqrt();
+    if max >= limit {
+        return Err(MdsError::TooLarge { max, nodes: n, limit });
+    }
+    Ok(block)
 }
 
 /// The preconditions B relies on: the shape, finite non-negative values, a zero diagonal and

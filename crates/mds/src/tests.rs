@@ -19,7 +19,7 @@ fn geodesics_from_points(points: &[Vec<f64>]) -> Geodesics {
             values[a * n + b] = euclid(&points[a], &points[b]);
         }
     }
-    Geodesics { frames: (0..n).collect(), values }
+    Geodesics { frames: (0..n).collect(), values, sources: None }
 }
 
 fn euclid(a: &[f64], b: &[f64]) -> f64 {
@@ -177,7 +177,7 @@ fn sign_convention() {
 
 #[test]
 fn two_points_and_one_point() {
-    let g = Geodesics { frames: vec![4, 9], values: vec![0.0, 3.0, 3.0, 0.0] };
+    let g = Geodesics { frames: vec![4, 9], values: vec![0.0, 3.0, 3.0, 0.0], sources: None };
     let e = embed(&g, &MdsSettings::default()).unwrap();
     assert_eq!(e.frames, vec![4, 9]);
     assert_eq!(e.eigenvalues.len(), 2);
@@ -188,7 +188,7 @@ fn two_points_and_one_point() {
     assert!(e.residual_variance.iter().all(|&r| r < 1e-12));
     assert_eq!(e.elbow, 1);
 
-    let one = Geodesics { frames: vec![7], values: vec![0.0] };
+    let one = Geodesics { frames: vec![7], values: vec![0.0], sources: None };
     let e = embed(&one, &MdsSettings::default()).unwrap();
     assert_eq!(
         (e.dims, e.coords, e.eigenvalues, e.residual_variance, e.elbow),
@@ -199,7 +199,7 @@ fn two_points_and_one_point() {
 
 #[test]
 fn all_equal_distances_give_zero_residual_variance() {
-    let g = Geodesics { frames: vec![0, 1, 2], values: vec![0.0; 9] };
+    let g = Geodesics { frames: vec![0, 1, 2], values: vec![0.0; 9], sources: None };
     let e = embed(&g, &MdsSettings::default()).unwrap();
     assert_eq!(e.residual_variance, vec![0.0; 3]);
     assert_eq!(e.coords, vec![0.0; 3]);
@@ -214,7 +214,7 @@ fn setting_errors() {
     assert!(embed(&g, &fixed(10)).is_ok());
     let small = geodesics_from_points(&line_points(3, 1));
     assert!(matches!(embed(&small, &fixed(4)), Err(MdsError::TooFewNodes { dims: 4, nodes: 3 })));
-    let empty = Geodesics { frames: vec![], values: vec![] };
+    let empty = Geodesics { frames: vec![], values: vec![], sources: None };
     assert!(matches!(embed(&empty, &MdsSettings::default()), Err(MdsError::Empty)));
     let mut asym = small.clone();
     asym.values[1] += 1.0;
@@ -285,7 +285,7 @@ fn residual_variance_matches_a_direct_computation() {
             values[a * n + b] = pts[a].iter().zip(&pts[b]).map(|(x, y)| (x - y).abs()).sum();
         }
     }
-    let g = Geodesics { frames: (0..n).collect(), values };
+    let g = Geodesics { frames: (0..n).collect(), values, sources: None };
     let m = 10;
     let y: Vec<f64> = (0..n * m).map(|_| r.next() - 0.5).collect();
     let rv = residual_variance(&g, &y, m);
@@ -354,7 +354,7 @@ fn swiss_roll_geodesics(n: usize, k: usize) -> Geodesics {
             values[b * n + a] = m;
         }
     }
-    Geodesics { frames: (0..n).collect(), values }
+    Geodesics { frames: (0..n).collect(), values, sources: None }
 }
 
 fn assert_pairs_agree(b: MatRef<'_, f64>, vector_tol: f64) {
@@ -448,4 +448,114 @@ fn distances_whose_squares_overflow_are_a_clear_error() {
         *v *= 1e140;
     }
     assert_eq!(embed(&g, &MdsSettings::default()).unwrap().elbow, 1);
+}
+
+// ---------- Landmark MDS ----------
+
+/// The rows of `sources` of a full geodesic matrix, as a landmark artifact.
+fn landmark_rows(g: &Geodesics, sources: &[usize]) -> Geodesics {
+    let n = g.nodes();
+    let values =
+        sources.iter().flat_map(|&s| g.values[s * n..(s + 1) * n].iter().copied()).collect();
+    Geodesics { frames: g.frames.clone(), values, sources: Some(sources.to_vec()) }
+}
+
+#[test]
+fn landmark_mds_with_every_node_is_classical_mds() {
+    let g = swiss_roll_geodesics(300, 8);
+    // All nodes as landmarks, in a scrambled order.
+    let sources: Vec<usize> = (0..300).map(|i| (i * 7 + 3) % 300).collect();
+    let s = MdsSettings { dims: Dims::Fixed(4) };
+    let full = embed(&g, &s).unwrap();
+    let lm = embed(&landmark_rows(&g, &sources), &s).unwrap();
+    let l1 = full.eigenvalues[0];
+    for (a, b) in full.eigenvalues.iter().zip(&lm.eigenvalues) {
+        assert!((a - b).abs() <= 1e-9 * l1, "eigenvalue {a} vs {b}");
+    }
+    let scale = l1.sqrt();
+    for p in 0..4 {
+        // Up to sign (the sign rule is the same, so the sign should agree too).
+        let same = (0..300).map(|a| (full.point(a)[p] - lm.point(a)[p]).abs()).fold(0.0, f64::max);
+        let flip = (0..300).map(|a| (full.point(a)[p] + lm.point(a)[p]).abs()).fold(0.0, f64::max);
+        assert!(same.min(flip) <= 1e-7 * scale, "coordinate {p}: {same} / {flip}");
+        assert!(same <= 1e-7 * scale, "coordinate {p} has the other sign");
+    }
+    for (a, b) in full.residual_variance.iter().zip(&lm.residual_variance) {
+        assert!((a - b).abs() < 1e-9, "R {a} vs {b}");
+    }
+    assert_eq!(full.elbow, lm.elbow);
+}
+
+#[test]
+fn landmark_mds_recovers_a_line() {
+    // Points on a line at uneven positions: geodesics |x_a - x_b|. Ten landmarks place every
+    // point at its position (up to a shift and the sign), and R(1) = 0.
+    let mut r = Lcg(5);
+    let xs: Vec<f64> = (0..200).map(|_| 10.0 * r.next()).collect();
+    let pts: Vec<Vec<f64>> = xs.iter().map(|&x| vec![x]).collect();
+    let g = geodesics_from_points(&pts);
+    let sources: Vec<usize> = (0..10).map(|i| i * 19 + 1).collect();
+    let e = embed(&landmark_rows(&g, &sources), &MdsSettings { dims: Dims::Auto }).unwrap();
+    assert_eq!(e.elbow, 1);
+    assert_eq!(e.dims, 1);
+    assert!(e.residual_variance[0] < 1e-12, "R(1) = {}", e.residual_variance[0]);
+    // y_a - y_b = +-(x_a - x_b) for every pair, including the non-landmarks.
+    let sign = (e.point(1)[0] - e.point(0)[0]) / (xs[1] - xs[0]);
+    assert!((sign.abs() - 1.0).abs() < 1e-9, "scale {sign}");
+    for a in 0..200 {
+        let expect = sign * (xs[a] - xs[0]);
+        let got = e.point(a)[0] - e.point(0)[0];
+        assert!((got - expect).abs() < 1e-9, "point {a}: {got} vs {expect}");
+    }
+    assert_eq!(e.frames, g.frames);
+    assert_eq!(e.coords.len(), 200);
+}
+
+#[test]
+fn landmark_mds_on_a_swiss_roll_matches_full_residual_variance() {
+    let g = swiss_roll_geodesics(500, 8);
+    let s = MdsSettings { dims: Dims::Fixed(2) };
+    let full = embed(&g, &s).unwrap();
+    // Landmarks: every 5th node (the max-min choice lives in the geodesic crate).
+    let sources: Vec<usize> = (0..100).map(|i| i * 5).collect();
+    let lm = embed(&landmark_rows(&g, &sources), &s).unwrap();
+    // The roll is noisy (R(2) is about 0.11 for full MDS): the landmark curve must track it.
+    assert!(full.residual_variance[1] < full.residual_variance[0], "{:?}", full.residual_variance);
+    // The stage reports R on the landmark block; scored against all n^2 geodesics, the
+    // landmark embedding of every node explains them about as well as full MDS does.
+    let over_all = residual_variance(&g, &lm.coords, 2);
+    assert!(
+        (full.residual_variance[1] - over_all[1]).abs() < 0.02,
+        "R(2): full {} landmarks {}",
+        full.residual_variance[1],
+        over_all[1]
+    );
+    // And the curve on the landmark block (what the stage reports) tracks the full one.
+    for d in 0..10 {
+        let (a, b) = (full.residual_variance[d], lm.residual_variance[d]);
+        assert!((a - b).abs() < 0.02, "R({}): full {a} landmark block {b}", d + 1);
+    }
+    // Deterministic, and the same bits on one thread.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let again = pool.install(|| embed(&landmark_rows(&g, &sources), &s).unwrap());
+    assert_eq!(again, lm);
+}
+
+#[test]
+fn bad_landmark_rows_are_errors() {
+    let g = geodesics_from_points(&[vec![0.0], vec![1.0], vec![3.0]]);
+    let s = MdsSettings { dims: Dims::Fixed(3) };
+    let lm = landmark_rows(&g, &[0, 2]);
+    assert!(matches!(embed(&lm, &s), Err(MdsError::TooFewLandmarks { dims: 3, landmarks: 2 })));
+    let mut bad = lm.clone();
+    bad.values[1] = f64::NAN;
+    assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::BadValue { .. })));
+    let mut bad = lm.clone();
+    bad.values[0] = 1.0; // landmark 0 at distance 1 of itself
+    assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::NonzeroDiagonal { .. })));
+    let mut bad = lm.clone();
+    bad.values.pop();
+    assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::Shape { .. })));
+    let one = embed(&landmark_rows(&g, &[1]), &MdsSettings::default()).unwrap();
+    assert_eq!(one.coords, vec![0.0; 3]);
 }

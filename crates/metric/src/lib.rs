@@ -5,6 +5,8 @@
 //! threads (rows are independent, the upper triangle is computed and mirrored), so the output
 //! is bit-identical between runs and thread counts.
 
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, Par};
 use rayon::prelude::*;
 use reseq_artifacts::{
     quat, ArtifactKind, Distances, GlobalDof, Header, Metric, Motion, Payload, Skeleton, Tangent,
@@ -307,9 +309,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
-/// Rows per parallel task, and columns per cache tile, of the Gram product.
-const ROW_BLOCK: usize = 16;
-const COL_TILE: usize = 128;
+/// Rows per parallel task of the Gram product: fixed, so the bits do not depend on threads.
+const ROW_BLOCK: usize = 64;
 
 /// Strict upper triangle of the Euclidean distances between the rows of `values`
 /// (`n x dim`), through the Gram matrix: `|a - b|^2 = |a|^2 + |b|^2 - 2 a.b`, clamped at 0.
@@ -317,6 +318,12 @@ const COL_TILE: usize = 128;
 /// The rows are first centred on their mean (distances do not change) because the Gram form
 /// loses the digits of `|a|^2` that the distance needs, and `nu` drifts far from 0 in long
 /// clips. Near-identical rows still get only about `sqrt(eps) * spread` absolute accuracy.
+///
+/// The products `a.b` come from faer's GEMM, one fixed block of 64 rows against the rows
+/// from the block's first onwards (the upper triangle and a sliver), each block a sequential
+/// GEMM, deterministic because the block partition is fixed. At library scale the stage is
+/// bound by the n x n memory traffic (the mirror copy, the scan, the artifact encoding), not
+/// by these products: see bench/README.md.
 fn l2(values: &[f64], n: usize, dim: usize) -> Vec<f64> {
     let mut mean = vec![0.0; dim];
     for row in values.chunks_exact(dim.max(1)).take(n) {
@@ -334,23 +341,30 @@ fn l2(values: &[f64], n: usize, dim: usize) -> Vec<f64> {
         .collect();
     let row = |i: usize| &centred[i * dim..(i + 1) * dim];
     let sq: Vec<f64> = (0..n).map(|i| dot(row(i), row(i))).collect();
+    // Column-major n x dim, as faer stores it.
+    let c = Mat::from_fn(n, dim, |i, k| centred[i * dim + k]);
 
     let mut out = vec![0.0; n * n];
     out.par_chunks_mut(ROW_BLOCK * n).enumerate().for_each(|(block, rows)| {
         let first = block * ROW_BLOCK;
-        let last = (first + ROW_BLOCK).min(n);
-        let mut tile = first + 1;
-        while tile < n {
-            let tile_end = (tile + COL_TILE).min(n);
-            for i in first..last {
-                let a = row(i);
-                let out_row = &mut rows[(i - first) * n..(i - first + 1) * n];
-                for j in tile.max(i + 1)..tile_end {
-                    let d2 = sq[i] + sq[j] - 2.0 * dot(a, row(j));
-                    out_row[j] = d2.max(0.0).sqrt();
-                }
+        let len = ROW_BLOCK.min(n - first);
+        let cols = n - first;
+        let mut gram = Mat::<f64>::zeros(len, cols);
+        matmul(
+            gram.as_mut(),
+            Accum::Replace,
+            c.as_ref().subrows(first, len),
+            c.as_ref().subrows(first, cols).transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for r in 0..len {
+            let i = first + r;
+            let out_row = &mut rows[r * n..(r + 1) * n];
+            for j in i + 1..n {
+                let d2 = sq[i] + sq[j] - 2.0 * gram[(r, j - first)];
+                out_row[j] = d2.max(0.0).sqrt();
             }
-            tile = tile_end;
         }
     });
     out

@@ -1,0 +1,561 @@
+//! `cargo xtask bench`: reseq's Isomap against scikit-learn's, side by side (not in CI).
+//!
+//! Builds its inputs from the Daz-release CMU library in ../shared/mocap/cmu/bvh (every clip
+//! without a `_mb`, `_max` or `_imusim` suffix, concatenated, lead-in dropped) and subsets of
+//! its first 1k, 2k, 5k and 10k frames, each written as one BVH. Then, each in its own
+//! process, timed with /usr/bin/time (wall clock and peak RSS):
+//! (a) `reseq run` full Isomap (global excluded, L2, k = 10, dims 4), stage times from its
+//! report.json; (b) the same with `--landmarks`; (c) scikit-learn's
+//! `Isomap(n_neighbors=10, n_components=4, path_method='D', eigen_solver='arpack')` on reseq's
+//! own features (`reseq export tangent.art`), in a venv under target/bench-venv that this task
+//! creates with pip. Writes bench/out/results.md and bench/out/results.json.
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+pub struct BenchOpts {
+    pub sizes: Vec<usize>,
+    pub landmarks: usize,
+    /// Largest size scikit-learn runs on (its Dijkstra from every node is single threaded).
+    pub sklearn_max: usize,
+}
+
+/// Wall clock and peak resident memory of one child process.
+#[derive(Serialize, Clone, Copy, Default)]
+struct Measured {
+    seconds: f64,
+    peak_rss_bytes: Option<u64>,
+}
+
+#[derive(Serialize, Default)]
+struct Reseq {
+    process: Measured,
+    /// Sum of the tangent, metric, graph, geodesic and mds stage times of report.json.
+    compute_seconds: f64,
+    stage_seconds: Vec<(String, f64)>,
+    residual_variance: Vec<f64>,
+    elbow: usize,
+    /// Frames in the largest component (the nodes; --keep-largest).
+    kept_frames: usize,
+}
+
+#[derive(Serialize)]
+struct SizeResult {
+    frames: usize,
+    full: Option<Reseq>,
+    landmark: Option<Reseq>,
+    sklearn_process: Option<Measured>,
+    /// sklearn_isomap.py's JSON (fit time, fit peak RSS, residual variances, differences).
+    sklearn: Option<serde_json::Value>,
+    /// Residual variances of reseq's embeddings against all n^2 geodesics, when sklearn did
+    /// not run (scored against reseq's own full geodesics).
+    own_scores: Option<serde_json::Value>,
+    notes: Vec<String>,
+}
+
+fn clip_names(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut clips: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            p.extension().is_some_and(|e| e == "bvh")
+                && !["_mb", "_max", "_imusim"].iter().any(|s| stem.ends_with(s))
+        })
+        .collect();
+    clips.sort();
+    Ok(clips)
+}
+
+fn memory_total() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            let l = t.lines().find_map(|l| l.strip_prefix("MemTotal:"))?;
+            l.trim().strip_suffix("kB")?.trim().parse::<u64>().ok()
+        })
+        .map_or(8 << 30, |kb| kb * 1024)
+}
+
+/// Runs `cmd` under /usr/bin/time (or, without it, times the wall clock only).
+fn timed(program: &Path, args: &[String], dir: &Path, log: &str) -> Result<Measured> {
+    let time = Path::new("/usr/bin/time");
+    let stats = dir.join(format!("{log}.time"));
+    let t0 = Instant::now();
+    let output = if time.exists() {
+        Command::new(time)
+            .arg("-f")
+            .arg("%e %M")
+            .arg("-o")
+            .arg(&stats)
+            .arg(program)
+            .args(args)
+            .output()
+    } else {
+        Command::new(program).args(args).output()
+    }
+    .with_context(|| format!("running {}", program.display()))?;
+    let wall = t0.elapsed().as_secs_f64();
+    std::fs::write(
+        dir.join(format!("{log}.log")),
+        [&output.stdout[..], &output.stderr[..]].concat(),
+    )?;
+    if !output.status.success() {
+        bail!(
+            "{} {} failed:\n{}",
+            program.display(),
+            args.join(" "),
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let peak = std::fs::read_to_string(&stats).ok().and_then(|t| {
+        let last = t.lines().last()?.to_owned();
+        let kb: u64 = last.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    });
+    Ok(Measured { seconds: wall, peak_rss_bytes: peak })
+}
+
+fn venv(root: &Path) -> Result<PathBuf> {
+    let dir = root.join("target/bench-venv");
+    let python = dir.join("bin/python");
+    if !python.exists() {
+        println!("creating {} (pip install scikit-learn numpy scipy)", dir.display());
+        let ok = Command::new("python3").arg("-m").arg("venv").arg(&dir).status()?.success();
+        if !ok {
+            bail!("python3 -m venv {} failed", dir.display());
+        }
+    }
+    let check = Command::new(&python).args(["-c", "import sklearn, scipy, numpy"]).status()?;
+    if !check.success() {
+        let ok = Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "scikit-learn", "numpy", "scipy"])
+            .status()?
+            .success();
+        if !ok {
+            bail!("pip install scikit-learn numpy scipy failed in {}", dir.display());
+        }
+    }
+    Ok(python)
+}
+
+fn reseq_run(
+    bin: &Path,
+    bvh: &Path,
+    out: &Path,
+    landmarks: Option<usize>,
+    log: &Path,
+    ends: (usize, usize),
+) -> Result<Reseq> {
+    let mut args: Vec<String> = [
+        "run",
+        "--lead-in",
+        "keep",
+        "--global",
+        "exclude",
+        "--metric",
+        "l2",
+        "--method",
+        "isomap",
+        "--k",
+        "10",
+        "--dims",
+        "4",
+        "--keep-largest",
+    ]
+    .map(String::from)
+    .into();
+    args.extend(["--start".into(), ends.0.to_string(), "--end".into(), ends.1.to_string()]);
+    args.push(bvh.display().to_string());
+    args.extend(["-o".into(), out.display().to_string()]);
+    if let Some(l) = landmarks {
+        args.extend(["--landmarks".into(), l.to_string()]);
+    }
+    let name = out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let process = timed(bin, &args, log, &name)?;
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json"))?)?;
+    let stage_seconds: Vec<(String, f64)> = report["stage_seconds"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|s| {
+                    (
+                        s["stage"].as_str().unwrap_or("").to_owned(),
+                        s["seconds"].as_f64().unwrap_or(0.0),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let compute = ["tangent", "metric", "graph", "geodesic", "mds"];
+    let compute_seconds =
+        stage_seconds.iter().filter(|(s, _)| compute.contains(&s.as_str())).map(|s| s.1).sum();
+    let residual_variance = report["residual_variance"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+        .unwrap_or_default();
+    let elbow = report["elbow"].as_u64().unwrap_or(0) as usize;
+    let kept_frames = report["kept_frames"].as_u64().unwrap_or(0) as usize;
+    Ok(Reseq { process, compute_seconds, stage_seconds, residual_variance, elbow, kept_frames })
+}
+
+/// The tangent rows of the graph's nodes (the kept component) as .npy, for sklearn: every
+/// node's k nearest neighbours lie in its own component, so sklearn's kNN graph over these
+/// rows is reseq's graph.
+fn node_features(run: &Path, npy: &Path) -> Result<usize> {
+    let (_, graph, _) = reseq_artifacts::read::<reseq_artifacts::Graph>(&run.join("graph.art"))?;
+    let (_, t, _) = reseq_artifacts::read::<reseq_artifacts::Tangent>(&run.join("tangent.art"))?;
+    let mut dict = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}",
+        graph.frames.len(),
+        t.dim
+    );
+    let unpadded = 6 + 2 + 2 + dict.len() + 1;
+    dict.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+    dict.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((dict.len() as u16).to_le_bytes());
+    out.extend(dict.as_bytes());
+    for &f in &graph.frames {
+        for v in t.row(f) {
+            out.extend(v.to_le_bytes());
+        }
+    }
+    std::fs::write(npy, out)?;
+    Ok(graph.frames.len())
+}
+
+/// Two frames of the largest component of the k = 10 graph over the frames of `bvh` (the
+/// same stage code and settings as the `reseq run` that follows), for its --start/--end.
+fn kept_ends(bvh: &str) -> Result<(usize, usize)> {
+    use reseq_artifacts::{GlobalDof, Method, Metric};
+    let keep =
+        reseq_mocap::ReadOptions { lead_in: reseq_mocap::LeadIn::Keep, ..Default::default() };
+    let m = reseq_mocap::parse_bvh(bvh.as_bytes(), "subset", &keep)?;
+    let frames = m.frames;
+    let t = reseq_tangent::linearise(
+        &m,
+        &reseq_tangent::TangentSettings { global: GlobalDof::Exclude },
+    )?;
+    let d = reseq_metric::distances(&m, &t, &reseq_metric::MetricSettings::new(Metric::L2))?;
+    let s = reseq_graph::GraphSettings {
+        method: Method::Isomap,
+        k: reseq_graph::KChoice::Fixed(10),
+        keep_largest: true,
+        ..Default::default()
+    };
+    let g = reseq_graph::build(&d, &s)?;
+    match g.frames[..] {
+        [a, b, ..] => Ok((a, b)),
+        _ => bail!("the largest component of {frames} frames has fewer than 2 frames"),
+    }
+}
+
+fn export(bin: &Path, art: &Path, npy: &Path) -> Result<()> {
+    let out = Command::new(bin)
+        .arg("export")
+        .arg(art)
+        .arg("-o")
+        .arg(npy)
+        .output()
+        .context("running reseq export")?;
+    if !out.status.success() {
+        bail!("reseq export {} failed: {}", art.display(), String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(())
+}
+
+pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
+    let t_all = Instant::now();
+    let bvh_dir = root.join("../shared/mocap/cmu/bvh");
+    if !bvh_dir.is_dir() {
+        bail!("{} not found: the clips live in ../shared/mocap", bvh_dir.display());
+    }
+    let bin = super::reseq_binary()?;
+    let python = venv(root)?;
+    let script = root.join("bench/sklearn_isomap.py");
+    let work = root.join("target/bench");
+    let out_dir = root.join("bench/out");
+    std::fs::create_dir_all(&work)?;
+    std::fs::create_dir_all(&out_dir)?;
+
+    // The library, and one BVH per size (the first N frames, rows copied exactly).
+    let clips = clip_names(&bvh_dir)?;
+    let read = reseq_mocap::ReadOptions::default();
+    let mut motions = Vec::new();
+    for c in &clips {
+        let bytes = std::fs::read(c)?;
+        let name = c.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        motions.push(reseq_mocap::parse_bvh(&bytes, &name, &read)?);
+    }
+    let library = reseq_mocap::concat(motions)?;
+    let total = library.frames;
+    println!("library: {} clips, {total} frames after lead-in", clips.len());
+    let mut sizes: Vec<usize> = opts.sizes.iter().copied().filter(|&s| s < total).collect();
+    sizes.push(total);
+    sizes.sort_unstable();
+    sizes.dedup();
+
+    let budget = memory_total() / 2;
+    let mut results = Vec::new();
+    for &n in &sizes {
+        let t0 = Instant::now();
+        let mut notes = Vec::new();
+        let bvh = work.join(format!("lib_{n}.bvh"));
+        let frames: Vec<usize> = (0..n).collect();
+        let text = reseq_mocap::write_bvh(&library, &frames)?;
+        std::fs::write(&bvh, &text)?;
+        let dense = (n as u64) * (n as u64) * 8;
+        let full_dir = work.join(format!("full_{n}"));
+        let lm_dir = work.join(format!("landmark_{n}"));
+        let l = opts.landmarks.min(n);
+        // reseq run holds about 4 n x n matrices at its peak (its --max-memory check).
+        // A subset BVH re-read with --lead-in keep numbers its frames 0..n like the library.
+        let ends = kept_ends(&text)?;
+        let full = if 4 * dense <= budget {
+            Some(reseq_run(&bin, &bvh, &full_dir, None, &work, ends)?)
+        } else {
+            notes.push(format!("reseq full skipped: 4 x {n}^2 x 8 bytes is over {budget}"));
+            None
+        };
+        let landmark = if 2 * dense <= budget {
+            Some(reseq_run(&bin, &bvh, &lm_dir, Some(l), &work, ends)?)
+        } else {
+            notes.push(format!("reseq landmark skipped: the n x n distances do not fit {budget}"));
+            None
+        };
+        let features = work.join(format!("features_{n}.npy"));
+        let source = if full.is_some() { &full_dir } else { &lm_dir };
+        let nodes = node_features(source, &features)?;
+        if nodes < n {
+            notes.push(format!(
+                "k = 10 leaves the graph disconnected: both tools run on the largest component, \
+                 {nodes} of {n} frames (reseq --keep-largest; sklearn on those frames' features)"
+            ));
+        }
+        let mut py: Vec<String> =
+            vec![script.display().to_string(), features.display().to_string()];
+        let json = work.join(format!("sklearn_{n}.json"));
+        py.push(json.display().to_string());
+        if full.is_some() {
+            let geo = work.join(format!("geodesics_{n}.npy"));
+            export(&bin, &full_dir.join("geodesics.art"), &geo)?;
+            let emb = work.join(format!("embedding_full_{n}.npy"));
+            export(&bin, &full_dir.join("embedding.art"), &emb)?;
+            py.extend(["--geodesics".into(), geo.display().to_string()]);
+            py.extend(["--embedding".into(), format!("reseq_full={}", emb.display())]);
+        }
+        if landmark.is_some() {
+            let emb = work.join(format!("embedding_landmark_{n}.npy"));
+            export(&bin, &lm_dir.join("embedding.art"), &emb)?;
+            py.extend(["--embedding".into(), format!("reseq_landmark={}", emb.display())]);
+        }
+        // sklearn keeps dist_matrix_ and the centred kernel (and a copy) at its peak.
+        let sk_fits = 4 * dense <= budget;
+        let (mut sklearn_process, mut sklearn, mut own_scores) = (None, None, None);
+        if n <= opts.sklearn_max && sk_fits {
+            sklearn_process = Some(timed(&python, &py, &work, &format!("sklearn_{n}"))?);
+            sklearn = Some(serde_json::from_str(&std::fs::read_to_string(&json)?)?);
+        } else {
+            notes.push(if sk_fits {
+                format!("sklearn skipped: {n} frames is over --sklearn-max {}", opts.sklearn_max)
+            } else {
+                format!("sklearn skipped: about 4 x {n}^2 x 8 bytes is over {budget}")
+            });
+            if full.is_some() {
+                py.push("--no-fit".into());
+                let _ = timed(&python, &py, &work, &format!("score_{n}"))?;
+                own_scores = Some(serde_json::from_str(&std::fs::read_to_string(&json)?)?);
+            }
+        }
+        // The dense files are large; keep only what the table needs.
+        for f in [
+            full_dir.join("distances.art"),
+            full_dir.join("geodesics.art"),
+            lm_dir.join("distances.art"),
+        ] {
+            let _ = std::fs::remove_file(f);
+        }
+        let _ = std::fs::remove_file(work.join(format!("geodesics_{n}.npy")));
+        println!("{n} frames done in {:.1} s", t0.elapsed().as_secs_f64());
+        results.push(SizeResult {
+            frames: n,
+            full,
+            landmark,
+            sklearn_process,
+            sklearn,
+            own_scores,
+            notes,
+        });
+    }
+    let md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+    std::fs::write(out_dir.join("results.md"), md)?;
+    std::fs::write(out_dir.join("results.json"), serde_json::to_string_pretty(&results)? + "\n")?;
+    println!("wrote {}", out_dir.join("results.md").display());
+    Ok(())
+}
+
+fn gib(b: Option<u64>) -> String {
+    b.map_or("–".into(), |b| format!("{:.2}", b as f64 / (1u64 << 30) as f64))
+}
+
+fn f(v: Option<f64>, d: usize) -> String {
+    v.map_or("–".into(), |v| format!("{v:.d$}"))
+}
+
+fn render(rs: &[SizeResult], o: &BenchOpts, clips: usize, total: usize, secs: f64) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "# reseq vs scikit-learn Isomap\n");
+    let _ = writeln!(
+        w,
+        "Generated by `cargo xtask bench` in {secs:.0} s (see bench/README.md). Library: {clips} \
+         Daz-release CMU clips, {total} frames after lead-in; subsets are its first N frames. \
+         Features: reseq's tangent vectors (global excluded), L2, k = 10, 4 dims; landmarks: \
+         {} (max-min). Times are wall clock of the whole process (`reseq run` writes every \
+         artifact, its report and report.html; python imports and loads its input); \
+         `compute` is reseq's tangent + metric + graph + geodesic + mds stage times and \
+         sklearn's `fit_transform`. Memory: peak RSS of the process (/usr/bin/time), for \
+         sklearn at the end of its fit. {} cores.\n",
+        o.landmarks,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let _ = writeln!(
+        w,
+        "| frames (nodes) | reseq full s (compute) | GiB | landmark s (compute) | GiB | sklearn s (fit) | GiB | \
+         full/sklearn time (compute/fit) | full/sklearn memory | R(4) reseq full | R(4) landmark | \
+         R(4) sklearn | geodesics max rel. diff |"
+    );
+    let _ = writeln!(w, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rs {
+        let sk = r.sklearn.as_ref();
+        let skf = |k: &str| sk.and_then(|j| j[k].as_f64());
+        let scores = sk.or(r.own_scores.as_ref());
+        let score = |k: &str| scores.and_then(|j| j[k].as_f64());
+        let fit = skf("fit_seconds");
+        let sk_mem = sk.and_then(|j| j["fit_peak_rss_bytes"].as_u64());
+        let run = |x: &Option<Reseq>| {
+            x.as_ref().map_or(("–".into(), "–".into()), |x| {
+                (
+                    format!("{:.2} ({:.2})", x.process.seconds, x.compute_seconds),
+                    gib(x.process.peak_rss_bytes),
+                )
+            })
+        };
+        let (ft, fm) = run(&r.full);
+        let (lt, lm) = run(&r.landmark);
+        let ratio_t = match (&r.full, &r.sklearn_process, fit) {
+            (Some(a), Some(b), Some(fit)) => {
+                format!("{:.3} ({:.3})", a.process.seconds / b.seconds, a.compute_seconds / fit)
+            }
+            _ => "–".into(),
+        };
+        let ratio_m = match (r.full.as_ref().and_then(|a| a.process.peak_rss_bytes), sk_mem) {
+            (Some(a), Some(b)) => format!("{:.2}", a as f64 / b as f64),
+            _ => "–".into(),
+        };
+        let _ = writeln!(
+            w,
+            "| {} ({}) | {ft} | {fm} | {lt} | {lm} | {} | {} | {ratio_t} | {ratio_m} | {} | {} | {} | {} |",
+            r.frames,
+            r.full.as_ref().or(r.landmark.as_ref()).map_or(0, |x| x.kept_frames),
+            match (&r.sklearn_process, fit) {
+                (Some(p), Some(fit)) => format!("{:.2} ({:.2})", p.seconds, fit),
+                _ => "skipped".into(),
+            },
+            gib(sk_mem),
+            f(score("residual_variance_reseq_full"), 4),
+            f(score("residual_variance_reseq_landmark"), 4),
+            f(skf("residual_variance"), 4),
+            skf("geodesic_max_relative_difference").map_or("–".into(), |v| format!("{v:.1e}")),
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\nR(4) columns: 1 - rho^2 of each 4-dim embedding's distances against all n^2 \
+         geodesics (sklearn's dist_matrix_ where sklearn ran, else reseq's own full geodesics), \
+         diagonal included.\n"
+    );
+    let _ = writeln!(w, "## reseq's own residual-variance curves (report.json)\n");
+    let _ = writeln!(
+        w,
+        "Full: over all n^2 geodesics. Landmark: over the L x L landmark block (what the mds \
+         stage reports with --landmarks).\n"
+    );
+    let _ = writeln!(w, "| frames | full elbow | full R(1..6) | landmark elbow | landmark R(1..6) | |R_full - R_landmark| at the full elbow |");
+    let _ = writeln!(w, "|---:|---:|---|---:|---|---:|");
+    for r in rs {
+        let curve = |x: &Option<Reseq>| {
+            x.as_ref().map_or("–".into(), |x| {
+                x.residual_variance
+                    .iter()
+                    .take(6)
+                    .map(|v| format!("{v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+        };
+        let at = match (&r.full, &r.landmark) {
+            (Some(a), Some(b)) if a.elbow >= 1 => {
+                match (a.residual_variance.get(a.elbow - 1), b.residual_variance.get(a.elbow - 1)) {
+                    (Some(x), Some(y)) => format!("{:.4}", (x - y).abs()),
+                    _ => "–".into(),
+                }
+            }
+            _ => "–".into(),
+        };
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {} | {} | {at} |",
+            r.frames,
+            r.full.as_ref().map_or("–".into(), |x| x.elbow.to_string()),
+            curve(&r.full),
+            r.landmark.as_ref().map_or("–".into(), |x| x.elbow.to_string()),
+            curve(&r.landmark),
+        );
+    }
+    let _ = writeln!(w, "\n## reseq stage times (s)\n");
+    let _ = writeln!(w, "| frames | run | parse | tangent | metric | graph | geodesic | mds | sequence | write-artifacts |");
+    let _ = writeln!(w, "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rs {
+        for (name, x) in [("full", &r.full), ("landmark", &r.landmark)] {
+            if let Some(x) = x {
+                let get = |s: &str| {
+                    x.stage_seconds
+                        .iter()
+                        .find(|(n, _)| n == s)
+                        .map_or("–".into(), |v| format!("{:.3}", v.1))
+                };
+                let _ = writeln!(
+                    w,
+                    "| {} | {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    r.frames,
+                    get("parse"),
+                    get("tangent"),
+                    get("metric"),
+                    get("graph"),
+                    get("geodesic"),
+                    get("mds"),
+                    get("sequence"),
+                    get("write-artifacts")
+                );
+            }
+        }
+    }
+    let notes: Vec<String> = rs
+        .iter()
+        .flat_map(|r| r.notes.iter().map(move |n| format!("- {} frames: {n}", r.frames)))
+        .collect();
+    if !notes.is_empty() {
+        let _ = writeln!(w, "\n## Notes and skipped runs\n\n{}", notes.join("\n"));
+    }
+    if let Some(j) = rs.iter().find_map(|r| r.sklearn.as_ref()) {
+        let _ = writeln!(w, "\nsklearn environment: {} {}", j["versions"], j["blas_threads"]);
+    }
+    s
+}
