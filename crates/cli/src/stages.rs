@@ -698,9 +698,17 @@ fn timed<T>(
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
     let t0 = Instant::now();
-    let value = f().with_context(|| format!("{stage} stage"))?;
+    // A spinner with the stage's name and elapsed time, on stderr; indicatif draws nothing
+    // when stderr is not a terminal, so scripts, tests and CI logs see no progress output.
+    let spinner = indicatif::ProgressBar::new_spinner().with_message(format!("{stage}..."));
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}") {
+        spinner.set_style(style);
+    }
+    spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+    let value = f().with_context(|| format!("{stage} stage"));
+    spinner.finish_and_clear();
     times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
-    Ok(value)
+    value
 }
 
 fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
