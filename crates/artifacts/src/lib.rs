@@ -15,6 +15,7 @@ mod envelope;
 pub mod euler;
 pub mod kinematics;
 mod payloads;
+pub mod profiles;
 pub mod quat;
 mod settings;
 

@@ -5,9 +5,11 @@
 //! threads (rows are independent, the upper triangle is computed and mirrored), so the output
 //! is bit-identical between runs and thread counts.
 
+// Naming profiles and Table 1 weights, shared by the metric stage and the quality figures.
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use rayon::prelude::*;
+use reseq_artifacts::profiles;
 use reseq_artifacts::{
     quat, ArtifactKind, Distances, GlobalDof, Header, Metric, Motion, Payload, Skeleton, Tangent,
 };
@@ -44,15 +46,16 @@ impl JointMap {
     /// `(role, name, weight)` for each of the eight joints, in table order.
     fn entries(&self) -> [(&'static str, &str, f64); 8] {
         let [h, k, s, e] = [&self.hips, &self.knees, &self.shoulders, &self.elbows];
+        let w = profiles::TABLE1_WEIGHTS;
         [
-            ("hip", h[0].as_str(), HIP),
-            ("hip", h[1].as_str(), HIP),
-            ("knee", k[0].as_str(), KNEE),
-            ("knee", k[1].as_str(), KNEE),
-            ("shoulder", s[0].as_str(), SHOULDER),
-            ("shoulder", s[1].as_str(), SHOULDER),
-            ("elbow", e[0].as_str(), ELBOW),
-            ("elbow", e[1].as_str(), ELBOW),
+            ("hip", h[0].as_str(), w[0]),
+            ("hip", h[1].as_str(), w[1]),
+            ("knee", k[0].as_str(), w[2]),
+            ("knee", k[1].as_str(), w[3]),
+            ("shoulder", s[0].as_str(), w[4]),
+            ("shoulder", s[1].as_str(), w[5]),
+            ("elbow", e[0].as_str(), w[6]),
+            ("elbow", e[1].as_str(), w[7]),
         ]
     }
 }
@@ -132,51 +135,6 @@ pub fn header(settings: &MetricSettings) -> Header {
         .setting("joint_map", map)
 }
 
-// Paper Table 1 (Wang & Bodenheimer's optimal weights).
-const HIP: f64 = 1.0;
-const KNEE: f64 = 0.0901;
-const SHOULDER: f64 = 0.7884;
-const ELBOW: f64 = 0.0247;
-
-/// Built-in naming profiles in METHOD's order: hips, knees, shoulders, elbows (left, right).
-/// The first whose eight names all exist wins, which is what resolves `LeftShoulder` (the
-/// clavicle under MotionBuilder, the upper arm under 3dsMax).
-const PROFILES: [(&str, [&str; 8]); 4] = [
-    (
-        "MotionBuilder/Mixamo",
-        [
-            "LeftUpLeg",
-            "RightUpLeg",
-            "LeftLeg",
-            "RightLeg",
-            "LeftArm",
-            "RightArm",
-            "LeftForeArm",
-            "RightForeArm",
-        ],
-    ),
-    ("Daz", ["lThigh", "rThigh", "lShin", "rShin", "lShldr", "rShldr", "lForeArm", "rForeArm"]),
-    (
-        "3dsMax",
-        [
-            "LeftHip",
-            "RightHip",
-            "LeftKnee",
-            "RightKnee",
-            "LeftShoulder",
-            "RightShoulder",
-            "LeftElbow",
-            "RightElbow",
-        ],
-    ),
-    (
-        "CMU ASF",
-        ["lfemur", "rfemur", "ltibia", "rtibia", "lhumerus", "rhumerus", "lradius", "rradius"],
-    ),
-];
-
-const PROFILE_WEIGHTS: [f64; 8] = [HIP, HIP, KNEE, KNEE, SHOULDER, SHOULDER, ELBOW, ELBOW];
-
 fn joint_names(skeleton: &Skeleton) -> String {
     skeleton.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
 }
@@ -204,22 +162,16 @@ pub fn joint_weights(
         }
         return Ok(JointWeights { profile: "user map".to_owned(), weights });
     }
-    for (profile, names) in PROFILES {
-        let found: Option<Vec<usize>> = names.iter().map(|n| skeleton.joint_index(n)).collect();
-        if let Some(found) = found {
-            for (k, w) in found.into_iter().zip(PROFILE_WEIGHTS) {
-                // A profile never weights the root: its rotation is the global orientation.
-                if k != 0 {
-                    weights[k] = w;
-                }
+    if let Some((profile, found)) = profiles::find(skeleton) {
+        for (k, w) in found.into_iter().zip(profiles::TABLE1_WEIGHTS) {
+            // A profile never weights the root: its rotation is the global orientation.
+            if k != 0 {
+                weights[k] = w;
             }
-            return Ok(JointWeights { profile: profile.to_owned(), weights });
         }
+        return Ok(JointWeights { profile: profile.name.to_owned(), weights });
     }
-    Err(MetricError::NoProfile {
-        profiles: PROFILES.iter().map(|p| p.0).collect::<Vec<_>>().join(", "),
-        joints: joint_names(skeleton),
-    })
+    Err(MetricError::NoProfile { profiles: profiles::names(), joints: joint_names(skeleton) })
 }
 
 /// The pairwise distance matrix of the motion's frames, `frames x frames`, row major,

@@ -21,7 +21,9 @@
 //!   `foot_height` of the lowest foot height of the clip (both feet, all frames) at both `t` and
 //!   `t+1`. Default `foot_height = 0.05 H`.
 
+// Naming profiles and Table 1 weights, shared by the metric stage and the quality figures.
 use reseq_artifacts::kinematics::motion_pose;
+use reseq_artifacts::profiles;
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{Motion, Payload, Skeleton};
 use serde::Serialize;
@@ -102,52 +104,6 @@ pub enum QualityError {
     NoProfile { profiles: String, joints: String },
 }
 
-// Paper Table 1 weights and the naming profiles of METHOD section 3 (a copy of the metric
-// stage's table: a library crate may not depend on a stage crate). Order: hips, knees,
-// shoulders, elbows, each left then right.
-const WEIGHTS: [f64; 8] = [1.0, 1.0, 0.0901, 0.0901, 0.7884, 0.7884, 0.0247, 0.0247];
-const PROFILES: [(&str, [&str; 8]); 4] = [
-    (
-        "MotionBuilder/Mixamo",
-        [
-            "LeftUpLeg",
-            "RightUpLeg",
-            "LeftLeg",
-            "RightLeg",
-            "LeftArm",
-            "RightArm",
-            "LeftForeArm",
-            "RightForeArm",
-        ],
-    ),
-    ("Daz", ["lThigh", "rThigh", "lShin", "rShin", "lShldr", "rShldr", "lForeArm", "rForeArm"]),
-    (
-        "3dsMax",
-        [
-            "LeftHip",
-            "RightHip",
-            "LeftKnee",
-            "RightKnee",
-            "LeftShoulder",
-            "RightShoulder",
-            "LeftElbow",
-            "RightElbow",
-        ],
-    ),
-    (
-        "CMU ASF",
-        ["lfemur", "rfemur", "ltibia", "rtibia", "lhumerus", "rhumerus", "lradius", "rradius"],
-    ),
-];
-
-/// Foot (ankle) joints per naming profile, same profile order as [`PROFILES`].
-const FEET: [[&str; 2]; 4] = [
-    ["LeftFoot", "RightFoot"],
-    ["lFoot", "rFoot"],
-    ["LeftAnkle", "RightAnkle"],
-    ["lfoot", "rfoot"],
-];
-
 const CONTACT_FRACTION_OF_H: f64 = 0.05;
 
 fn joint_names(skeleton: &Skeleton) -> String {
@@ -156,18 +112,13 @@ fn joint_names(skeleton: &Skeleton) -> String {
 
 /// The weighted joints `(index, weight)` of the first profile whose eight names all exist.
 fn lee_joints(skeleton: &Skeleton) -> Result<(String, Vec<(usize, f64)>), QualityError> {
-    for (profile, names) in PROFILES {
-        let found: Option<Vec<usize>> = names.iter().map(|n| skeleton.joint_index(n)).collect();
-        if let Some(found) = found {
-            // The root is never weighted: its rotation is the global orientation.
-            let joints = found.into_iter().zip(WEIGHTS).filter(|&(k, _)| k != 0).collect();
-            return Ok((profile.to_owned(), joints));
-        }
+    if let Some((profile, found)) = profiles::find(skeleton) {
+        // The root is never weighted: its rotation is the global orientation.
+        let joints =
+            found.into_iter().zip(profiles::TABLE1_WEIGHTS).filter(|&(k, _)| k != 0).collect();
+        return Ok((profile.name.to_owned(), joints));
     }
-    Err(QualityError::NoProfile {
-        profiles: PROFILES.iter().map(|p| p.0).collect::<Vec<_>>().join(", "),
-        joints: joint_names(skeleton),
-    })
+    Err(QualityError::NoProfile { profiles: profiles::names(), joints: joint_names(skeleton) })
 }
 
 fn feet(
@@ -186,7 +137,10 @@ fn feet(
         };
         return Ok(Some([find(l)?, find(r)?]));
     }
-    Ok(FEET.iter().find_map(|[l, r]| Some([skeleton.joint_index(l)?, skeleton.joint_index(r)?])))
+    Ok(profiles::PROFILES.iter().find_map(|p| {
+        let [l, r] = p.feet;
+        Some([skeleton.joint_index(l)?, skeleton.joint_index(r)?])
+    }))
 }
 
 fn check(motion: &Motion, what: &'static str) -> Result<(), QualityError> {
@@ -386,7 +340,7 @@ pub fn quality(
             None,
             Some(format!(
                 "no foot joints found (looked for {}); name them to score foot skate",
-                FEET.iter().map(|f| f.join("/")).collect::<Vec<_>>().join(", ")
+                profiles::PROFILES.iter().map(|p| p.feet.join("/")).collect::<Vec<_>>().join(", ")
             )),
         ),
         Some(f) => match foot_skate(output, f, foot_height) {
