@@ -194,9 +194,39 @@ impl Payload for Motion {
         if self.every == 0 {
             return Err("every must be at least 1".into());
         }
+        // Values: every stage that reads a Motion relies on these, so they are checked once,
+        // here, rather than by each stage.
+        for (idx, q) in self.rotations.iter().enumerate() {
+            let norm2 = crate::quat::dot(*q, *q);
+            if !(norm2.is_finite() && (norm2 - 1.0).abs() <= UNIT_TOLERANCE) {
+                let (frame, joint) = (idx / m, idx % m);
+                return Err(format!(
+                    "frame {frame}, joint {joint} ({}): rotation {q:?} is not a unit quaternion \
+                     (norm {})",
+                    self.skeleton.joints[joint].name,
+                    norm2.sqrt()
+                ));
+            }
+        }
+        if let Some(frame) =
+            self.root_positions.iter().position(|p| p.iter().any(|v| !v.is_finite()))
+        {
+            return Err(format!(
+                "frame {frame}: root position {:?} is not finite",
+                self.root_positions[frame]
+            ));
+        }
+        if let Some(at) = self.channels.iter().position(|v| !v.is_finite()) {
+            let c = self.skeleton.channel_count().max(1);
+            return Err(format!("frame {}: channel {} is not finite", at / c, at % c));
+        }
         Ok(())
     }
 }
+
+/// How far from 1 the squared norm of a stored rotation may be (rounding of composed
+/// rotations stays far below it).
+const UNIT_TOLERANCE: f64 = 1e-6;
 
 /// Lee-Shin linearised frame vectors (METHOD section 2), `frames x dim`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -103,13 +103,6 @@ pub enum MetricError {
     #[error("tangent frame {frame} holds a value that is not finite")]
     NonFiniteTangent { frame: usize },
     #[error(
-        "frame {frame}, joint {joint} ({name}): rotation {q:?} is not a unit quaternion \
-         (norm {norm})"
-    )]
-    NotUnit { frame: usize, joint: usize, name: String, q: [f64; 4], norm: f64 },
-    #[error("frame {frame}: root position {p:?} is not finite")]
-    NonFinitePosition { frame: usize, p: [f64; 3] },
-    #[error(
         "the skeleton matches none of the joint naming profiles ({profiles}) and no joint map \
          was given; give a map naming its hips, knees, shoulders and elbows. Its joints are: \
          {joints}"
@@ -212,7 +205,6 @@ pub fn distances(
             l2(&tangent.values, n, tangent.dim)
         }
         Metric::Lee => {
-            check_motion_values(motion)?;
             let w = joint_weights(&motion.skeleton, settings.joint_map.as_ref())?;
             lee(motion, global == GlobalDof::Include, &w.weights, nu_w)
         }
@@ -320,28 +312,6 @@ fn l2(values: &[f64], n: usize, dim: usize) -> Vec<f64> {
         }
     });
     out
-}
-
-fn check_motion_values(motion: &Motion) -> Result<(), MetricError> {
-    let m = motion.joint_count();
-    for (idx, q) in motion.rotations.iter().enumerate() {
-        let norm2 = quat::dot(*q, *q);
-        if !(norm2.is_finite() && (norm2 - 1.0).abs() <= 1e-6) {
-            let joint = idx % m;
-            return Err(MetricError::NotUnit {
-                frame: idx / m,
-                joint,
-                name: motion.skeleton.joints[joint].name.clone(),
-                q: *q,
-                norm: norm2.sqrt(),
-            });
-        }
-    }
-    if let Some(frame) = motion.root_positions.iter().position(|p| p.iter().any(|v| !v.is_finite()))
-    {
-        return Err(MetricError::NonFinitePosition { frame, p: motion.root_positions[frame] });
-    }
-    Ok(())
 }
 
 /// `[start, end)` of each clip; `clip_starts` is validated by `Motion::validate`.

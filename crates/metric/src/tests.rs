@@ -523,11 +523,12 @@ fn preconditions_are_errors() {
     let e = distances(&mo, &big, &MetricSettings::new(Metric::L2)).unwrap_err();
     assert!(matches!(e, MetricError::NonFiniteDistance { .. }), "{e}");
 
-    let mut rots2 = rots.clone();
-    rots2[1][4] = [0.5, 0.0, 0.0, 0.0];
-    let bad = motion(&DAZ, &rots2, &pos, 1.0, &[0]);
+    // A valid motion, then a stored rotation made non-unit (as a crafted artifact could).
+    let mut bad = motion(&DAZ, &rots, &pos, 1.0, &[0]);
+    let m = bad.joint_count();
+    bad.rotations[m + 4] = [0.5, 0.0, 0.0, 0.0];
     let e = distances(&bad, &t, &lee_settings(1.0)).unwrap_err();
-    assert!(matches!(e, MetricError::NotUnit { frame: 1, joint: 4, .. }), "{e}");
+    assert!(matches!(&e, MetricError::InvalidMotion(m) if m.contains("frame 1, joint 4")), "{e}");
 
     let empty = motion(&DAZ, &[], &[], 1.0, &[]);
     let e = distances(&empty, &blank_tangent(&empty, GlobalDof::Exclude), &lee_settings(1.0));

@@ -80,8 +80,6 @@ pub enum QualityError {
     FootHeight(f64),
     #[error("the {what} clip is not a consistent motion: {problem}")]
     InvalidMotion { what: &'static str, problem: String },
-    #[error("the {what} clip has a non-finite {field} at frame {frame}")]
-    NonFinite { what: &'static str, field: &'static str, frame: usize },
     #[error("the {what} clip has {frames} frame(s); the quality figures need at least 2")]
     TooShort { what: &'static str, frames: usize },
     #[error(
@@ -143,18 +141,10 @@ fn feet(
     }))
 }
 
+/// A Motion that validates has consistent shapes, unit rotations and finite values
+/// (`Motion::validate`), which is all the figures need.
 fn check(motion: &Motion, what: &'static str) -> Result<(), QualityError> {
-    motion.validate().map_err(|problem| QualityError::InvalidMotion { what, problem })?;
-    let m = motion.joint_count();
-    for f in 0..motion.frames {
-        if motion.root_positions[f].iter().any(|v| !v.is_finite()) {
-            return Err(QualityError::NonFinite { what, field: "root position", frame: f });
-        }
-        if motion.rotations[f * m..(f + 1) * m].iter().flatten().any(|v| !v.is_finite()) {
-            return Err(QualityError::NonFinite { what, field: "rotation", frame: f });
-        }
-    }
-    Ok(())
+    motion.validate().map_err(|problem| QualityError::InvalidMotion { what, problem })
 }
 
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -338,10 +338,11 @@ fn bad_settings_and_inputs_are_errors_not_panics() {
 
     let mut broken = m.clone();
     broken.root_positions[3][1] = f64::INFINITY;
-    assert_eq!(
+    assert!(matches!(
         quality(&broken, None, &m, &d),
-        Err(QualityError::NonFinite { what: "output", field: "root position", frame: 3 })
-    );
+        Err(QualityError::InvalidMotion { what: "output", problem })
+            if problem.starts_with("frame 3: root position")
+    ));
     let mut short = m.clone();
     short.rotations.pop();
     assert!(matches!(

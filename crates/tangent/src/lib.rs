@@ -25,13 +25,6 @@ pub enum TangentError {
          the frame vectors would be empty (include them, or use a skeleton with more joints)"
     )]
     OnlyRoot { root: String },
-    #[error(
-        "frame {frame}, joint {joint} ({name}): rotation {q:?} is not a unit quaternion \
-         (norm {norm})"
-    )]
-    NotUnit { frame: usize, joint: usize, name: String, q: [f64; 4], norm: f64 },
-    #[error("frame {frame}: root position {p:?} is not finite")]
-    NonFinitePosition { frame: usize, p: [f64; 3] },
 }
 
 /// The artifact header for a Tangent made with `settings` (the CLI adds input digests).
@@ -39,10 +32,6 @@ pub fn header(settings: &TangentSettings) -> Header {
     Header::new(ArtifactKind::Tangent, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .setting("global", settings.global)
 }
-
-/// Quaternions further than this from unit norm (in squared norm) are rejected: the log
-/// and the relative rotation assume unit length, and a crafted artifact could hold anything.
-const UNIT_TOLERANCE: f64 = 1e-6;
 
 /// Linearises `motion` into one frame vector per frame.
 ///
@@ -65,7 +54,6 @@ pub fn linearise(motion: &Motion, settings: &TangentSettings) -> Result<Tangent,
     if m == 1 && !include {
         return Err(TangentError::OnlyRoot { root: motion.skeleton.joints[0].name.clone() });
     }
-    check_inputs(motion)?;
 
     let dim = 3 * (m - 1) + if include { 6 } else { 0 };
     let mut values = vec![0.0; n * dim];
@@ -116,28 +104,6 @@ fn clip_ranges(clip_starts: &[usize], n: usize) -> Vec<(usize, usize)> {
     }
     let ends = starts.iter().skip(1).copied().chain(std::iter::once(n));
     starts.iter().copied().zip(ends).collect()
-}
-
-fn check_inputs(motion: &Motion) -> Result<(), TangentError> {
-    let m = motion.joint_count();
-    for (idx, q) in motion.rotations.iter().enumerate() {
-        let norm2 = quat::dot(*q, *q);
-        if !(norm2.is_finite() && (norm2 - 1.0).abs() <= UNIT_TOLERANCE) {
-            let joint = idx % m;
-            return Err(TangentError::NotUnit {
-                frame: idx / m,
-                joint,
-                name: motion.skeleton.joints[joint].name.clone(),
-                q: *q,
-                norm: norm2.sqrt(),
-            });
-        }
-    }
-    if let Some(frame) = motion.root_positions.iter().position(|p| p.iter().any(|v| !v.is_finite()))
-    {
-        return Err(TangentError::NonFinitePosition { frame, p: motion.root_positions[frame] });
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -329,17 +295,25 @@ mod tests {
         assert!(matches!(e, TangentError::OnlyRoot { .. }), "{e}");
         assert_eq!(linearise(&only_root, &INCLUDE).unwrap().dim, 6);
 
-        let (mut rots, pos) = still(3, 3);
-        rots[2][1] = [2.0, 0.0, 0.0, 0.0];
-        let e = linearise(&motion(&rots, &pos, 1.0, &[0]), &EXCLUDE).unwrap_err();
-        assert!(matches!(e, TangentError::NotUnit { frame: 2, joint: 1, .. }), "{e}");
-        rots[2][1] = [f64::NAN, 0.0, 0.0, 0.0];
-        assert!(linearise(&motion(&rots, &pos, 1.0, &[0]), &EXCLUDE).is_err());
+        // Valid motions, then a stored value broken as a crafted artifact could break it.
+        let (rots, pos) = still(3, 3);
+        let mut bad = motion(&rots, &pos, 1.0, &[0]);
+        bad.rotations[2 * 3 + 1] = [2.0, 0.0, 0.0, 0.0];
+        let e = linearise(&bad, &EXCLUDE).unwrap_err();
+        assert!(
+            matches!(&e, TangentError::InvalidMotion(m) if m.contains("frame 2, joint 1")),
+            "{e}"
+        );
+        bad.rotations[2 * 3 + 1] = [f64::NAN, 0.0, 0.0, 0.0];
+        assert!(linearise(&bad, &EXCLUDE).is_err());
 
-        let (rots, mut pos) = still(3, 3);
-        pos[1][2] = f64::INFINITY;
-        let e = linearise(&motion(&rots, &pos, 1.0, &[0]), &INCLUDE).unwrap_err();
-        assert!(matches!(e, TangentError::NonFinitePosition { frame: 1, .. }), "{e}");
+        let mut bad = motion(&rots, &pos, 1.0, &[0]);
+        bad.root_positions[1][2] = f64::INFINITY;
+        let e = linearise(&bad, &INCLUDE).unwrap_err();
+        assert!(
+            matches!(&e, TangentError::InvalidMotion(m) if m.contains("frame 1: root position")),
+            "{e}"
+        );
 
         let (rots, pos) = still(3, 3);
         let mut broken = motion(&rots, &pos, 1.0, &[0]);
