@@ -12,7 +12,7 @@
 use libfuzzer_sys::fuzz_target;
 use reseq_artifacts::{
     decode, encode, read_header, ArtifactKind, Distances, Embedding, Geodesics, Graph, Motion,
-    Path, Payload, Tangent, FORMAT_VERSION, MAGIC,
+    Neighbours, Path, Payload, Tangent, FORMAT_VERSION, MAGIC,
 };
 
 /// Decodes `bytes` as a `P`; on success checks the encode/decode round trip.
@@ -43,6 +43,7 @@ fn all_kinds(bytes: &[u8]) {
     one::<Geodesics>(bytes);
     one::<Embedding>(bytes);
     one::<Path>(bytes);
+    one::<Neighbours>(bytes);
 }
 
 /// An artifact file of `kind` with `body` and a valid checksum.

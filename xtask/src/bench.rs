@@ -22,7 +22,12 @@ pub struct BenchOpts {
     pub landmarks: usize,
     /// Largest size scikit-learn runs on (its Dijkstra from every node is single threaded).
     pub sklearn_max: usize,
+    /// Frames of the synthetic library (the real one repeated with small noise); 0 skips it.
+    pub synthetic: usize,
 }
+
+/// Neighbours the metric stage keeps in the benchmark runs: exactly the graph's k.
+const K: usize = 10;
 
 /// Wall clock and peak resident memory of one child process.
 #[derive(Serialize, Clone, Copy, Default)]
@@ -47,6 +52,8 @@ struct Reseq {
 struct SizeResult {
     frames: usize,
     full: Option<Reseq>,
+    /// The baseline: full Isomap from the whole n x n distance matrix (`--neighbours all`).
+    dense: Option<Reseq>,
     landmark: Option<Reseq>,
     sklearn_process: Option<Measured>,
     /// sklearn_isomap.py's JSON (fit time, fit peak RSS, residual variances, differences).
@@ -148,6 +155,7 @@ fn reseq_run(
     bvh: &Path,
     out: &Path,
     landmarks: Option<usize>,
+    neighbours: &str,
     log: &Path,
     ends: (usize, usize),
 ) -> Result<Reseq> {
@@ -170,6 +178,7 @@ fn reseq_run(
     .map(String::from)
     .into();
     args.extend(["--start".into(), ends.0.to_string(), "--end".into(), ends.1.to_string()]);
+    args.extend(["--neighbours".into(), neighbours.into()]);
     args.push(bvh.display().to_string());
     args.extend(["-o".into(), out.display().to_string()]);
     if let Some(l) = landmarks {
@@ -242,14 +251,14 @@ fn kept_ends(bvh: &str) -> Result<(usize, usize)> {
         &m,
         &reseq_tangent::TangentSettings { global: GlobalDof::Exclude },
     )?;
-    let d = reseq_metric::distances(&m, &t, &reseq_metric::MetricSettings::new(Metric::L2))?;
+    let d = reseq_metric::nearest(&m, &t, &reseq_metric::MetricSettings::new(Metric::L2), K)?;
     let s = reseq_graph::GraphSettings {
         method: Method::Isomap,
-        k: reseq_graph::KChoice::Fixed(10),
+        k: reseq_graph::KChoice::Fixed(K),
         keep_largest: true,
         ..Default::default()
     };
-    let g = reseq_graph::build(&d, &s)?;
+    let g = reseq_graph::build_from_neighbours(&d, &s)?;
     match g.frames[..] {
         [a, b, ..] => Ok((a, b)),
         _ => bail!("the largest component of {frames} frames has fewer than 2 frames"),
@@ -268,6 +277,170 @@ fn export(bin: &Path, art: &Path, npy: &Path) -> Result<()> {
         bail!("reseq export {} failed: {}", art.display(), String::from_utf8_lossy(&out.stderr));
     }
     Ok(())
+}
+
+/// One stage process of the synthetic run.
+#[derive(Serialize)]
+struct StageRun {
+    stage: &'static str,
+    process: Measured,
+}
+
+#[derive(Serialize)]
+struct Synthetic {
+    frames: usize,
+    copies: usize,
+    noise: f64,
+    landmarks: usize,
+    stages: Vec<StageRun>,
+    seconds: f64,
+    peak_rss_bytes: Option<u64>,
+    nodes: usize,
+    path_frames: usize,
+    /// Seconds to write the BVH the run starts from (not part of the run).
+    setup_seconds: f64,
+}
+
+/// Noise added to every channel of the synthetic copies: uniform in +-NOISE degrees for a
+/// rotation channel and +-NOISE length units for a position channel; copy 0 is exact.
+const NOISE: f64 = 0.1;
+
+/// `frames` frames of the library repeated, each repetition with its own small noise, run
+/// through the landmark path one stage process at a time (parse, tangent, metric keeping
+/// the K nearest, graph, landmark geodesics, landmark MDS, sequence, write-bvh).
+fn synthetic(
+    bin: &Path,
+    library: &reseq_artifacts::Motion,
+    frames: usize,
+    landmarks: usize,
+    work: &Path,
+) -> Result<Synthetic> {
+    let t0 = Instant::now();
+    let total = library.frames;
+    let copies = frames.div_ceil(total);
+    // splitmix64, seeded per run: the same file every time.
+    let mut state = 0x5eed_u64;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let mut rows = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let (copy, source) = (f / total, f % total);
+        let row = library.channel_row(source);
+        rows.push(if copy == 0 {
+            row.to_vec()
+        } else {
+            row.iter().map(|v| v + NOISE * uniform()).collect()
+        });
+    }
+    let text = reseq_mocap::write_bvh_rows(&library.skeleton, library.frame_time, &rows)?;
+    drop(rows);
+    let dir = work.join(format!("synthetic_{frames}"));
+    std::fs::create_dir_all(&dir)?;
+    let bvh = dir.join("library.bvh");
+    std::fs::write(&bvh, text)?;
+    let setup_seconds = t0.elapsed().as_secs_f64();
+
+    let at = |f: &str| dir.join(f).display().to_string();
+    let k = K.to_string();
+    let l = landmarks.to_string();
+    let mut stages = Vec::new();
+    let mut run = |stage: &'static str, args: Vec<String>| -> Result<()> {
+        let process = timed(bin, &args, &dir, stage)?;
+        println!(
+            "  synthetic {stage}: {:.1} s, {} GiB",
+            process.seconds,
+            gib(process.peak_rss_bytes)
+        );
+        stages.push(StageRun { stage, process });
+        Ok(())
+    };
+    let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    run("parse", v(&["parse", &at("library.bvh"), "--lead-in", "keep", "-o", &at("motion.art")]))?;
+    run(
+        "tangent",
+        v(&["tangent", &at("motion.art"), "--global", "exclude", "-o", &at("tangent.art")]),
+    )?;
+    run(
+        "metric",
+        v(&[
+            "metric",
+            &at("motion.art"),
+            &at("tangent.art"),
+            "--metric",
+            "l2",
+            "--neighbours",
+            &k,
+            "-o",
+            &at("neighbours.art"),
+        ]),
+    )?;
+    run(
+        "graph",
+        v(&[
+            "graph",
+            &at("neighbours.art"),
+            "--method",
+            "isomap",
+            "--k",
+            &k,
+            "--keep-largest",
+            "-o",
+            &at("graph.art"),
+        ]),
+    )?;
+    run(
+        "geodesic",
+        v(&["geodesic", &at("graph.art"), "--landmarks", &l, "-o", &at("geodesics.art")]),
+    )?;
+    run("mds", v(&["mds", &at("geodesics.art"), "--dims", "4", "-o", &at("embedding.art")]))?;
+    let (_, graph, _) = reseq_artifacts::read::<reseq_artifacts::Graph>(&dir.join("graph.art"))?;
+    let nodes = graph.frames.len();
+    let (start, end) = match graph.frames[..] {
+        [a, .., b] => (a, b),
+        _ => bail!("the synthetic library's largest component has fewer than 2 frames"),
+    };
+    let (start, end) = (start.to_string(), end.to_string());
+    run(
+        "sequence",
+        v(&[
+            "sequence",
+            &at("graph.art"),
+            &at("embedding.art"),
+            "--start",
+            &start,
+            "--end",
+            &end,
+            "-o",
+            &at("path.art"),
+        ]),
+    )?;
+    run(
+        "write-bvh",
+        v(&["write-bvh", &at("motion.art"), "--path", &at("path.art"), "-o", &at("out.bvh")]),
+    )?;
+    let (_, path, _) = reseq_artifacts::read::<reseq_artifacts::Path>(&dir.join("path.art"))?;
+    let seconds = stages.iter().map(|s| s.process.seconds).sum();
+    let peak_rss_bytes = stages.iter().filter_map(|s| s.process.peak_rss_bytes).max();
+    let _ = std::fs::remove_file(&bvh);
+    let _ = std::fs::remove_file(dir.join("geodesics.art"));
+    Ok(Synthetic {
+        frames,
+        copies,
+        noise: NOISE,
+        landmarks,
+        stages,
+        seconds,
+        peak_rss_bytes,
+        nodes,
+        path_frames: path.frames.len(),
+        setup_seconds,
+    })
 }
 
 pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
@@ -317,16 +490,22 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
         // reseq run holds about 4 n x n matrices at its peak (its --max-memory check).
         // A subset BVH re-read with --lead-in keep numbers its frames 0..n like the library.
         let ends = kept_ends(&text)?;
-        let full = if 4 * dense <= budget {
-            Some(reseq_run(&bin, &bvh, &full_dir, None, &work, ends)?)
+        let nb = K.to_string();
+        // Full Isomap holds about 3 node x node matrices (geodesics, their encoding, B).
+        let full = if 3 * dense <= budget {
+            Some(reseq_run(&bin, &bvh, &full_dir, None, &nb, &work, ends)?)
         } else {
-            notes.push(format!("reseq full skipped: 4 x {n}^2 x 8 bytes is over {budget}"));
+            notes.push(format!("reseq full skipped: 3 x {n}^2 x 8 bytes is over {budget}"));
             None
         };
-        let landmark = if 2 * dense <= budget {
-            Some(reseq_run(&bin, &bvh, &lm_dir, Some(l), &work, ends)?)
+        let landmark = Some(reseq_run(&bin, &bvh, &lm_dir, Some(l), &nb, &work, ends)?);
+        let dense_dir = work.join(format!("dense_{n}"));
+        let dense_run = if 5 * dense <= budget {
+            let r = reseq_run(&bin, &bvh, &dense_dir, None, "all", &work, ends)?;
+            let _ = std::fs::remove_dir_all(&dense_dir);
+            Some(r)
         } else {
-            notes.push(format!("reseq landmark skipped: the n x n distances do not fit {budget}"));
+            notes.push(format!("dense baseline skipped: 5 x {n}^2 x 8 bytes is over {budget}"));
             None
         };
         let features = work.join(format!("features_{n}.npy"));
@@ -374,11 +553,7 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
             }
         }
         // The dense files are large; keep only what the table needs.
-        for f in [
-            full_dir.join("distances.art"),
-            full_dir.join("geodesics.art"),
-            lm_dir.join("distances.art"),
-        ] {
+        for f in [full_dir.join("geodesics.art"), lm_dir.join("geodesics.art")] {
             let _ = std::fs::remove_file(f);
         }
         let _ = std::fs::remove_file(work.join(format!("geodesics_{n}.npy")));
@@ -386,6 +561,7 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
         results.push(SizeResult {
             frames: n,
             full,
+            dense: dense_run,
             landmark,
             sklearn_process,
             sklearn,
@@ -393,11 +569,55 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
             notes,
         });
     }
-    let md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+    let synth = if opts.synthetic > 0 {
+        println!("synthetic library: {} frames", opts.synthetic);
+        Some(synthetic(&bin, &library, opts.synthetic, opts.landmarks, &work)?)
+    } else {
+        None
+    };
+    let mut md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+    if let Some(sy) = &synth {
+        md.push_str(&render_synthetic(sy));
+    }
     std::fs::write(out_dir.join("results.md"), md)?;
-    std::fs::write(out_dir.join("results.json"), serde_json::to_string_pretty(&results)? + "\n")?;
+    let json = serde_json::json!({ "sizes": results, "synthetic": synth });
+    std::fs::write(out_dir.join("results.json"), serde_json::to_string_pretty(&json)? + "\n")?;
     println!("wrote {}", out_dir.join("results.md").display());
     Ok(())
+}
+
+fn render_synthetic(sy: &Synthetic) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(
+        w,
+        "\n## Synthetic library: {} frames through the landmark path\n\n\
+         The library repeated {} times (copy 0 exact, each other copy with uniform noise of \
+         +-{} degrees / length units on every channel), one BVH; each stage its own process \
+         (`reseq parse`, `tangent`, `metric --neighbours {K}`, `graph --k {K} --keep-largest`, \
+         `geodesic --landmarks {}`, `mds --dims 4`, `sequence`, `write-bvh`), artifacts written \
+         to disk between them. Largest component: {} nodes; path: {} frames. Writing the input \
+         BVH took {:.1} s (not counted).\n",
+        sy.frames, sy.copies, sy.noise, sy.landmarks, sy.nodes, sy.path_frames, sy.setup_seconds
+    );
+    let _ = writeln!(w, "| stage | wall s | peak GiB |");
+    let _ = writeln!(w, "|---|---:|---:|");
+    for st in &sy.stages {
+        let _ = writeln!(
+            w,
+            "| {} | {:.2} | {} |",
+            st.stage,
+            st.process.seconds,
+            gib(st.process.peak_rss_bytes)
+        );
+    }
+    let _ = writeln!(
+        w,
+        "| **total** | **{:.1}** | **{}** (largest stage) |",
+        sy.seconds,
+        gib(sy.peak_rss_bytes)
+    );
+    s
 }
 
 fn gib(b: Option<u64>) -> String {
@@ -417,7 +637,9 @@ fn render(rs: &[SizeResult], o: &BenchOpts, clips: usize, total: usize, secs: f6
         "Generated by `cargo xtask bench` in {secs:.0} s (see bench/README.md). Library: {clips} \
          Daz-release CMU clips, {total} frames after lead-in; subsets are its first N frames. \
          Features: reseq's tangent vectors (global excluded), L2, k = 10, 4 dims; landmarks: \
-         {} (max-min). Times are wall clock of the whole process (`reseq run` writes every \
+         {} (max-min). reseq full and landmark keep each frame's {K} nearest (`--neighbours \
+         {K}`); the dense baseline is full Isomap from the whole n x n matrix (`--neighbours \
+         all`, what reseq did before). Times are wall clock of the whole process (`reseq run` writes every \
          artifact, its report and report.html; python imports and loads its input); \
          `compute` is reseq's tangent + metric + graph + geodesic + mds stage times and \
          sklearn's `fit_transform`. Memory: peak RSS of the process (/usr/bin/time), for \
@@ -428,10 +650,14 @@ fn render(rs: &[SizeResult], o: &BenchOpts, clips: usize, total: usize, secs: f6
     let _ = writeln!(
         w,
         "| frames (nodes) | reseq full s (compute) | GiB | landmark s (compute) | GiB | sklearn s (fit) | GiB | \
-         full/sklearn time (compute/fit) | full/sklearn memory | R(4) reseq full | R(4) landmark | \
+         full/sklearn time (compute/fit) | full/sklearn memory | dense baseline s (compute) | GiB | \
+         full/dense time (compute) | R(4) reseq full | R(4) landmark | \
          R(4) sklearn | geodesics max rel. diff |"
     );
-    let _ = writeln!(w, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        w,
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for r in rs {
         let sk = r.sklearn.as_ref();
         let skf = |k: &str| sk.and_then(|j| j[k].as_f64());
@@ -449,6 +675,15 @@ fn render(rs: &[SizeResult], o: &BenchOpts, clips: usize, total: usize, secs: f6
         };
         let (ft, fm) = run(&r.full);
         let (lt, lm) = run(&r.landmark);
+        let (dt, dm) = run(&r.dense);
+        let ratio_d = match (&r.full, &r.dense) {
+            (Some(a), Some(b)) => format!(
+                "{:.3} ({:.3})",
+                a.process.seconds / b.process.seconds,
+                a.compute_seconds / b.compute_seconds
+            ),
+            _ => "–".into(),
+        };
         let ratio_t = match (&r.full, &r.sklearn_process, fit) {
             (Some(a), Some(b), Some(fit)) => {
                 format!("{:.3} ({:.3})", a.process.seconds / b.seconds, a.compute_seconds / fit)
@@ -461,7 +696,7 @@ fn render(rs: &[SizeResult], o: &BenchOpts, clips: usize, total: usize, secs: f6
         };
         let _ = writeln!(
             w,
-            "| {} ({}) | {ft} | {fm} | {lt} | {lm} | {} | {} | {ratio_t} | {ratio_m} | {} | {} | {} | {} |",
+            "| {} ({}) | {ft} | {fm} | {lt} | {lm} | {} | {} | {ratio_t} | {ratio_m} | {dt} | {dm} | {ratio_d} | {} | {} | {} | {} |",
             r.frames,
             r.full.as_ref().or(r.landmark.as_ref()).map_or(0, |x| x.kept_frames),
             match (&r.sklearn_process, fit) {

@@ -30,7 +30,7 @@
 use anyhow::{bail, Context, Result};
 use reseq_artifacts::{
     self as artifacts, Channel, Distances, Embedding, Geodesics, GlobalDof, Graph, Header, Joint,
-    Method, Metric, Motion, Path as FramePath, Skeleton, Tangent,
+    Method, Metric, Motion, Neighbours, Path as FramePath, Skeleton, Tangent,
 };
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -402,6 +402,17 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
             jumps: 1,
             total_frames: 2,
         })?,
+        enc(&Neighbours {
+            frames: 2,
+            k: 1,
+            indices: vec![1, 0],
+            distances: vec![1.5, 1.5],
+            successor: vec![1.5, 0.0],
+            metric: Metric::L2,
+            global: GlobalDof::Exclude,
+            frame_time: 0.01,
+            clip_starts: vec![0],
+        })?,
     ])
 }
 
@@ -440,6 +451,7 @@ mod tests {
         artifacts::decode::<Geodesics>(b(4)).unwrap();
         artifacts::decode::<Embedding>(b(5)).unwrap();
         artifacts::decode::<FramePath>(b(6)).unwrap();
+        artifacts::decode::<Neighbours>(b(7)).unwrap();
         let text = "HIERARCHY\nROOT a\n{\n}\nMOTION\nFrames: 3\nFrame Time: 0.1\n1\n2\n3\n";
         assert_eq!(
             cut_to_frames(text, 2),

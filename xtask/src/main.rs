@@ -58,6 +58,10 @@ enum Task {
         /// Largest size scikit-learn runs on.
         #[arg(long, default_value_t = 10000)]
         sklearn_max: usize,
+        /// Frames of the synthetic library (the real one repeated with small noise), run
+        /// through the landmark path; 0 skips it.
+        #[arg(long, default_value_t = 200_000)]
+        synthetic: usize,
     },
     /// Run every fuzz target for the given number of seconds each.
     Fuzz {
@@ -73,8 +77,8 @@ fn main() -> Result<()> {
         Task::Paper => paper::run(&root()),
         Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
-        Task::Bench { sizes, landmarks, sklearn_max } => {
-            bench::run(&root(), &bench::BenchOpts { sizes, landmarks, sklearn_max })
+        Task::Bench { sizes, landmarks, sklearn_max, synthetic } => {
+            bench::run(&root(), &bench::BenchOpts { sizes, landmarks, sklearn_max, synthetic })
         }
     }
 }

@@ -24,7 +24,8 @@ pub use envelope::{
     ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC, MAX_ARTIFACT_BYTES,
 };
 pub use payloads::{
-    Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Path, Skeleton, Tangent,
+    Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,
+    Tangent,
 };
 pub use settings::{Connectivity, GlobalDof, Method, Metric, StVariant};
 
@@ -42,10 +43,11 @@ pub enum ArtifactKind {
     Geodesics = 5,
     Embedding = 6,
     Path = 7,
+    Neighbours = 8,
 }
 
 impl ArtifactKind {
-    pub const ALL: [ArtifactKind; 7] = [
+    pub const ALL: [ArtifactKind; 8] = [
         ArtifactKind::Motion,
         ArtifactKind::Tangent,
         ArtifactKind::Distances,
@@ -53,6 +55,7 @@ impl ArtifactKind {
         ArtifactKind::Geodesics,
         ArtifactKind::Embedding,
         ArtifactKind::Path,
+        ArtifactKind::Neighbours,
     ];
 
     pub fn from_u8(value: u8) -> Option<ArtifactKind> {
@@ -68,6 +71,7 @@ impl ArtifactKind {
             ArtifactKind::Geodesics => "geodesics",
             ArtifactKind::Embedding => "embedding",
             ArtifactKind::Path => "path",
+            ArtifactKind::Neighbours => "neighbours",
         }
     }
 }

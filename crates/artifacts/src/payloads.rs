@@ -286,6 +286,99 @@ impl Payload for Distances {
     }
 }
 
+/// The `k` nearest other frames of every frame under the pose metric (METHOD section 3): the
+/// part of the distance matrix a neighbourhood graph reads, for libraries whose dense
+/// `frames x frames` matrix would not fit in memory.
+///
+/// Row `i` holds `k` frames `j != i` sorted by `(D_ij, j)`: no frame outside the row is
+/// nearer, and a tie at the row's last distance is broken by the lower index. `successor[i]`
+/// is `D(i, i + 1)` when frame `i + 1` is in the same clip, and 0 at a clip's last frame: the
+/// graph's temporal (ATN) edges need it even when `i + 1` is not among the nearest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Neighbours {
+    pub frames: usize,
+    /// Neighbours kept per frame: at least 1 and less than `frames` (0 for a single frame).
+    pub k: usize,
+    /// `frames x k` frame numbers, row major.
+    pub indices: Vec<u32>,
+    /// `frames x k` distances, matching `indices`.
+    pub distances: Vec<f64>,
+    pub successor: Vec<f64>,
+    pub metric: Metric,
+    pub global: GlobalDof,
+    pub frame_time: f64,
+    pub clip_starts: Vec<usize>,
+}
+
+impl Neighbours {
+    /// The neighbour frames of frame `i`, nearest first.
+    pub fn row(&self, i: usize) -> &[u32] {
+        &self.indices[i * self.k..(i + 1) * self.k]
+    }
+    /// The distances of [`Neighbours::row`].
+    pub fn row_distances(&self, i: usize) -> &[f64] {
+        &self.distances[i * self.k..(i + 1) * self.k]
+    }
+}
+
+impl Payload for Neighbours {
+    const KIND: ArtifactKind = ArtifactKind::Neighbours;
+    fn validate(&self) -> Result<(), String> {
+        let n = self.frames;
+        if n > u32::MAX as usize {
+            return Err(format!("{n} frames is more than a neighbour list can number"));
+        }
+        let expected_k = |k: usize| if n <= 1 { k == 0 } else { k >= 1 && k < n };
+        if !expected_k(self.k) {
+            return Err(format!(
+                "{} neighbours per frame is impossible for {n} frames (1 to {})",
+                self.k,
+                n.saturating_sub(1)
+            ));
+        }
+        let cells = n.saturating_mul(self.k);
+        check_len("neighbour indices", self.indices.len(), cells)?;
+        check_len("neighbour distances", self.distances.len(), cells)?;
+        check_len("successor distances", self.successor.len(), n)?;
+        check_clips(&self.clip_starts, n)?;
+        if !(self.frame_time.is_finite() && self.frame_time > 0.0) {
+            return Err(format!("frame time {} is not a positive number", self.frame_time));
+        }
+        if let Some(v) = self.successor.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(format!("successor distance {v} is not a finite non-negative number"));
+        }
+        let mut seen = Vec::with_capacity(self.k);
+        for i in 0..n {
+            let (row, dist) = (self.row(i), self.row_distances(i));
+            for (a, (&j, &d)) in row.iter().zip(dist).enumerate() {
+                if j as usize >= n || j as usize == i {
+                    return Err(format!("frame {i}: neighbour {j} is not another frame"));
+                }
+                if !(d.is_finite() && d >= 0.0) {
+                    return Err(format!("frame {i}: distance {d} is not finite non-negative"));
+                }
+                if a > 0 {
+                    let (pj, pd) = (row[a - 1], dist[a - 1]);
+                    if pd > d || (pd == d && pj >= j) {
+                        return Err(format!(
+                            "frame {i}: neighbours are not sorted by distance, then index"
+                        ));
+                    }
+                }
+            }
+            // Sorted by (distance, index) with distinct keys already rules out a repeat at
+            // equal distances; a repeat at different distances is caught here.
+            seen.clear();
+            seen.extend_from_slice(row);
+            seen.sort_unstable();
+            if seen.windows(2).any(|w| w[0] == w[1]) {
+                return Err(format!("frame {i}: a neighbour is listed twice"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The undirected neighbourhood graph in compressed sparse rows (METHOD section 4).
 ///
 /// Node `a` is motion frame `frames[a]`. Row `a` lists its neighbours in increasing node
@@ -474,5 +567,60 @@ impl Payload for Path {
             return Err("path cost is not finite".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// Four frames on a line at 0, 1, 3, 6, two nearest each.
+    fn lists() -> Neighbours {
+        Neighbours {
+            frames: 4,
+            k: 2,
+            indices: vec![1, 2, 0, 2, 1, 0, 2, 1],
+            distances: vec![1.0, 3.0, 1.0, 2.0, 2.0, 3.0, 3.0, 5.0],
+            successor: vec![1.0, 2.0, 3.0, 0.0],
+            metric: Metric::L2,
+            global: GlobalDof::Exclude,
+            frame_time: 0.01,
+            clip_starts: vec![0],
+        }
+    }
+
+    #[test]
+    fn neighbour_lists_are_validated() {
+        lists().validate().unwrap();
+        assert_eq!(lists().row(2), &[1, 0]);
+        assert_eq!(lists().row_distances(3), &[3.0, 5.0]);
+        type Spoil = fn(&mut Neighbours);
+        let bad: [(&str, Spoil); 9] = [
+            ("not another frame", |n| n.indices[0] = 0),
+            ("not another frame", |n| n.indices[0] = 9),
+            ("not sorted", |n| n.distances.swap(0, 1)),
+            ("not sorted", |n| n.distances[4] = 4.0),
+            ("listed twice", |n| n.indices[1] = 1),
+            ("neighbours per frame", |n| n.k = 4),
+            ("neighbour distances", |n| {
+                n.distances.pop();
+            }),
+            ("successor distance", |n| n.successor[1] = f64::NAN),
+            ("not finite", |n| n.distances[7] = f64::INFINITY),
+        ];
+        for (want, spoil) in bad {
+            let mut n = lists();
+            spoil(&mut n);
+            let e = n.validate().unwrap_err();
+            assert!(e.contains(want), "{e} should say {want}");
+        }
+        // Equal distances are sorted by index: frame 1 has 0 and 2 at distance 1 and 2 here,
+        // so make them tie and check both orders.
+        let mut n = lists();
+        n.distances[3] = 1.0;
+        n.validate().unwrap();
+        n.indices.swap(2, 3);
+        assert!(n.validate().unwrap_err().contains("not sorted"));
     }
 }

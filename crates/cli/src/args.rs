@@ -166,6 +166,14 @@ pub struct MetricOpts {
     /// `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left then right).
     #[arg(long)]
     pub joint_map: Option<String>,
+    /// Keep only each frame's K nearest frames (neighbours.art, n x K numbers) instead of
+    /// the whole n x n matrix (distances.art), for long clips and libraries; the graph stage
+    /// then needs k <= K (ST-Isomap: enough non-trivial neighbours among the K). `all`: the
+    /// whole matrix (the default of `reseq metric`). `auto` (the default of `reseq run`): the
+    /// whole matrix up to 5000 frames, above that the nearest 64, or more when --k or
+    /// ST-Isomap's window need them.
+    #[arg(long)]
+    pub neighbours: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]

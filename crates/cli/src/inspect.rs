@@ -30,6 +30,13 @@ pub fn inspect(path: &Path) -> Result<()> {
             let (_, d, _) = artifacts::decode::<artifacts::Distances>(&bytes).map_err(wrap)?;
             format!("{0} x {0} {1} distances, global {2}", d.frames, d.metric, d.global)
         }
+        ArtifactKind::Neighbours => {
+            let (_, d, _) = artifacts::decode::<artifacts::Neighbours>(&bytes).map_err(wrap)?;
+            format!(
+                "{} frames x {} nearest {} distances, global {}",
+                d.frames, d.k, d.metric, d.global
+            )
+        }
         ArtifactKind::Graph => {
             let (_, g, _) = artifacts::decode::<artifacts::Graph>(&bytes).map_err(wrap)?;
             format!(

@@ -4,7 +4,8 @@ use crate::args::RunArgs;
 use reseq_artifacts::{Embedding, Graph, Motion, Path};
 use serde::Serialize;
 
-/// Every file `reseq run` writes into its output folder.
+/// Every file `reseq run` writes into its output folder (with neighbour lists,
+/// [`NEIGHBOURS_FILE`] instead of distances.art).
 pub const OUTPUT_FILES: [&str; 10] = [
     "motion.art",
     "tangent.art",
@@ -17,6 +18,9 @@ pub const OUTPUT_FILES: [&str; 10] = [
     "report.json",
     "report.html",
 ];
+
+/// What `reseq run` writes instead of distances.art when it keeps neighbour lists.
+pub const NEIGHBOURS_FILE: &str = "neighbours.art";
 
 /// The post-processed motion that `reseq run` writes as well when a post-process is on.
 pub const POSTPROCESS_FILE: &str = "output.art";
@@ -46,6 +50,9 @@ pub struct Settings {
     pub dims: String,
     /// Landmark Isomap: geodesics from this many landmarks (null: all pairs).
     pub landmarks: Option<usize>,
+    /// The metric stage kept this many nearest frames per frame (neighbours.art); null: the
+    /// whole distance matrix (distances.art).
+    pub neighbours: Option<usize>,
     pub start: usize,
     pub end: usize,
     pub min_frames: Option<usize>,
@@ -71,7 +78,8 @@ pub struct Report {
     /// Frames dropped at the start of each clip as lead-in.
     pub lead_in_dropped: Vec<usize>,
     pub frame_time: f64,
-    /// The k the graph was built with, and the smallest k that connects it.
+    /// The k the graph was built with, and the smallest k that connects it (0: none up to
+    /// the neighbours kept, when the metric stage kept lists).
     pub k: usize,
     pub min_k: usize,
     /// Connected components of the graph over all frames (1 unless --keep-largest was used).
@@ -134,6 +142,7 @@ impl Report {
                 keep_largest: a.graph.keep_largest,
                 dims: a.mds.dims.clone(),
                 landmarks: a.landmarks.landmarks,
+                neighbours: None,
                 start: a.sequence.start,
                 end: a.sequence.end,
                 min_frames: a.sequence.frames,

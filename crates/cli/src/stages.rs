@@ -128,6 +128,62 @@ fn metric_settings(o: &MetricOpts) -> Result<reseq_metric::MetricSettings> {
     })
 }
 
+/// What the metric stage keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Keep {
+    /// The whole n x n matrix.
+    All,
+    /// The K nearest of each frame.
+    Nearest(usize),
+    /// `All` up to [`AUTO_ALL_FRAMES`] frames, else enough nearest for the graph settings.
+    Auto,
+}
+
+/// Above this many frames `--neighbours auto` keeps lists: the n x n matrix would be over
+/// 200 MB (and its stages quadratic in time).
+const AUTO_ALL_FRAMES: usize = 5000;
+
+fn keep_choice(o: &MetricOpts, default: Keep) -> Result<Keep> {
+    match o.neighbours.as_deref() {
+        None => Ok(default),
+        Some("all") => Ok(Keep::All),
+        Some("auto") => Ok(Keep::Auto),
+        Some(text) => match text.parse::<usize>() {
+            Ok(0) | Err(_) => bail!(
+                "--neighbours must be `all`, `auto` or a number of neighbours of at least 1, \
+                 not `{text}`"
+            ),
+            Ok(k) => Ok(Keep::Nearest(k)),
+        },
+    }
+}
+
+/// `Auto` resolved for a motion of `frames` frames: lists long enough for the graph at a
+/// fixed k (ST-Isomap skips each chosen neighbour's window of 2 tvwin + 1 frames), at least
+/// 64; with `k` auto, the minimum is searched among them.
+fn resolve_keep(keep: Keep, frames: usize, frame_time: f64, g: Option<&GraphOpts>) -> Result<Keep> {
+    if keep != Keep::Auto {
+        return Ok(keep);
+    }
+    if frames <= AUTO_ALL_FRAMES {
+        return Ok(Keep::All);
+    }
+    let Some(g) = g else { return Ok(Keep::Nearest(64)) };
+    let s = graph_settings(g)?;
+    let k = match s.k {
+        reseq_graph::KChoice::Fixed(k) => k,
+        reseq_graph::KChoice::Auto => 8,
+    };
+    let want = match s.method {
+        artifacts::Method::Isomap => k,
+        artifacts::Method::StIsomap => {
+            let window = 2 * reseq_graph::resolved_tvwin(&s, frame_time) + 1;
+            (k + 1).saturating_mul(window)
+        }
+    };
+    Ok(Keep::Nearest(want.max(64)))
+}
+
 /// `hips=L,R knees=L,R shoulders=L,R elbows=L,R`, the form `JointMap` displays as (and records
 /// in the artifact header).
 fn parse_joint_map(text: &str) -> Result<reseq_metric::JointMap> {
@@ -287,9 +343,6 @@ mod buffers {
     pub const GEODESIC: u64 = 2;
     /// The geodesic input, the double-centred matrix B, and the eigenvector matrix.
     pub const MDS: u64 = 3;
-    /// `run` keeps the distances and geodesics for the final write while mds holds B and the
-    /// eigenvectors.
-    pub const RUN: u64 = 4;
 }
 
 /// Half of the physical memory (MemTotal of /proc/meminfo), or 8 GiB where that cannot be
@@ -437,31 +490,104 @@ fn stage_tangent(motion: &Loaded<Motion>, o: &TangentOpts) -> Result<Loaded<Tang
     Loaded::new(header, reseq_tangent::linearise(&motion.payload, &s)?)
 }
 
+/// What the metric stage made: the whole matrix or the nearest-neighbour lists.
+pub enum PoseDistances {
+    All(Loaded<artifacts::Distances>),
+    Nearest(Loaded<artifacts::Neighbours>),
+}
+
+impl PoseDistances {
+    fn kind(&self) -> artifacts::ArtifactKind {
+        match self {
+            PoseDistances::All(_) => artifacts::ArtifactKind::Distances,
+            PoseDistances::Nearest(_) => artifacts::ArtifactKind::Neighbours,
+        }
+    }
+
+    fn digest(&self) -> Digest {
+        match self {
+            PoseDistances::All(d) => d.digest,
+            PoseDistances::Nearest(d) => d.digest,
+        }
+    }
+
+    /// The file `run` writes it to.
+    fn file_name(&self) -> &'static str {
+        match self {
+            PoseDistances::All(_) => "distances.art",
+            PoseDistances::Nearest(_) => crate::report::NEIGHBOURS_FILE,
+        }
+    }
+
+    fn write(&self, path: &Path) -> Result<()> {
+        match self {
+            PoseDistances::All(d) => d.write(path),
+            PoseDistances::Nearest(d) => d.write(path),
+        }
+    }
+
+    fn kept(&self) -> Option<usize> {
+        match self {
+            PoseDistances::All(_) => None,
+            PoseDistances::Nearest(d) => Some(d.payload.k),
+        }
+    }
+}
+
+/// The header the metric stage writes for `keep` (`All` or `Nearest`).
+fn metric_header(
+    s: &reseq_metric::MetricSettings,
+    keep: Keep,
+    motion: &Loaded<Motion>,
+    tangent: &Loaded<Tangent>,
+) -> Header {
+    let h = match keep {
+        Keep::Nearest(k) => reseq_metric::nearest_header(s, k),
+        _ => reseq_metric::header(s),
+    };
+    h.input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Tangent, tangent.digest)
+}
+
+/// The metric stage; `keep` is `All` or `Nearest` (resolve `Auto` first).
 fn stage_metric(
     motion: &Loaded<Motion>,
     tangent: &Loaded<Tangent>,
     o: &MetricOpts,
-) -> Result<Loaded<artifacts::Distances>> {
+    keep: Keep,
+) -> Result<PoseDistances> {
     let s = metric_settings(o)?;
-    let header = reseq_metric::header(&s)
-        .input(artifacts::ArtifactKind::Motion, motion.digest)
-        .input(artifacts::ArtifactKind::Tangent, tangent.digest);
-    let d =
-        reseq_metric::distances(&motion.payload, &tangent.payload, &s).map_err(|e| match e {
-            // The metric crate asks for a joint map; say how to give one here.
-            reseq_metric::MetricError::NoProfile { .. } => anyhow!(
+    let header = metric_header(&s, keep, motion, tangent);
+    // The metric crate asks for a joint map; say how to give one here.
+    let explain = |e: reseq_metric::MetricError| match e {
+        reseq_metric::MetricError::NoProfile { .. } => anyhow!(
             "{e}. Give it with --joint-map 'hips=L,R knees=L,R shoulders=L,R elbows=L,R', or use \
              --metric l2"
         ),
-            e => e.into(),
-        })?;
-    Loaded::new(header, d)
+        e => e.into(),
+    };
+    Ok(match keep {
+        Keep::Nearest(k) => {
+            let nb =
+                reseq_metric::nearest(&motion.payload, &tangent.payload, &s, k).map_err(explain)?;
+            PoseDistances::Nearest(Loaded::new(header, nb)?)
+        }
+        _ => {
+            let d =
+                reseq_metric::distances(&motion.payload, &tangent.payload, &s).map_err(explain)?;
+            PoseDistances::All(Loaded::new(header, d)?)
+        }
+    })
 }
 
-fn stage_graph(d: &Loaded<artifacts::Distances>, o: &GraphOpts) -> Result<Loaded<Graph>> {
+fn stage_graph(d: &PoseDistances, o: &GraphOpts) -> Result<Loaded<Graph>> {
     let s = graph_settings(o)?;
-    let header = reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
-    Loaded::new(header, reseq_graph::build(&d.payload, &s)?)
+    let header = reseq_graph::header(&s).input(d.kind(), d.digest());
+    let graph = match d {
+        PoseDistances::All(d) => reseq_graph::build(&d.payload, &s)?,
+        PoseDistances::Nearest(nb) => reseq_graph::build_from_neighbours(&nb.payload, &s)?,
+    };
+    Loaded::new(header, graph)
 }
 
 fn stage_geodesic(g: &Loaded<Graph>, o: &LandmarkOpts) -> Result<Loaded<Geodesics>> {
@@ -619,7 +745,12 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             limits: LimitOpts::default(),
         },
         tangent: TangentOpts { global: GlobalArg::Exclude },
-        metric: MetricOpts { metric: MetricArg::Lee, velocity_weight: 1.0, joint_map: None },
+        metric: MetricOpts {
+            metric: MetricArg::Lee,
+            velocity_weight: 1.0,
+            joint_map: None,
+            neighbours: None,
+        },
         graph: GraphOpts {
             method: MethodArg::StIsomap,
             st_variant: VariantArg::Jenkins,
@@ -685,6 +816,13 @@ fn print_summary(r: &Report, out: &Path) {
         }
     }
     let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
+    if r.settings.neighbours.is_some() {
+        for f in &mut files {
+            if *f == "distances.art" {
+                *f = crate::report::NEIGHBOURS_FILE;
+            }
+        }
+    }
     if r.settings.post_processed {
         let at = files.iter().position(|f| *f == "resequenced.bvh").unwrap_or(files.len());
         files.insert(at, crate::report::POSTPROCESS_FILE);
@@ -711,6 +849,49 @@ fn timed<T>(
     value
 }
 
+/// The memory `run` needs, checked before the first dense stage: the distances (n x n, or
+/// n x K lists of an index and a distance), the geodesics and MDS (n x n, or L x n with
+/// landmarks), each artifact also held encoded while its digest is computed.
+fn check_run_memory(frames: usize, keep: Keep, a: &RunArgs) -> Result<()> {
+    let n = frames as u128;
+    let (distance_cells, distance_what) = match keep {
+        Keep::Nearest(k) => {
+            let k = k.min(frames.saturating_sub(1)) as u128;
+            (2 * 2 * n * k, format!("the {k} nearest of {n} frames"))
+        }
+        // The matrix; its encoded bytes are gone before the geodesics exist.
+        _ => (n * n, format!("a {n} x {n} distance matrix")),
+    };
+    let (cells, what) = match a.landmarks.landmarks {
+        Some(l) if l > frames => {
+            bail!("--landmarks {l} is more than the {frames} frames of the motion")
+        }
+        Some(l) => {
+            let l = l as u128;
+            (
+                distance_cells + 3 * l * n + 3 * l * l + 10 * n,
+                format!("{distance_what}, and about 3 of {l} x {n} for landmark geodesics and MDS"),
+            )
+        }
+        // Geodesics, their encoded bytes and MDS's B: 3 more n x n (fewer nodes with
+        // --keep-largest, which is not known yet).
+        None => (
+            distance_cells + 3 * n * n,
+            format!("{distance_what}, and 3 of {n} x {n} for the geodesics and MDS"),
+        ),
+    };
+    check_cells("`reseq run`", frames, cells, &what, &a.memory).map_err(|e| {
+        let mut hint = String::new();
+        if keep == Keep::All {
+            hint.push_str(" Keep only each frame's nearest frames with --neighbours K.");
+        }
+        if a.landmarks.landmarks.is_none() {
+            hint.push_str(" Landmark Isomap (--landmarks L) needs L x n, not n x n.");
+        }
+        anyhow!("{e}.{hint}")
+    })
+}
+
 fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     // Validate every setting before reading anything.
     read_options(&a.motion)?;
@@ -723,29 +904,16 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let staging = Staging::new(&a.out)?;
     let mut times = Vec::new();
 
+    let keep = keep_choice(&a.metric, Keep::Auto)?;
     let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
     check_frames(&a.sequence, motion.payload.frames)?;
     // The node count after --keep-largest is not known yet; the frame count bounds it.
     let frames = motion.payload.frames;
-    match a.landmarks.landmarks {
-        None => check_memory("`reseq run`", frames, buffers::RUN, &a.memory)?,
-        Some(l) => {
-            if l > frames {
-                bail!("--landmarks {l} is more than the {frames} frames of the motion");
-            }
-            // The distance matrix is still n x n (and its encoded bytes while its digest is
-            // computed); the geodesics and MDS need L x n.
-            let (n, l) = (frames as u128, l as u128);
-            let cells = 2 * n * n + 3 * l * n + 3 * l * l + 10 * n;
-            let what = format!(
-                "2 matrices of {n} x {n} for the distances, and about 3 of {l} x {n} for the \
-                 landmark geodesics and MDS"
-            );
-            check_cells("`reseq run --landmarks`", frames, cells, &what, &a.memory)?
-        }
-    }
+    let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
+    check_run_memory(frames, keep, a)?;
     let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
-    let distances = timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric))?;
+    let distances =
+        timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric, keep))?;
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
     let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
     let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
@@ -763,7 +931,7 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let t0 = Instant::now();
     motion.write(&staging.path("motion.art"))?;
     tangent.write(&staging.path("tangent.art"))?;
-    distances.write(&staging.path("distances.art"))?;
+    distances.write(&staging.path(distances.file_name()))?;
     graph.write(&staging.path("graph.art"))?;
     geodesics.write(&staging.path("geodesics.art"))?;
     embedding.write(&staging.path("embedding.art"))?;
@@ -785,6 +953,7 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         forward_tvwin,
         times,
     );
+    report.settings.neighbours = distances.kept();
     match score_output(&bvh, &motion.payload, &path.payload) {
         Ok((output, source)) => {
             report.quality = Some(output);
@@ -874,23 +1043,47 @@ pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
 
 pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     let s = metric_settings(&a.metric)?;
+    let keep = keep_choice(&a.metric, Keep::All)?;
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let tangent = Loaded::<Tangent>::read(&a.tangent)?;
-    let expected = reseq_metric::header(&s)
-        .input(artifacts::ArtifactKind::Motion, motion.digest)
-        .input(artifacts::ArtifactKind::Tangent, tangent.digest);
-    stage_cmd(&a.out, a.reuse, expected, || {
-        check_memory("the metric stage", motion.payload.frames, buffers::METRIC, &a.memory)?;
-        stage_metric(&motion, &tangent, &a.metric).with_context(|| {
-            format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
-        })
-    })
+    let frames = motion.payload.frames;
+    // Auto here knows no graph settings: Isomap's rule (at least 64 nearest).
+    let keep = resolve_keep(keep, frames, motion.payload.frame_time, None)?;
+    let expected = metric_header(&s, keep, &motion, &tangent);
+    if a.reuse && reusable(&a.out, &expected) {
+        println!("reused {} <- {}", expected.kind, a.out.display());
+        return Ok(());
+    }
+    if keep == Keep::All {
+        check_memory("the metric stage", frames, buffers::METRIC, &a.memory)?;
+    }
+    let made = stage_metric(&motion, &tangent, &a.metric, keep).with_context(|| {
+        format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
+    })?;
+    made.write(&a.out)?;
+    println!("ran {} -> {}", made.kind(), a.out.display());
+    Ok(())
 }
 
 pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
-    let d = Loaded::<artifacts::Distances>::read(&a.distances)?;
-    let expected = reseq_graph::header(&s).input(artifacts::ArtifactKind::Distances, d.digest);
+    // Either kind of the metric stage's output: the file says which.
+    let bytes = artifacts::read_bytes(&a.distances)?;
+    let name = a.distances.display().to_string();
+    let wrap = |problem| artifacts::ArtifactError { path: name.clone(), problem };
+    let (header, _) = artifacts::read_header(&bytes).map_err(wrap)?;
+    let d = match header.kind {
+        artifacts::ArtifactKind::Neighbours => {
+            let (header, payload, digest) = artifacts::decode(&bytes).map_err(wrap)?;
+            PoseDistances::Nearest(Loaded { header, payload, digest })
+        }
+        _ => {
+            let (header, payload, digest) = artifacts::decode(&bytes).map_err(wrap)?;
+            PoseDistances::All(Loaded { header, payload, digest })
+        }
+    };
+    drop(bytes);
+    let expected = reseq_graph::header(&s).input(d.kind(), d.digest());
     stage_cmd(&a.out, a.reuse, expected, || {
         stage_graph(&d, &a.graph)
             .with_context(|| format!("graph stage on {}", a.distances.display()))
@@ -973,12 +1166,15 @@ pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
     check_memory("the metric stage", motion.payload.frames, buffers::METRIC, &a.memory)?;
     let tangent = stage_tangent(&motion, &a.tangent).context("tangent stage")?;
-    let d = stage_metric(&motion, &tangent, &a.metric).context("metric stage")?;
+    // The search probes every k up to n - 1: it needs the whole matrix.
+    let d =
+        reseq_metric::distances(&motion.payload, &tangent.payload, &metric_settings(&a.metric)?)
+            .context("metric stage")?;
     let connectivity = match a.connectivity {
         ConnectivityArg::Union => artifacts::Connectivity::Union,
         ConnectivityArg::Strong => artifacts::Connectivity::Strong,
     };
-    let k = reseq_graph::min_k(&d.payload, &s, connectivity).context("graph stage")?;
+    let k = reseq_graph::min_k(&d, &s, connectivity).context("graph stage")?;
     println!("{k}");
     Ok(())
 }

@@ -385,3 +385,85 @@ fn walk_16_15_st_isomap_lee_read_by_an_independent_reader() {
     assert!(said.contains(&format!("frames={frames} ")), "bvhio saw: {said}");
     assert!(said.contains("joints=43 "), "bvhio saw: {said}");
 }
+
+fn run_to(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", "--start", "5", "--end", "300"];
+    let clip = fixture("walk.bvh");
+    args.push(&clip);
+    args.extend_from_slice(extra);
+    let out = out.to_str().unwrap();
+    args.extend(["-o", out]);
+    reseq(&args)
+}
+
+/// Neighbour lists instead of the matrix: neighbours.art replaces distances.art, and with the
+/// Lee metric (whose list entries are the matrix's bits) the re-sequenced clip is the same
+/// byte for byte, for Isomap and ST-Isomap.
+#[test]
+fn run_with_neighbour_lists_gives_the_dense_result() {
+    let dir = tempfile::tempdir().unwrap();
+    for method in [&["--method", "isomap"][..], &["--method", "st-isomap", "--tvwin", "2"]] {
+        let dense = dir.path().join("dense");
+        let lists = dir.path().join("lists");
+        let common = [method, &["--metric", "lee", "--k", "6"]].concat();
+        let o = run_to(&dense, &[&common[..], &["--neighbours", "all"]].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        let o = run_to(&lists, &[&common[..], &["--neighbours", "200"]].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("neighbours.art"), "{}", text(&o));
+        assert!(lists.join("neighbours.art").is_file());
+        assert!(!lists.join("distances.art").exists());
+        assert!(dense.join("distances.art").is_file());
+        assert_eq!(
+            std::fs::read(dense.join("resequenced.bvh")).unwrap(),
+            std::fs::read(lists.join("resequenced.bvh")).unwrap(),
+            "{method:?}"
+        );
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(lists.join("report.json")).unwrap())
+                .unwrap();
+        assert_eq!(report["settings"]["neighbours"].as_u64(), Some(200));
+        let o = reseq(&["inspect", lists.join("neighbours.art").to_str().unwrap()]);
+        assert!(text(&o).contains("x 200 nearest lee distances"), "{}", text(&o));
+        std::fs::remove_dir_all(&dense).unwrap();
+        std::fs::remove_dir_all(&lists).unwrap();
+    }
+}
+
+/// The stage commands: metric keeps K, graph reads either kind, and asks for more when k
+/// needs more than was kept.
+#[test]
+fn graph_from_short_lists_says_how_many_to_keep() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let o = run_to(&run, &["--metric", "l2", "--k", "6"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let a = |n: &str| run.join(n).display().to_string();
+    let nb = dir.path().join("nb.art").display().to_string();
+    let o = reseq(&["metric", &a("motion.art"), &a("tangent.art"), "--neighbours", "7", "-o", &nb]);
+    assert!(o.status.success(), "{}", text(&o));
+    let g = dir.path().join("g.art");
+    let o = reseq(&["graph", &nb, "--k", "8", "-o", g.to_str().unwrap()]);
+    assert_bad_input(&o, &g, &["k = 8", "the 7", "--neighbours 8"]);
+    let o = reseq(&["graph", &nb, "--k", "6", "-o", g.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The same graph as the run's, but for the input it records.
+    let edges = |p: &str| {
+        let o = reseq(&["inspect", p]);
+        text(&o).lines().find(|l| l.starts_with("shape:")).unwrap().to_owned()
+    };
+    assert_eq!(edges(g.to_str().unwrap()), edges(&a("graph.art")));
+    for bad in ["0", "many", "1.5"] {
+        let x = dir.path().join("x.art");
+        let o = reseq(&[
+            "metric",
+            &a("motion.art"),
+            &a("tangent.art"),
+            "--neighbours",
+            bad,
+            "-o",
+            x.to_str().unwrap(),
+        ]);
+        assert_bad_input(&o, &x, &["--neighbours"]);
+    }
+}

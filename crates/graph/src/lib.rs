@@ -22,7 +22,7 @@ use petgraph::graph::DiGraph;
 use petgraph::unionfind::UnionFind;
 use rayon::prelude::*;
 use reseq_artifacts::{
-    ArtifactKind, Connectivity, Distances, Graph, Header, Method, Payload, StVariant,
+    ArtifactKind, Connectivity, Distances, Graph, Header, Method, Neighbours, Payload, StVariant,
 };
 use std::cmp::Ordering;
 use std::collections::BTreeSet;
@@ -121,6 +121,38 @@ pub enum GraphError {
     NonFiniteWeight { i: usize, j: usize, weight: f64, distance: f64, c_atn: f64, c_ctn: f64 },
     #[error("invalid distance matrix: {0}")]
     InvalidDistances(String),
+    #[error("invalid neighbour lists: {0}")]
+    InvalidNeighbours(String),
+    #[error(
+        "k = {k} needs more neighbours than the {kept} the metric stage kept per frame: rerun \
+         it keeping more (--neighbours {k} or more)"
+    )]
+    KOverNeighbours { k: usize, kept: usize },
+    #[error(
+        "frame {frame}'s {kept} nearest frames hold fewer than the {needed} non-trivial \
+         neighbours ST-Isomap needs at k = {k} (the rest are within tvwin = {tvwin} frames of it \
+         or of a neighbour already chosen): rerun the metric stage keeping more (--neighbours {more})"
+    )]
+    NeighboursExhausted {
+        frame: usize,
+        kept: usize,
+        needed: usize,
+        k: usize,
+        tvwin: usize,
+        more: usize,
+    },
+    #[error(
+        "no k up to the {kept} neighbours the metric stage kept per frame connects the graph: \
+         give --k with --keep-largest, or rerun the metric stage keeping more (--neighbours)"
+    )]
+    NotConnectedWithinNeighbours { kept: usize },
+    #[error(
+        "the neighbourhood graph with k = {k} has {components} connected components, and no k \
+         up to the {kept} neighbours the metric stage kept per frame connects it: use \
+         --keep-largest to keep only the largest component, or rerun the metric stage keeping \
+         more (--neighbours)"
+    )]
+    DisconnectedWithinNeighbours { components: usize, k: usize, kept: usize },
     #[error(
         "the neighbourhood graph with k = {k} has {components} connected components; the \
          smallest k that connects it is {min_k}: use --k {min_k}, or --keep-largest to keep only \
@@ -139,24 +171,65 @@ pub enum GraphError {
 /// Builds the neighbourhood graph of `d` (METHOD section 4).
 pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
     let p = prepare(d, s)?;
-    let n = d.frames;
+    let meta = Meta { n: d.frames, frame_time: d.frame_time, clip_starts: &d.clip_starts };
+    build_from(Source::Dense(&d.values), meta, p, s)
+}
+
+/// Builds the neighbourhood graph from the nearest-neighbour lists of the metric stage: the
+/// same graph as [`build`] on the dense matrix, as long as the lists are long enough
+/// (Isomap: `k` at most the neighbours kept; ST-Isomap: enough non-trivial neighbours among
+/// them, an error otherwise). Auto k searches only up to the neighbours kept.
+pub fn build_from_neighbours(nb: &Neighbours, s: &GraphSettings) -> Result<Graph, GraphError> {
+    let p = prepare_settings(s, nb.frame_time)?;
+    nb.validate().map_err(GraphError::InvalidNeighbours)?;
+    check_frames(nb.frames)?;
+    if let KChoice::Fixed(k) = s.k {
+        if nb.frames >= 2 && k < nb.frames && k > nb.k {
+            return Err(GraphError::KOverNeighbours { k, kept: nb.k });
+        }
+    }
+    let meta = Meta { n: nb.frames, frame_time: nb.frame_time, clip_starts: &nb.clip_starts };
+    build_from(Source::Sparse(nb), meta, p, s)
+}
+
+/// What a graph needs to know of its input besides the distances.
+#[derive(Clone, Copy)]
+struct Meta<'a> {
+    n: usize,
+    frame_time: f64,
+    clip_starts: &'a [usize],
+}
+
+fn build_from(src: Source, meta: Meta, p: Params, s: &GraphSettings) -> Result<Graph, GraphError> {
+    let n = meta.n;
     if n < 2 {
         return Err(GraphError::TooFewFrames(n));
     }
     if let KChoice::Fixed(k) = s.k {
         check_k(k, n)?;
     }
-    let mut st = State::new(d, p);
-    let min_k = st.search_min_k(p.kind, Connectivity::Union);
+    // Lists of all n - 1 other frames are the whole matrix: the dense rules apply.
+    let sparse_kept = match src {
+        Source::Sparse(nb) if nb.k < n - 1 => Some(nb.k),
+        _ => None,
+    };
+    let mut st = State::new(src, meta, p);
+    let min_k = st.search_min_k(p.kind, Connectivity::Union)?;
     let k = match (s.k, p.kind) {
         (KChoice::Fixed(k), _) => Some(k),
-        (KChoice::Auto, Kind::Jenkins) => st.search_min_k(Kind::Isomap, Connectivity::Union),
+        (KChoice::Auto, Kind::Jenkins) => st.search_min_k(Kind::Isomap, Connectivity::Union)?,
         (KChoice::Auto, _) => min_k,
     };
     // Isomap and reweight are complete graphs at k = n - 1, so only jenkins can miss here;
-    // then auto falls back to the largest k and the component check below reports it.
-    let k = k.unwrap_or(n - 1);
-    let rows = undirected(n, &st.directed(p.kind, k));
+    // then auto falls back to the largest k and the component check below reports it. Lists
+    // that are too short to find the minimum are an error instead: the largest k they allow
+    // says nothing about the graph the user asked for.
+    let k = match (k, sparse_kept) {
+        (Some(k), _) => k,
+        (None, None) => n - 1,
+        (None, Some(kept)) => return Err(GraphError::NotConnectedWithinNeighbours { kept }),
+    };
+    let rows = undirected(n, &st.directed(p.kind, k)?);
     // A tiny divisor (c_atn or c_ctn near the smallest positive f64) turns a finite distance
     // into an infinite weight. Refuse it here: a Graph with such a weight fails
     // `Payload::validate`, so it would be written but never read back, and the error would
@@ -168,7 +241,7 @@ pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
                 i,
                 j,
                 weight,
-                distance: d.values[i * n + j],
+                distance: st.sh.dist(i, j),
                 c_atn: p.c_atn,
                 c_ctn: p.c_ctn,
             });
@@ -185,9 +258,12 @@ pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
     }
     let frames: Vec<usize> = if components > 1 {
         if !s.keep_largest {
-            return Err(match min_k {
-                Some(min_k) => GraphError::Disconnected { components, k, min_k },
-                None => GraphError::NeverConnected { components, k, n },
+            return Err(match (min_k, sparse_kept) {
+                (Some(min_k), _) => GraphError::Disconnected { components, k, min_k },
+                (None, None) => GraphError::NeverConnected { components, k, n },
+                (None, Some(kept)) => {
+                    GraphError::DisconnectedWithinNeighbours { components, k, kept }
+                }
             });
         }
         largest_component(&uf.into_labeling())
@@ -224,8 +300,8 @@ pub fn build(d: &Distances, s: &GraphSettings) -> Result<Graph, GraphError> {
         components,
         total_frames: n,
         tvwin: if st_method { p.tvwin } else { 0 },
-        frame_time: d.frame_time,
-        clip_starts: d.clip_starts.clone(),
+        frame_time: meta.frame_time,
+        clip_starts: meta.clip_starts.to_vec(),
     })
 }
 
@@ -241,11 +317,11 @@ pub fn min_k(
     if n == 1 {
         return Ok(1);
     }
-    let mut st = State::new(d, p);
-    match st.search_min_k(p.kind, connectivity) {
+    let mut st = State::dense(d, p);
+    match st.search_min_k(p.kind, connectivity)? {
         Some(k) => Ok(k),
         None => Err(GraphError::NeverConnected {
-            components: st.count(p.kind, n - 1, connectivity),
+            components: st.count(p.kind, n - 1, connectivity)?,
             k: n - 1,
             n,
         }),
@@ -263,7 +339,7 @@ pub fn component_count(
 ) -> Result<usize, GraphError> {
     let p = prepare(d, s)?;
     check_k(k, d.frames)?;
-    Ok(State::new(d, p).count(p.kind, k, connectivity))
+    State::dense(d, p).count(p.kind, k, connectivity)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -294,6 +370,35 @@ fn check_k(k: usize, n: usize) -> Result<(), GraphError> {
 
 /// Validates the settings, then the distances, and resolves the defaults.
 fn prepare(d: &Distances, s: &GraphSettings) -> Result<Params, GraphError> {
+    let p = prepare_settings(s, d.frame_time)?;
+    d.validate().map_err(GraphError::InvalidDistances)?;
+    let n = d.frames;
+    check_frames(n)?;
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (d.values[i * n + j], d.values[j * n + i]);
+            if a != b {
+                return Err(GraphError::InvalidDistances(format!(
+                    "not symmetric: D[{i}][{j}] = {a} but D[{j}][{i}] = {b}"
+                )));
+            }
+        }
+    }
+    Ok(p)
+}
+
+fn check_frames(n: usize) -> Result<(), GraphError> {
+    if n == 0 {
+        return Err(GraphError::NoFrames);
+    }
+    if n > u32::MAX as usize {
+        return Err(GraphError::InvalidDistances(format!("{n} frames is more than supported")));
+    }
+    Ok(())
+}
+
+/// Validates the settings and resolves the defaults against the frame time.
+fn prepare_settings(s: &GraphSettings, frame_time: f64) -> Result<Params, GraphError> {
     let c_atn = s.effective_c_atn();
     for (name, value) in [("c_atn", c_atn), ("c_ctn", s.c_ctn)] {
         if !(value.is_finite() && value > 0.0) {
@@ -306,31 +411,18 @@ fn prepare(d: &Distances, s: &GraphSettings) -> Result<Params, GraphError> {
     if let KChoice::Fixed(0) = s.k {
         return Err(GraphError::ZeroK);
     }
-    d.validate().map_err(GraphError::InvalidDistances)?;
-    let n = d.frames;
-    if n == 0 {
-        return Err(GraphError::NoFrames);
-    }
-    if n > u32::MAX as usize {
-        return Err(GraphError::InvalidDistances(format!("{n} frames is more than supported")));
-    }
-    for i in 0..n {
-        for j in i + 1..n {
-            let (a, b) = (d.values[i * n + j], d.values[j * n + i]);
-            if a != b {
-                return Err(GraphError::InvalidDistances(format!(
-                    "not symmetric: D[{i}][{j}] = {a} but D[{j}][{i}] = {b}"
-                )));
-            }
-        }
-    }
     let kind = match (s.method, s.variant) {
         (Method::Isomap, _) => Kind::Isomap,
         (Method::StIsomap, StVariant::Jenkins) => Kind::Jenkins,
         (Method::StIsomap, StVariant::Reweight) => Kind::Reweight,
     };
-    let tvwin = s.tvwin.unwrap_or_else(|| default_tvwin(d.frame_time));
+    let tvwin = s.tvwin.unwrap_or_else(|| default_tvwin(frame_time));
     Ok(Params { kind, tvwin, c_atn, c_ctn: s.c_ctn })
+}
+
+/// The temporal window the settings give at `frame_time`: `tvwin`, or its default.
+pub fn resolved_tvwin(s: &GraphSettings, frame_time: f64) -> usize {
+    s.tvwin.unwrap_or_else(|| default_tvwin(frame_time))
 }
 
 /// `floor(0.15 s / dt)`, at least 1, with an allowance for rounding (see the crate docs).
@@ -348,10 +440,18 @@ fn key_cmp(a: &(f64, u32), b: &(f64, u32)) -> Ordering {
     }
 }
 
+/// Where the distances come from: the dense matrix, or the metric stage's sorted
+/// nearest-neighbour lists (whose every row is already the start of the sorted order).
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    Dense(&'a [f64]),
+    Sparse(&'a Neighbours),
+}
+
 /// Read-only data shared by all rows.
 struct Shared<'a> {
     n: usize,
-    d: &'a [f64],
+    src: Source<'a>,
     tvwin: usize,
     clip_start: Vec<bool>,
 }
@@ -368,20 +468,62 @@ struct Row {
     walked: usize,
 }
 
+/// A row needed more of its sorted order than the neighbour lists hold.
+#[derive(Debug, Clone, Copy)]
+struct Short {
+    frame: usize,
+    needed: usize,
+}
+
 impl Shared<'_> {
+    /// The distance of a pair the graph can ask for: any pair of the dense matrix; for the
+    /// lists, a pair in either frame's list or two consecutive frames of a clip.
     fn dist(&self, i: usize, j: usize) -> f64 {
-        self.d[i * self.n + j]
+        match self.src {
+            Source::Dense(d) => d[i * self.n + j],
+            Source::Sparse(nb) => {
+                let find = |a: usize, b: usize| {
+                    let at = nb.row(a).iter().position(|&x| x as usize == b)?;
+                    Some(nb.row_distances(a)[at])
+                };
+                find(i, j)
+                    .or_else(|| find(j, i))
+                    .or_else(|| (j == i + 1).then(|| nb.successor[i]))
+                    .or_else(|| (i == j + 1).then(|| nb.successor[j]))
+                    // Unreachable for lists that passed `validate`: every pair asked for is a
+                    // listed neighbour or a time step; NaN would surface as a bad weight.
+                    .unwrap_or(f64::NAN)
+            }
+        }
     }
 
-    /// Makes `row.order` hold at least `min(len, n - 1)` nearest other frames, sorted.
-    fn ensure_order(&self, i: usize, row: &mut Row, len: usize) {
+    /// The number of other frames whose order is known.
+    fn order_len(&self) -> usize {
+        match self.src {
+            Source::Dense(_) => self.n - 1,
+            Source::Sparse(nb) => nb.k,
+        }
+    }
+
+    /// Makes `row.order` hold at least `min(len, n - 1)` nearest other frames, sorted; with
+    /// neighbour lists shorter than that, `Short`.
+    fn ensure_order(&self, i: usize, row: &mut Row, len: usize) -> Result<(), Short> {
         let want = len.min(self.n - 1);
         if row.order.len() >= want {
-            return;
+            return Ok(());
         }
+        let base = match self.src {
+            Source::Sparse(nb) => {
+                if want > nb.k {
+                    return Err(Short { frame: i, needed: want });
+                }
+                row.order = nb.row(i).to_vec();
+                return Ok(());
+            }
+            Source::Dense(d) => &d[i * self.n..(i + 1) * self.n],
+        };
         // Grow geometrically so that walking a row costs O(n log n) in total.
         let new_len = want.max(row.order.len().saturating_mul(2)).max(16).min(self.n - 1);
-        let base = &self.d[i * self.n..(i + 1) * self.n];
         let mut cand: Vec<(f64, u32)> =
             base.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, &v)| (v, j as u32)).collect();
         if new_len < cand.len() {
@@ -390,14 +532,19 @@ impl Shared<'_> {
         }
         cand.sort_unstable_by(key_cmp);
         row.order = cand.into_iter().map(|(_, j)| j).collect();
+        Ok(())
     }
 
     /// Extends the greedy non-trivial-neighbour walk of row `i` to `want` neighbours, or
-    /// until the candidates run out.
-    fn ensure_kntn(&self, i: usize, row: &mut Row, want: usize) {
+    /// until the candidates run out (all `n - 1` frames: fine; the end of shorter neighbour
+    /// lists: `Short`).
+    fn ensure_kntn(&self, i: usize, row: &mut Row, want: usize) -> Result<(), Short> {
         while row.kntn.len() < want && row.walked < self.n - 1 {
             if row.walked >= row.order.len() {
-                self.ensure_order(i, row, row.walked + 1);
+                if row.walked >= self.order_len() {
+                    return Err(Short { frame: i, needed: want });
+                }
+                self.ensure_order(i, row, row.walked + 1)?;
             }
             let j = row.order[row.walked];
             row.walked += 1;
@@ -406,6 +553,7 @@ impl Shared<'_> {
                 row.chosen.insert(j);
             }
         }
+        Ok(())
     }
 
     /// Trivial: within the temporal window of `i` or of a neighbour already chosen.
@@ -440,32 +588,54 @@ struct State<'a> {
 }
 
 impl<'a> State<'a> {
-    fn new(d: &'a Distances, p: Params) -> State<'a> {
-        let n = d.frames;
+    fn dense(d: &'a Distances, p: Params) -> State<'a> {
+        let meta = Meta { n: d.frames, frame_time: d.frame_time, clip_starts: &d.clip_starts };
+        State::new(Source::Dense(&d.values), meta, p)
+    }
+
+    fn new(src: Source<'a>, meta: Meta, p: Params) -> State<'a> {
+        let n = meta.n;
         let mut clip_start = vec![false; n];
-        for &c in &d.clip_starts {
+        for &c in meta.clip_starts {
             if let Some(b) = clip_start.get_mut(c) {
                 *b = true;
             }
         }
-        let sh = Shared { n, d: &d.values, tvwin: p.tvwin, clip_start };
+        let sh = Shared { n, src, tvwin: p.tvwin, clip_start };
         let rows = (0..n).map(|_| Row::default()).collect();
         State { sh, p, rows }
     }
 
+    /// The error for the first row (lowest frame) whose lists ran out.
+    fn short_error(&self, k: usize, shorts: impl Iterator<Item = Short>) -> Option<GraphError> {
+        let s = shorts.min_by_key(|s| s.frame)?;
+        let kept = self.sh.order_len();
+        Some(match self.p.kind {
+            Kind::Isomap => GraphError::KOverNeighbours { k, kept },
+            _ => GraphError::NeighboursExhausted {
+                frame: s.frame,
+                kept,
+                needed: s.needed,
+                k,
+                tvwin: self.p.tvwin,
+                more: kept.saturating_mul(2).min(self.sh.n - 1),
+            },
+        })
+    }
+
     /// The directed chosen-neighbour graph of `kind` at `k` (`1 <= k < n`). For jenkins it
     /// holds the ATN edges both ways.
-    fn directed(&mut self, kind: Kind, k: usize) -> Adj {
+    fn directed(&mut self, kind: Kind, k: usize) -> Result<Adj, GraphError> {
         let sh = &self.sh;
         let (c_atn, c_ctn) = (self.p.c_atn, self.p.c_ctn);
-        match kind {
+        let lists: Vec<Result<Vec<(u32, f64)>, Short>> = match kind {
             Kind::Isomap => self
                 .rows
                 .par_iter_mut()
                 .enumerate()
                 .map(|(i, row)| {
-                    sh.ensure_order(i, row, k);
-                    row.order[..k].iter().map(|&j| (j, sh.dist(i, j as usize))).collect()
+                    sh.ensure_order(i, row, k)?;
+                    Ok(row.order[..k].iter().map(|&j| (j, sh.dist(i, j as usize))).collect())
                 })
                 .collect(),
             Kind::Jenkins => {
@@ -474,17 +644,26 @@ impl<'a> State<'a> {
                     .par_iter_mut()
                     .enumerate()
                     .map(|(i, row)| {
-                        sh.ensure_kntn(i, row, big_k);
+                        sh.ensure_kntn(i, row, big_k)?;
                         let atn = sh.atn(i).map(|j| (j as u32, sh.dist(i, j) / c_atn));
                         let m = big_k.min(row.kntn.len());
                         let kntn =
                             row.kntn[..m].iter().map(|&j| (j, sh.dist(i, j as usize) / c_ctn));
-                        atn.chain(kntn).collect()
+                        Ok(atn.chain(kntn).collect())
                     })
                     .collect()
             }
             Kind::Reweight => {
-                self.rows.par_iter_mut().enumerate().for_each(|(i, row)| sh.ensure_kntn(i, row, k));
+                let walked: Vec<Result<(), Short>> = self
+                    .rows
+                    .par_iter_mut()
+                    .enumerate()
+                    .map(|(i, row)| sh.ensure_kntn(i, row, k))
+                    .collect();
+                if let Some(e) = self.short_error(k, walked.into_iter().filter_map(Result::err)) {
+                    return Err(e);
+                }
+                let sh = &self.sh;
                 let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); sh.n];
                 for (i, row) in self.rows.iter().enumerate() {
                     for &j in &row.kntn[..k.min(row.kntn.len())] {
@@ -508,28 +687,47 @@ impl<'a> State<'a> {
                         }
                         m.sort_unstable_by_key(|e| e.0);
                         m.dedup_by_key(|e| e.0);
-                        sh.ensure_order(i, row, k + m.len());
+                        // The k nearest plain entries are among the first k + |m| of the
+                        // order; lists hold at least k + 1 (the walk above read past k), and
+                        // whatever they hold beyond is enough when it has k plain entries.
+                        let want = (k + m.len()).min(sh.order_len());
+                        sh.ensure_order(i, row, want)?;
                         let mut cand: Vec<(f64, u32)> = m.iter().map(|&(j, w)| (w, j)).collect();
-                        let plain = row
+                        let plain: Vec<u32> = row
                             .order
                             .iter()
                             .filter(|&&j| m.binary_search_by_key(&j, |e| e.0).is_err())
-                            .take(k);
-                        cand.extend(plain.map(|&j| (sh.dist(i, j as usize), j)));
+                            .take(k)
+                            .copied()
+                            .collect();
+                        if plain.len() < k && row.order.len() < sh.n - 1 {
+                            return Err(Short { frame: i, needed: k + m.len() });
+                        }
+                        cand.extend(plain.iter().map(|&j| (sh.dist(i, j as usize), j)));
                         cand.sort_unstable_by(key_cmp);
                         cand.truncate(k);
-                        cand.into_iter().map(|(w, j)| (j, w)).collect()
+                        Ok(cand.into_iter().map(|(w, j)| (j, w)).collect())
                     })
                     .collect()
             }
+        };
+        let shorts = lists.iter().filter_map(|r| r.as_ref().err().copied());
+        if let Some(e) = self.short_error(k, shorts) {
+            return Err(e);
         }
+        Ok(lists.into_iter().filter_map(Result::ok).collect())
     }
 
     /// Components of the graph of `kind` at `k` under `connectivity`.
-    fn count(&mut self, kind: Kind, k: usize, connectivity: Connectivity) -> usize {
+    fn count(
+        &mut self,
+        kind: Kind,
+        k: usize,
+        connectivity: Connectivity,
+    ) -> Result<usize, GraphError> {
         let n = self.sh.n;
-        let adj = self.directed(kind, k);
-        match connectivity {
+        let adj = self.directed(kind, k)?;
+        Ok(match connectivity {
             Connectivity::Union => {
                 let mut uf = UnionFind::<u32>::new(n);
                 let mut components = n;
@@ -555,10 +753,11 @@ impl<'a> State<'a> {
                 }
                 petgraph::algo::kosaraju_scc(&g).len()
             }
-        }
+        })
     }
 
-    /// The smallest k in `1..n` with one component, `None` if there is none (`n >= 2`).
+    /// The smallest k in `1..n` with one component, `None` if there is none (`n >= 2`); with
+    /// neighbour lists, the smallest up to the neighbours kept.
     ///
     /// Isomap and jenkins graphs at k are subgraphs of those at k + 1 (nested kNN prefixes,
     /// nested greedy KNTN prefixes, fixed ATN edges), under either connectivity, so a
@@ -566,36 +765,51 @@ impl<'a> State<'a> {
     /// sorted prefixes, small. Reweight is not monotone (the KNTN set, hence D', changes
     /// with k, and a pair among the k nearest at k can drop out at k + 1), so it is scanned
     /// upward from 1.
-    fn search_min_k(&mut self, kind: Kind, connectivity: Connectivity) -> Option<usize> {
+    fn search_min_k(
+        &mut self,
+        kind: Kind,
+        connectivity: Connectivity,
+    ) -> Result<Option<usize>, GraphError> {
         let n = self.sh.n;
         if n < 2 {
-            return Some(1);
+            return Ok(Some(1));
         }
-        let max_k = n - 1;
+        let max_k = match self.sh.src {
+            Source::Dense(_) => n - 1,
+            // Isomap can probe every k the lists hold; ST-Isomap needs lists longer than k
+            // (the trivial neighbours are skipped), so a probe past them is an error that
+            // ends the search rather than a disconnected graph.
+            Source::Sparse(nb) => nb.k,
+        };
         if kind == Kind::Reweight {
-            return (1..=max_k).find(|&k| self.count(kind, k, connectivity) == 1);
+            for k in 1..=max_k {
+                if self.count(kind, k, connectivity)? == 1 {
+                    return Ok(Some(k));
+                }
+            }
+            return Ok(None);
         }
         let mut lo = 0; // largest k known not to connect (0: none probed)
         let mut k = 1;
         let mut hi = loop {
-            if self.count(kind, k, connectivity) == 1 {
+            if self.count(kind, k, connectivity)? == 1 {
                 break k;
             }
             lo = k;
             if k == max_k {
-                return None;
+                return Ok(None);
             }
             k = k.saturating_mul(2).min(max_k);
         };
         while hi - lo > 1 {
             let mid = lo + (hi - lo) / 2;
-            if self.count(kind, mid, connectivity) == 1 {
+            if self.count(kind, mid, connectivity)? == 1 {
                 hi = mid;
             } else {
                 lo = mid;
             }
         }
-        Some(hi)
+        Ok(Some(hi))
     }
 }
 

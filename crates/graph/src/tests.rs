@@ -135,20 +135,20 @@ fn kntn_triviality_hand_case() {
     }
     let d = dist(n, values, vec![0]);
     let p = prepare(&d, &st(StVariant::Jenkins, 2, 1)).unwrap();
-    let mut state = State::new(&d, p);
+    let mut state = State::dense(&d, p);
     let mut row = Row::default();
-    state.sh.ensure_kntn(0, &mut row, 2);
+    state.sh.ensure_kntn(0, &mut row, 2).unwrap();
     assert_eq!(row.kntn, vec![5, 3]);
-    state.sh.ensure_kntn(0, &mut row, 10);
+    state.sh.ensure_kntn(0, &mut row, 10).unwrap();
     assert_eq!(row.kntn, vec![5, 3, 7]);
     // Jenkins k = 3 (K = 2): frame 0 chooses 5 and 3 with weight D / 10.
-    let adj = state.directed(Kind::Jenkins, 3);
+    let adj = state.directed(Kind::Jenkins, 3).unwrap();
     assert_eq!(adj[0], vec![(1, 1.0), (5, 0.2), (3, 0.5)]);
     // tvwin = 2: 1 and 2 are within the window; 5 is chosen; 4, 6, 3, 7 near 5; none left.
     let p = prepare(&d, &st(StVariant::Jenkins, 2, 2)).unwrap();
-    let state = State::new(&d, p);
+    let state = State::dense(&d, p);
     let mut row = Row::default();
-    state.sh.ensure_kntn(0, &mut row, 5);
+    state.sh.ensure_kntn(0, &mut row, 5).unwrap();
     assert_eq!(row.kntn, vec![5]);
 }
 
@@ -552,4 +552,113 @@ fn overflowing_divisor_is_an_error_not_an_unreadable_graph() {
     // Small divisors that do not overflow still give a valid graph.
     let s = GraphSettings { c_atn: Some(1e-300), c_ctn: 1e-300, ..st(StVariant::Jenkins, 2, 1) };
     build(&d, &s).unwrap().validate().unwrap();
+}
+
+/// The metric stage's neighbour lists of `d`, `kept` per frame.
+fn lists(d: &Distances, kept: usize) -> Neighbours {
+    let n = d.frames;
+    let (mut indices, mut distances) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        for j in naive_order(n, &d.values, i).into_iter().take(kept) {
+            indices.push(j as u32);
+            distances.push(d.get(i, j));
+        }
+    }
+    let clip_start = |f: usize| d.clip_starts.contains(&f);
+    let successor = (0..n)
+        .map(|i| if i + 1 < n && !clip_start(i + 1) { d.get(i, i + 1) } else { 0.0 })
+        .collect();
+    let nb = Neighbours {
+        frames: n,
+        k: kept,
+        indices,
+        distances,
+        successor,
+        metric: d.metric,
+        global: d.global,
+        frame_time: d.frame_time,
+        clip_starts: d.clip_starts.clone(),
+    };
+    nb.validate().unwrap();
+    nb
+}
+
+fn is_list_error(e: &GraphError) -> bool {
+    matches!(
+        e,
+        GraphError::KOverNeighbours { .. }
+            | GraphError::NeighboursExhausted { .. }
+            | GraphError::NotConnectedWithinNeighbours { .. }
+            | GraphError::DisconnectedWithinNeighbours { .. }
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// From neighbour lists, every graph is the dense one, or an error saying the lists are
+    /// too short; with all n - 1 neighbours kept it is always the dense one, min k included.
+    #[test]
+    fn graphs_from_neighbour_lists_are_the_dense_graphs((d, tvwin, c_atn) in random_case()) {
+        let n = d.frames;
+        for (method, variant) in [
+            (Method::Isomap, StVariant::Jenkins),
+            (Method::StIsomap, StVariant::Jenkins),
+            (Method::StIsomap, StVariant::Reweight),
+        ] {
+            let mut ks: Vec<KChoice> = (1..n).map(KChoice::Fixed).collect();
+            ks.push(KChoice::Auto);
+            for k in ks {
+                for keep_largest in [false, true] {
+                    let s = GraphSettings {
+                        method, variant, k, tvwin: Some(tvwin), c_atn, keep_largest,
+                        ..GraphSettings::default()
+                    };
+                    let dense = build(&d, &s);
+                    for kept in 1..n {
+                        let sparse = build_from_neighbours(&lists(&d, kept), &s);
+                        if let (Method::Isomap, KChoice::Fixed(k), Ok(_)) = (method, k, &dense) {
+                            // Isomap at k reads only the k nearest: lists of k are enough.
+                            prop_assert!(kept < k || sparse.is_ok(), "{:?}", sparse);
+                        }
+                        match (&dense, &sparse) {
+                            (Ok(a), Ok(b)) => {
+                                let mut b = b.clone();
+                                if kept < n - 1 {
+                                    // The minimum is searched only up to the lists' length.
+                                    prop_assert!(b.min_k == a.min_k || b.min_k == 0);
+                                    b.min_k = a.min_k;
+                                }
+                                prop_assert_eq!(a, &b, "{:?} {:?} {} kept {}", method, variant, k, kept);
+                            }
+                            (_, Err(e)) if kept < n - 1 && is_list_error(e) => {}
+                            (Err(a), Err(b)) => prop_assert_eq!(a.to_string(), b.to_string()),
+                            (a, b) => prop_assert!(false, "dense {:?}, lists of {} {:?}", a, kept, b),
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn short_lists_are_errors_that_say_how_to_fix_them() {
+    // Ten frames on a line, one clip: Isomap at k = 3 from lists of 2.
+    let d = line(&(0..10).map(f64::from).collect::<Vec<_>>());
+    let e = build_from_neighbours(&lists(&d, 2), &isomap(3)).unwrap_err();
+    assert!(matches!(e, GraphError::KOverNeighbours { k: 3, kept: 2 }), "{e}");
+    assert!(e.to_string().contains("--neighbours 3"), "{e}");
+    // Jenkins with tvwin = 2: each frame's 4 nearest are all within its window.
+    let e = build_from_neighbours(&lists(&d, 4), &st(StVariant::Jenkins, 3, 2)).unwrap_err();
+    assert!(matches!(e, GraphError::NeighboursExhausted { frame: 0, kept: 4, .. }), "{e}");
+    assert!(e.to_string().contains("--neighbours 8"), "{e}");
+    // With enough: the dense graph.
+    let s = st(StVariant::Jenkins, 3, 2);
+    assert_eq!(build_from_neighbours(&lists(&d, 9), &s).unwrap(), build(&d, &s).unwrap());
+    // Bad lists are refused as such.
+    let mut nb = lists(&d, 2);
+    nb.indices[0] = 0;
+    let e = build_from_neighbours(&nb, &isomap(1)).unwrap_err();
+    assert!(matches!(e, GraphError::InvalidNeighbours(_)), "{e}");
 }

@@ -11,7 +11,8 @@ use faer::{Accum, Mat, Par};
 use rayon::prelude::*;
 use reseq_artifacts::profiles;
 use reseq_artifacts::{
-    quat, ArtifactKind, Distances, GlobalDof, Header, Metric, Motion, Payload, Skeleton, Tangent,
+    quat, ArtifactKind, Distances, GlobalDof, Header, Metric, Motion, Neighbours, Payload,
+    Skeleton, Tangent,
 };
 use std::fmt;
 
@@ -115,6 +116,10 @@ pub enum MetricError {
     MapJointMissing { role: &'static str, name: String, joints: String },
     #[error("the joint map names joint `{name}` twice")]
     MapDuplicate { name: String },
+    #[error("the number of nearest neighbours per frame must be at least 1")]
+    ZeroNeighbours,
+    #[error("{0} frames is more than a neighbour list can number (4294967295)")]
+    TooManyFrames(usize),
     #[error("distance between frames {i} and {j} is not finite (the input values are too large)")]
     NonFiniteDistance { i: usize, j: usize },
 }
@@ -177,6 +182,139 @@ pub fn distances(
     tangent: &Tangent,
     settings: &MetricSettings,
 ) -> Result<Distances, MetricError> {
+    check_inputs(motion, tangent, settings)?;
+    let n = motion.frames;
+    let mut values = match settings.metric {
+        Metric::L2 => l2(&tangent.values, n, tangent.dim),
+        Metric::Lee => {
+            let w = joint_weights(&motion.skeleton, settings.joint_map.as_ref())?;
+            let lee = Lee::new(motion, tangent.global == GlobalDof::Include, &w.weights);
+            let nu_w = settings.velocity_weight;
+            let mut out = vec![0.0; n * n];
+            out.par_chunks_mut(n).enumerate().for_each(|(i, out_row)| {
+                for (j, v) in out_row.iter_mut().enumerate().skip(i + 1) {
+                    *v = lee.pair(i, j, nu_w);
+                }
+            });
+            out
+        }
+    };
+    mirror(&mut values, n);
+    if let Some(at) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        return Err(MetricError::NonFiniteDistance { i: at / n, j: at % n });
+    }
+    Ok(Distances {
+        frames: n,
+        values,
+        metric: settings.metric,
+        global: tangent.global,
+        frame_time: motion.frame_time,
+        clip_starts: motion.clip_starts.clone(),
+    })
+}
+
+/// The artifact header for Neighbours made with `settings` and `k` neighbours per frame.
+pub fn nearest_header(settings: &MetricSettings, k: usize) -> Header {
+    let map = settings.joint_map.as_ref().map_or_else(|| "none".to_owned(), |m| m.to_string());
+    Header::new(ArtifactKind::Neighbours, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .setting("metric", settings.metric)
+        .setting("velocity_weight", settings.velocity_weight)
+        .setting("joint_map", map)
+        .setting("neighbours", k)
+}
+
+/// The `k` nearest other frames of every frame (`k` is capped at `frames - 1`), without the
+/// dense matrix: memory `O(frames x k)` beyond the inputs, so a library of any length fits.
+///
+/// Distances are computed directly (`sqrt(sum (a - b)^2)` for L2, the Lee sum for Lee), so
+/// `D_ij` and `D_ji` are the same bits and a row's order is exact: frame `j` is listed before
+/// `j'` when `(D_ij, j) < (D_ij', j')`. For L2 the candidates are first screened through
+/// faer's GEMM (`|a|^2 + |b|^2 - 2 a.b`), keeping every frame whose screened value is within
+/// twice a rounding bound of the k-th smallest, so the screen never drops a true neighbour.
+pub fn nearest(
+    motion: &Motion,
+    tangent: &Tangent,
+    settings: &MetricSettings,
+    k: usize,
+) -> Result<Neighbours, MetricError> {
+    check_inputs(motion, tangent, settings)?;
+    if k == 0 {
+        return Err(MetricError::ZeroNeighbours);
+    }
+    let n = motion.frames;
+    if n > u32::MAX as usize {
+        return Err(MetricError::TooManyFrames(n));
+    }
+    let k = k.min(n - 1);
+    let mut clip_start = vec![false; n];
+    for &c in &motion.clip_starts {
+        clip_start[c] = true;
+    }
+    let is_clip_end = |i: usize| i + 1 >= n || clip_start[i + 1];
+    let (rows, successor): (Vec<Vec<(f64, u32)>>, Vec<f64>) = match settings.metric {
+        // One frame: no neighbours (and a TopK of 0 would have no k-th key).
+        _ if n == 1 => (vec![Vec::new()], vec![0.0]),
+        Metric::L2 => {
+            let c = Centred::new(&tangent.values, n, tangent.dim);
+            let rows = c.nearest(k);
+            let succ =
+                (0..n).map(|i| if is_clip_end(i) { 0.0 } else { c.exact(i, i + 1) }).collect();
+            (rows, succ)
+        }
+        Metric::Lee => {
+            let w = joint_weights(&motion.skeleton, settings.joint_map.as_ref())?;
+            let lee = Lee::new(motion, tangent.global == GlobalDof::Include, &w.weights);
+            let nu_w = settings.velocity_weight;
+            let rows = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let mut top = TopK::new(k, 0.0);
+                    for j in (0..n).filter(|&j| j != i) {
+                        top.offer(lee.pair(i, j, nu_w), j as u32);
+                    }
+                    // Values are exact: the kept set needs no re-ranking.
+                    top.finish(|_, v| v)
+                })
+                .collect();
+            let succ = (0..n)
+                .map(|i| if is_clip_end(i) { 0.0 } else { lee.pair(i, i + 1, nu_w) })
+                .collect();
+            (rows, succ)
+        }
+    };
+    let mut indices = Vec::with_capacity(n * k);
+    let mut distances = Vec::with_capacity(n * k);
+    for (i, row) in rows.iter().enumerate() {
+        for &(d, j) in row {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(MetricError::NonFiniteDistance { i, j: j as usize });
+            }
+            indices.push(j);
+            distances.push(d);
+        }
+    }
+    if let Some(i) = successor.iter().position(|v| !v.is_finite()) {
+        return Err(MetricError::NonFiniteDistance { i, j: i + 1 });
+    }
+    Ok(Neighbours {
+        frames: n,
+        k: if n == 1 { 0 } else { k },
+        indices,
+        distances,
+        successor,
+        metric: settings.metric,
+        global: tangent.global,
+        frame_time: motion.frame_time,
+        clip_starts: motion.clip_starts.clone(),
+    })
+}
+
+/// What both the dense and the sparse forms check before any work.
+fn check_inputs(
+    motion: &Motion,
+    tangent: &Tangent,
+    settings: &MetricSettings,
+) -> Result<(), MetricError> {
     let nu_w = settings.velocity_weight;
     if !(nu_w.is_finite() && nu_w >= 0.0) {
         return Err(MetricError::BadVelocityWeight(nu_w));
@@ -196,31 +334,173 @@ pub fn distances(
     if tangent.dim != expected {
         return Err(MetricError::DimMismatch { dim: tangent.dim, expected, joints: m, global });
     }
-
-    let mut values = match settings.metric {
-        Metric::L2 => {
-            if let Some(frame) = (0..n).find(|&i| tangent.row(i).iter().any(|v| !v.is_finite())) {
-                return Err(MetricError::NonFiniteTangent { frame });
-            }
-            l2(&tangent.values, n, tangent.dim)
+    if settings.metric == Metric::L2 {
+        if let Some(frame) = (0..n).find(|&i| tangent.row(i).iter().any(|v| !v.is_finite())) {
+            return Err(MetricError::NonFiniteTangent { frame });
         }
-        Metric::Lee => {
-            let w = joint_weights(&motion.skeleton, settings.joint_map.as_ref())?;
-            lee(motion, global == GlobalDof::Include, &w.weights, nu_w)
-        }
-    };
-    mirror(&mut values, n);
-    if let Some(at) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(MetricError::NonFiniteDistance { i: at / n, j: at % n });
     }
-    Ok(Distances {
-        frames: n,
-        values,
-        metric: settings.metric,
-        global,
-        frame_time: motion.frame_time,
-        clip_starts: motion.clip_starts.clone(),
-    })
+    Ok(())
+}
+
+/// The `k` smallest `(value, index)` keys offered, kept with a slack: every key within
+/// `slack` of the current k-th smallest value stays, so that a re-ranking by exact values
+/// (which differ from the offered ones by at most half the slack) cannot miss one.
+struct TopK {
+    k: usize,
+    slack: f64,
+    keys: Vec<(f64, u32)>,
+    /// Nothing above this can be among the kept keys (infinite until k keys were seen).
+    bound: f64,
+}
+
+impl TopK {
+    fn new(k: usize, slack: f64) -> TopK {
+        TopK { k, slack, keys: Vec::with_capacity(4 * k + 64), bound: f64::INFINITY }
+    }
+
+    fn offer(&mut self, value: f64, index: u32) {
+        if value <= self.bound {
+            self.keys.push((value, index));
+            if self.keys.len() >= 4 * self.k + 64 {
+                self.prune();
+            }
+        }
+    }
+
+    /// Drops every key above the k-th smallest value plus the slack.
+    fn prune(&mut self) {
+        if self.keys.len() < self.k {
+            return;
+        }
+        let (_, kth, _) = self.keys.select_nth_unstable_by(self.k - 1, key_cmp);
+        self.bound = kth.0 + self.slack;
+        let bound = self.bound;
+        self.keys.retain(|e| e.0 <= bound);
+    }
+
+    /// Re-ranks the kept keys by `exact(index, offered value)` and returns the first k,
+    /// sorted by `(exact value, index)`.
+    fn finish(mut self, exact: impl Fn(u32, f64) -> f64) -> Vec<(f64, u32)> {
+        self.prune();
+        let mut out: Vec<(f64, u32)> = self.keys.iter().map(|&(v, j)| (exact(j, v), j)).collect();
+        out.sort_unstable_by(key_cmp);
+        out.truncate(self.k);
+        out
+    }
+}
+
+/// `(value, index)` by value, ties by lower index (values are finite or +inf here).
+fn key_cmp(a: &(f64, u32), b: &(f64, u32)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+}
+
+/// Frame vectors centred on their mean (distances do not change; see [`l2`] for why).
+struct Centred {
+    n: usize,
+    dim: usize,
+    values: Vec<f64>,
+    sq: Vec<f64>,
+}
+
+/// Columns per GEMM tile of the screen: 64 rows x 2048 columns is 1 MiB of products per
+/// thread, whatever the library's length.
+const COL_TILE: usize = 2048;
+
+impl Centred {
+    fn new(values: &[f64], n: usize, dim: usize) -> Centred {
+        let mut mean = vec![0.0; dim];
+        for row in values.chunks_exact(dim.max(1)).take(n) {
+            for (m, v) in mean.iter_mut().zip(row) {
+                *m += v;
+            }
+        }
+        for m in &mut mean {
+            *m /= n as f64;
+        }
+        let values: Vec<f64> = values
+            .chunks_exact(dim.max(1))
+            .take(n)
+            .flat_map(|row| row.iter().zip(&mean).map(|(v, m)| v - m))
+            .collect();
+        let values = if dim == 0 { Vec::new() } else { values };
+        let sq = (0..n)
+            .map(|i| dot(&values[i * dim..(i + 1) * dim], &values[i * dim..(i + 1) * dim]))
+            .collect();
+        Centred { n, dim, values, sq }
+    }
+
+    fn row(&self, i: usize) -> &[f64] {
+        &self.values[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// `|a - b|` summed directly: the same bits for `(i, j)` and `(j, i)`.
+    fn exact(&self, i: usize, j: usize) -> f64 {
+        let (a, b) = (self.row(i), self.row(j));
+        let mut acc = [0.0f64; 4];
+        let ca = a.chunks_exact(4);
+        let cb = b.chunks_exact(4);
+        let (ta, tb) = (ca.remainder(), cb.remainder());
+        for (x, y) in ca.zip(cb) {
+            for l in 0..4 {
+                let d = x[l] - y[l];
+                acc[l] += d * d;
+            }
+        }
+        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for (x, y) in ta.iter().zip(tb) {
+            let d = x - y;
+            s += d * d;
+        }
+        s.sqrt()
+    }
+
+    /// The k nearest of every row: GEMM screen over fixed 64-row blocks and 2048-column
+    /// tiles (deterministic: no reduction depends on the threads), exact re-ranking.
+    fn nearest(&self, k: usize) -> Vec<Vec<(f64, u32)>> {
+        let (n, dim) = (self.n, self.dim);
+        let c = Mat::from_fn(n, dim, |i, d| self.values[i * dim + d]);
+        let sq_max = self.sq.iter().copied().fold(0.0, f64::max);
+        // |fl(|a|^2 + |b|^2 - 2 a.b) - |a - b|^2| <= 2 (dim + 4) eps (|a|^2 + |b|^2), and the
+        // direct sum is within dim eps of |a - b|^2: twice that covers both (see TopK).
+        let gamma = 4.0 * (dim as f64 + 4.0) * f64::EPSILON;
+        let blocks: Vec<usize> = (0..n.div_ceil(ROW_BLOCK)).collect();
+        blocks
+            .par_iter()
+            .flat_map_iter(|&block| {
+                let first = block * ROW_BLOCK;
+                let len = ROW_BLOCK.min(n - first);
+                let mut tops: Vec<TopK> = (first..first + len)
+                    .map(|i| TopK::new(k, 2.0 * gamma * (self.sq[i] + sq_max)))
+                    .collect();
+                let mut gram = Mat::<f64>::zeros(len, COL_TILE.min(n));
+                for col in (0..n).step_by(COL_TILE) {
+                    let cols = COL_TILE.min(n - col);
+                    matmul(
+                        gram.as_mut().subcols_mut(0, cols),
+                        Accum::Replace,
+                        c.as_ref().subrows(first, len),
+                        c.as_ref().subrows(col, cols).transpose(),
+                        1.0,
+                        Par::Seq,
+                    );
+                    for (r, top) in tops.iter_mut().enumerate() {
+                        let i = first + r;
+                        for t in 0..cols {
+                            let j = col + t;
+                            if j != i {
+                                let d2 = self.sq[i] + self.sq[j] - 2.0 * gram[(r, t)];
+                                top.offer(d2, j as u32);
+                            }
+                        }
+                    }
+                }
+                tops.into_iter()
+                    .enumerate()
+                    .map(move |(r, top)| top.finish(|j, _| self.exact(first + r, j as usize)))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
 }
 
 /// Copies the strict upper triangle into the lower one: exact symmetry by construction. The
@@ -269,24 +549,10 @@ const ROW_BLOCK: usize = 64;
 /// bound by the n x n memory traffic (the mirror copy, the scan, the artifact encoding), not
 /// by these products: see bench/README.md.
 fn l2(values: &[f64], n: usize, dim: usize) -> Vec<f64> {
-    let mut mean = vec![0.0; dim];
-    for row in values.chunks_exact(dim.max(1)).take(n) {
-        for (m, v) in mean.iter_mut().zip(row) {
-            *m += v;
-        }
-    }
-    for m in &mut mean {
-        *m /= n as f64;
-    }
-    let centred: Vec<f64> = values
-        .chunks_exact(dim.max(1))
-        .take(n)
-        .flat_map(|row| row.iter().zip(&mean).map(|(v, m)| v - m))
-        .collect();
-    let row = |i: usize| &centred[i * dim..(i + 1) * dim];
-    let sq: Vec<f64> = (0..n).map(|i| dot(row(i), row(i))).collect();
+    let centred = Centred::new(values, n, dim);
+    let sq = &centred.sq;
     // Column-major n x dim, as faer stores it.
-    let c = Mat::from_fn(n, dim, |i, k| centred[i * dim + k]);
+    let c = Mat::from_fn(n, dim, |i, k| centred.values[i * dim + k]);
 
     let mut out = vec![0.0; n * n];
     out.par_chunks_mut(ROW_BLOCK * n).enumerate().for_each(|(block, rows)| {
@@ -348,64 +614,73 @@ fn sq3(a: [f64; 3], b: [f64; 3]) -> f64 {
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
 }
 
-/// Strict upper triangle of the Lee metric. Only the joints with a nonzero weight are
-/// gathered (eight with Table 1), frame-major, so each pair reads a few contiguous values.
-fn lee(motion: &Motion, include_global: bool, weights: &[f64], nu_w: f64) -> Vec<f64> {
-    let n = motion.frames;
-    let joints: Vec<(usize, f64)> =
-        weights.iter().copied().enumerate().filter(|&(_, w)| w != 0.0).collect();
-    let nj = joints.len();
-    let pairs = difference_pairs(&motion.clip_starts, n);
+/// The Lee metric's per-frame data: only the joints with a nonzero weight are gathered
+/// (eight with Table 1), frame-major, so each pair reads a few contiguous values.
+struct Lee {
+    joints: Vec<f64>,
+    q: Vec<[f64; 4]>,
+    ang: Vec<[f64; 3]>,
+    r: Vec<[f64; 3]>,
+    rv: Vec<[f64; 3]>,
+}
 
-    let mut q = Vec::with_capacity(n * nj);
-    let mut ang = Vec::with_capacity(n * nj);
-    for (i, pair) in pairs.iter().enumerate() {
-        for &(k, _) in &joints {
-            q.push(motion.rotation(i, k));
-            ang.push(match *pair {
-                Some((a, b)) => quat::log(quat::fold(quat::relative(
-                    motion.rotation(a, k),
-                    motion.rotation(b, k),
-                ))),
-                None => [0.0; 3],
-            });
-        }
-    }
-    let h = motion.height;
-    let (r, rv): (Vec<[f64; 3]>, Vec<[f64; 3]>) = if include_global {
-        let r: Vec<[f64; 3]> =
-            motion.root_positions.iter().map(|p| [p[0] / h, p[1] / h, p[2] / h]).collect();
-        let rv = pairs
-            .iter()
-            .map(|pair| match *pair {
-                Some((a, b)) => [r[b][0] - r[a][0], r[b][1] - r[a][1], r[b][2] - r[a][2]],
-                None => [0.0; 3],
-            })
-            .collect();
-        (r, rv)
-    } else {
-        (vec![[0.0; 3]; n], vec![[0.0; 3]; n])
-    };
+impl Lee {
+    fn new(motion: &Motion, include_global: bool, weights: &[f64]) -> Lee {
+        let n = motion.frames;
+        let chosen: Vec<(usize, f64)> =
+            weights.iter().copied().enumerate().filter(|&(_, w)| w != 0.0).collect();
+        let nj = chosen.len();
+        let pairs = difference_pairs(&motion.clip_starts, n);
 
-    let mut out = vec![0.0; n * n];
-    out.par_chunks_mut(n).enumerate().for_each(|(i, out_row)| {
-        let qi = &q[i * nj..(i + 1) * nj];
-        let wi = &ang[i * nj..(i + 1) * nj];
-        for j in i + 1..n {
-            let qj = &q[j * nj..(j + 1) * nj];
-            let wj = &ang[j * nj..(j + 1) * nj];
-            let mut pose = sq3(r[i], r[j]);
-            let mut vel = sq3(rv[i], rv[j]);
-            for (a, &(_, w)) in joints.iter().enumerate() {
-                // |log(fold(q_j^-1 q_i))| = arccos(|q_i . q_j|), the half angle between them.
-                let angle = quat::dot(qi[a], qj[a]).abs().clamp(0.0, 1.0).acos();
-                pose += w * angle * angle;
-                vel += w * sq3(wi[a], wj[a]);
+        let mut q = Vec::with_capacity(n * nj);
+        let mut ang = Vec::with_capacity(n * nj);
+        for (i, pair) in pairs.iter().enumerate() {
+            for &(k, _) in &chosen {
+                q.push(motion.rotation(i, k));
+                ang.push(match *pair {
+                    Some((a, b)) => quat::log(quat::fold(quat::relative(
+                        motion.rotation(a, k),
+                        motion.rotation(b, k),
+                    ))),
+                    None => [0.0; 3],
+                });
             }
-            out_row[j] = pose + nu_w * vel;
         }
-    });
-    out
+        let h = motion.height;
+        let (r, rv): (Vec<[f64; 3]>, Vec<[f64; 3]>) = if include_global {
+            let r: Vec<[f64; 3]> =
+                motion.root_positions.iter().map(|p| [p[0] / h, p[1] / h, p[2] / h]).collect();
+            let rv = pairs
+                .iter()
+                .map(|pair| match *pair {
+                    Some((a, b)) => [r[b][0] - r[a][0], r[b][1] - r[a][1], r[b][2] - r[a][2]],
+                    None => [0.0; 3],
+                })
+                .collect();
+            (r, rv)
+        } else {
+            (vec![[0.0; 3]; n], vec![[0.0; 3]; n])
+        };
+        Lee { joints: chosen.into_iter().map(|(_, w)| w).collect(), q, ang, r, rv }
+    }
+
+    /// The Lee distance of frames `i` and `j`: the same bits for `(i, j)` and `(j, i)`.
+    fn pair(&self, i: usize, j: usize, nu_w: f64) -> f64 {
+        let nj = self.joints.len();
+        let qi = &self.q[i * nj..(i + 1) * nj];
+        let wi = &self.ang[i * nj..(i + 1) * nj];
+        let qj = &self.q[j * nj..(j + 1) * nj];
+        let wj = &self.ang[j * nj..(j + 1) * nj];
+        let mut pose = sq3(self.r[i], self.r[j]);
+        let mut vel = sq3(self.rv[i], self.rv[j]);
+        for (a, &w) in self.joints.iter().enumerate() {
+            // |log(fold(q_j^-1 q_i))| = arccos(|q_i . q_j|), the half angle between them.
+            let angle = quat::dot(qi[a], qj[a]).abs().clamp(0.0, 1.0).acos();
+            pose += w * angle * angle;
+            vel += w * sq3(wi[a], wj[a]);
+        }
+        pose + nu_w * vel
+    }
 }
 
 #[cfg(test)]

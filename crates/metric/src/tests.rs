@@ -625,3 +625,153 @@ proptest! {
         }
     }
 }
+
+// ---------- nearest neighbours without the dense matrix ----------
+
+/// Row `i` of the exact order: the other frames by `(distance, index)`, first `k`.
+fn brute_rows(n: usize, k: usize, dist: impl Fn(usize, usize) -> f64) -> Vec<Vec<(f64, u32)>> {
+    (0..n)
+        .map(|i| {
+            let mut row: Vec<(f64, u32)> =
+                (0..n).filter(|&j| j != i).map(|j| (dist(i, j), j as u32)).collect();
+            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            row.truncate(k);
+            row
+        })
+        .collect()
+}
+
+fn rows_of(nb: &Neighbours) -> Vec<Vec<(f64, u32)>> {
+    (0..nb.frames)
+        .map(|i| nb.row_distances(i).iter().copied().zip(nb.row(i).iter().copied()).collect())
+        .collect()
+}
+
+/// Same neighbours in the same order, distances within `tol` relative.
+fn assert_same_rows(got: &[Vec<(f64, u32)>], want: &[Vec<(f64, u32)>], tol: f64) {
+    assert_eq!(got.len(), want.len());
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        let gi: Vec<u32> = g.iter().map(|e| e.1).collect();
+        let wi: Vec<u32> = w.iter().map(|e| e.1).collect();
+        assert_eq!(gi, wi, "row {i}");
+        for (a, b) in g.iter().zip(w) {
+            assert!((a.0 - b.0).abs() <= tol * b.0.max(1e-300), "row {i}: {} vs {}", a.0, b.0);
+        }
+    }
+}
+
+#[test]
+fn l2_nearest_is_the_exact_order_of_the_naive_distances() {
+    // 150 frames: three row blocks; offset 50 imitates nu's drift.
+    let n = 150;
+    let dim = 3 * 9;
+    let values: Vec<f64> = noise(11, n * dim).iter().map(|v| 50.0 + v).collect();
+    let (mo, t) = l2_case(n, values, GlobalDof::Exclude);
+    for k in [1, 4, 10, n - 1] {
+        let nb = nearest(&mo, &t, &MetricSettings::new(Metric::L2), k).unwrap();
+        nb.validate().unwrap();
+        assert_eq!(nb.k, k);
+        assert_same_rows(&rows_of(&nb), &brute_rows(n, k, |i, j| naive_l2(&t, i, j)), 1e-12);
+    }
+}
+
+#[test]
+fn l2_nearest_ranks_exactly_where_the_gram_screen_cannot() {
+    // Two clusters 2e4 apart whose members differ by about 1e-6: the Gram form's rounding
+    // (about 1e-7 in squared distance) is far larger than the gaps it would have to rank.
+    let n = 80;
+    let dim = 6;
+    let jitter = noise(5, n * dim);
+    let values: Vec<f64> = (0..n * dim)
+        .map(|x| {
+            let side = if (x / dim) % 2 == 0 { 1e4 } else { -1e4 };
+            side + 1e-6 * jitter[x]
+        })
+        .collect();
+    let (mo, t) = l2_case(n, values, GlobalDof::Exclude);
+    let nb = nearest(&mo, &t, &MetricSettings::new(Metric::L2), 5).unwrap();
+    // The order must be that of the direct distances of the centred rows (what `nearest`
+    // computes); centring moves the values by at most an ulp of 1e4, so compare the order
+    // against the centred naive distances.
+    let c = Centred::new(&t.values, n, dim);
+    let want = brute_rows(n, 5, |i, j| c.exact(i, j));
+    assert_same_rows(&rows_of(&nb), &want, 0.0);
+    for (i, row) in rows_of(&nb).iter().enumerate() {
+        for &(d, j) in row {
+            assert_eq!(j as usize % 2, i % 2, "row {i}: neighbour {j} is in the other cluster");
+            assert!(d < 1e-4, "row {i}: {d}");
+        }
+    }
+}
+
+#[test]
+fn l2_nearest_breaks_ties_by_lower_index_and_spans_column_tiles() {
+    // 2100 frames (two column tiles) on a line with every position taken twice: frame f sits
+    // at f / 2, so each frame's nearest is its twin at distance 0, then two at 0.5... ties
+    // everywhere, each broken by the lower index.
+    let n = 2100;
+    let values: Vec<f64> = (0..n).flat_map(|f| [(f / 2) as f64, 0.0, 0.0]).collect();
+    let (mo, t) = l2_case(n, values, GlobalDof::Exclude);
+    let nb = nearest(&mo, &t, &MetricSettings::new(Metric::L2), 3).unwrap();
+    let want = brute_rows(n, 3, |i, j| naive_l2(&t, i, j));
+    assert_same_rows(&rows_of(&nb), &want, 0.0);
+    // Frame 10 (position 5): twin 11, then positions 4 and 6: frames 8 and 9 before 12 and 13.
+    assert_eq!(nb.row(10), &[11, 8, 9]);
+    assert_eq!(nb.row_distances(10), &[0.0, 1.0, 1.0]);
+}
+
+#[test]
+fn lee_nearest_matches_the_dense_matrix_bit_for_bit() {
+    let n = 60;
+    let m = DAZ.len();
+    let angles = noise(21, n * m);
+    let rots: Vec<Vec<[f64; 4]>> = (0..n)
+        .map(|f| {
+            (0..m).map(|j| quat::exp([angles[f * m + j], 0.3 * angles[f * m + j], 0.0])).collect()
+        })
+        .collect();
+    let pos: Vec<[f64; 3]> = (0..n).map(|f| [f as f64, 0.0, 0.5 * f as f64]).collect();
+    let mo = motion(&DAZ, &rots, &pos, 170.0, &[0, 25]);
+    let t = blank_tangent(&mo, GlobalDof::Include);
+    let s = lee_settings(0.7);
+    let d = distances(&mo, &t, &s).unwrap();
+    let nb = nearest(&mo, &t, &s, 7).unwrap();
+    nb.validate().unwrap();
+    assert_same_rows(&rows_of(&nb), &brute_rows(n, 7, |i, j| d.get(i, j)), 0.0);
+    // Successor distances: D(i, i + 1) inside a clip, 0 at each clip's last frame.
+    for i in 0..n {
+        let want = if i == 24 || i == n - 1 { 0.0 } else { d.get(i, i + 1) };
+        assert_eq!(nb.successor[i].to_bits(), want.to_bits(), "successor {i}");
+    }
+}
+
+#[test]
+fn nearest_caps_k_and_handles_tiny_inputs() {
+    let (mo, t) = l2_case(4, noise(2, 12), GlobalDof::Exclude);
+    let nb = nearest(&mo, &t, &MetricSettings::new(Metric::L2), 10).unwrap();
+    assert_eq!(nb.k, 3, "k is capped at frames - 1");
+    nb.validate().unwrap();
+    let (mo, t) = l2_case(1, noise(2, 3), GlobalDof::Exclude);
+    let nb = nearest(&mo, &t, &MetricSettings::new(Metric::L2), 2).unwrap();
+    assert_eq!((nb.k, nb.indices.len(), nb.successor.as_slice()), (0, 0, &[0.0][..]));
+    nb.validate().unwrap();
+    assert!(matches!(
+        nearest(&mo, &t, &MetricSettings::new(Metric::L2), 0),
+        Err(MetricError::ZeroNeighbours)
+    ));
+}
+
+#[test]
+fn nearest_does_not_depend_on_the_thread_count() {
+    let n = 200;
+    let dim = 3 * 9;
+    let (mo, t) = l2_case(n, noise(9, n * dim), GlobalDof::Exclude);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| nearest(&mo, &t, &MetricSettings::new(Metric::L2), 6).unwrap())
+    };
+    let (a, b) = (run(1), run(3));
+    assert_eq!(a.indices, b.indices);
+    let bits = |nb: &Neighbours| nb.distances.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a), bits(&b));
+}

@@ -1,0 +1,375 @@
+//! Criterion benches of the geodesic stage, and a priority-queue study for its Dijkstra.
+//!
+//! `stage/*`: the public entry points on the synthetic graph of `synthetic` (all pairs at
+//! n = 3000, 100 landmarks at n = 20000). `queue/<variant>/<n>`: one single-source Dijkstra
+//! from node 0 with each queue. `binary_lazy` is a copy of the stage's own `dijkstra`
+//! (std `BinaryHeap`, stale entries skipped on pop); the others must give the same distances
+//! bit for bit, which the setup asserts before anything is timed.
+//!
+//! Run: `cargo bench -p reseq-geodesic --bench dijkstra -- --warm-up-time 1 --measurement-time 5`
+
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use radix_heap::RadixHeapMap;
+use reseq_artifacts::Graph;
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+
+mod synthetic;
+
+/// A single-source shortest-path routine with its reusable queue state.
+trait Queue {
+    const NAME: &'static str;
+    fn new(n: usize) -> Self;
+    /// Distances from `src` into `dist` (length n, filled with infinity).
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]);
+}
+
+// ---- (a) the stage's queue: std BinaryHeap, lazy deletion -------------------------------
+
+#[derive(Clone, Copy)]
+struct Entry {
+    dist: f64,
+    node: u32,
+}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.dist.total_cmp(&self.dist).then_with(|| other.node.cmp(&self.node))
+    }
+}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl PartialEq for Entry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Entry {}
+
+struct BinaryLazy(BinaryHeap<Entry>);
+
+impl Queue for BinaryLazy {
+    const NAME: &'static str = "binary_lazy";
+    fn new(_: usize) -> Self {
+        BinaryLazy(BinaryHeap::new())
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        let heap = &mut self.0;
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(Entry { dist: 0.0, node: src as u32 });
+        while let Some(Entry { dist: d, node }) = heap.pop() {
+            let a = node as usize;
+            if d > dist[a] {
+                continue;
+            }
+            for (b, w) in g.edges(a) {
+                let nd = d + w;
+                if nd < dist[b] {
+                    dist[b] = nd;
+                    heap.push(Entry { dist: nd, node: b as u32 });
+                }
+            }
+        }
+    }
+}
+
+// ---- (b) D-ary heap with decrease-key over node positions -------------------------------
+
+const ABSENT: u32 = u32::MAX;
+
+/// An implicit D-ary min-heap of `(distance, node)`, each node at most once, `pos[node]` its
+/// slot (or `ABSENT`), so an improved distance moves the node up instead of adding an entry.
+struct DaryHeap<const D: usize> {
+    heap: Vec<(f64, u32)>,
+    pos: Vec<u32>,
+}
+
+fn less(x: (f64, u32), y: (f64, u32)) -> bool {
+    x.0 < y.0 || (x.0 == y.0 && x.1 < y.1)
+}
+
+impl<const D: usize> DaryHeap<D> {
+    fn sift_up(&mut self, mut i: usize) {
+        let item = self.heap[i];
+        while i > 0 {
+            let p = (i - 1) / D;
+            if !less(item, self.heap[p]) {
+                break;
+            }
+            self.heap[i] = self.heap[p];
+            self.pos[self.heap[i].1 as usize] = i as u32;
+            i = p;
+        }
+        self.heap[i] = item;
+        self.pos[item.1 as usize] = i as u32;
+    }
+
+    fn sift_down(&mut self, mut i: usize) {
+        let item = self.heap[i];
+        let len = self.heap.len();
+        loop {
+            let first = D * i + 1;
+            if first >= len {
+                break;
+            }
+            let mut m = first;
+            for c in first + 1..(first + D).min(len) {
+                if less(self.heap[c], self.heap[m]) {
+                    m = c;
+                }
+            }
+            if !less(self.heap[m], item) {
+                break;
+            }
+            self.heap[i] = self.heap[m];
+            self.pos[self.heap[i].1 as usize] = i as u32;
+            i = m;
+        }
+        self.heap[i] = item;
+        self.pos[item.1 as usize] = i as u32;
+    }
+
+    fn pop(&mut self) -> Option<(f64, u32)> {
+        let top = *self.heap.first()?;
+        let last = self.heap.pop()?;
+        if !self.heap.is_empty() {
+            self.heap[0] = last;
+            self.sift_down(0);
+        }
+        self.pos[top.1 as usize] = ABSENT;
+        Some(top)
+    }
+
+    /// Insert `node`, or lower its key if it is already queued.
+    fn push_or_decrease(&mut self, node: u32, d: f64) {
+        let at = self.pos[node as usize];
+        if at == ABSENT {
+            self.heap.push((d, node));
+            self.sift_up(self.heap.len() - 1);
+        } else {
+            self.heap[at as usize].0 = d;
+            self.sift_up(at as usize);
+        }
+    }
+}
+
+impl<const D: usize> Queue for DaryHeap<D> {
+    const NAME: &'static str = if D == 2 { "binary_decrease_key" } else { "4ary_decrease_key" };
+    fn new(n: usize) -> Self {
+        DaryHeap { heap: Vec::new(), pos: vec![ABSENT; n] }
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
+        self.heap.clear();
+        dist[src] = 0.0;
+        self.push_or_decrease(src as u32, 0.0);
+        while let Some((d, a)) = self.pop() {
+            // A settled node b has dist[b] <= d <= d + w, so it is never queued again.
+            for (b, w) in g.edges(a as usize) {
+                let nd = d + w;
+                if nd < dist[b] {
+                    dist[b] = nd;
+                    self.push_or_decrease(b as u32, nd);
+                }
+            }
+        }
+    }
+}
+
+// ---- (c) radix heap (monotone queue), lazy deletion --------------------------------------
+
+/// `radix-heap` keyed on the bits of the distance: for finite non-negative f64 the bit
+/// pattern orders like the value, and Dijkstra's keys are monotone (d + w >= d), which is
+/// all a radix heap needs. `Reverse` makes its max-heap a min-heap.
+struct RadixLazy(RadixHeapMap<Reverse<u64>, u32>);
+
+impl Queue for RadixLazy {
+    const NAME: &'static str = "radix_lazy";
+    fn new(_: usize) -> Self {
+        RadixLazy(RadixHeapMap::new())
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        let heap = &mut self.0;
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(Reverse(0.0f64.to_bits()), src as u32);
+        while let Some((Reverse(bits), node)) = heap.pop() {
+            let (d, a) = (f64::from_bits(bits), node as usize);
+            if d > dist[a] {
+                continue;
+            }
+            for (b, w) in g.edges(a) {
+                let nd = d + w;
+                if nd < dist[b] {
+                    dist[b] = nd;
+                    heap.push(Reverse(nd.to_bits()), b as u32);
+                }
+            }
+        }
+    }
+}
+
+// ---- (d) pairing heap in an arena, lazy deletion -----------------------------------------
+
+const NIL: u32 = u32::MAX;
+
+#[derive(Clone, Copy)]
+struct PairNode {
+    key: (f64, u32),
+    child: u32,
+    sibling: u32,
+}
+
+/// A pairing min-heap whose nodes live in one Vec (cleared per source): push is a meld with
+/// the root, pop the standard two-pass pairing of the root's children.
+struct PairingLazy {
+    nodes: Vec<PairNode>,
+    root: u32,
+    scratch: Vec<u32>,
+}
+
+impl PairingLazy {
+    fn meld(&mut self, a: u32, b: u32) -> u32 {
+        let (a, b) = if less(self.nodes[b as usize].key, self.nodes[a as usize].key) {
+            (b, a)
+        } else {
+            (a, b)
+        };
+        self.nodes[b as usize].sibling = self.nodes[a as usize].child;
+        self.nodes[a as usize].child = b;
+        a
+    }
+
+    fn push(&mut self, key: (f64, u32)) {
+        let i = self.nodes.len() as u32;
+        self.nodes.push(PairNode { key, child: NIL, sibling: NIL });
+        self.root = if self.root == NIL { i } else { self.meld(self.root, i) };
+    }
+
+    fn pop(&mut self) -> Option<(f64, u32)> {
+        if self.root == NIL {
+            return None;
+        }
+        let top = self.nodes[self.root as usize];
+        // First pass: meld the children in pairs, left to right.
+        self.scratch.clear();
+        let mut c = top.child;
+        while c != NIL {
+            let next = self.nodes[c as usize].sibling;
+            self.nodes[c as usize].sibling = NIL;
+            if next == NIL {
+                self.scratch.push(c);
+                break;
+            }
+            let after = self.nodes[next as usize].sibling;
+            self.nodes[next as usize].sibling = NIL;
+            let m = self.meld(c, next);
+            self.scratch.push(m);
+            c = after;
+        }
+        // Second pass: meld the pairs right to left.
+        let mut root = NIL;
+        while let Some(h) = self.scratch.pop() {
+            root = if root == NIL { h } else { self.meld(h, root) };
+        }
+        self.root = root;
+        Some(top.key)
+    }
+}
+
+impl Queue for PairingLazy {
+    const NAME: &'static str = "pairing_lazy";
+    fn new(_: usize) -> Self {
+        PairingLazy { nodes: Vec::new(), root: NIL, scratch: Vec::new() }
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        self.nodes.clear();
+        self.root = NIL;
+        dist[src] = 0.0;
+        self.push((0.0, src as u32));
+        while let Some((d, node)) = self.pop() {
+            let a = node as usize;
+            if d > dist[a] {
+                continue;
+            }
+            for (b, w) in g.edges(a) {
+                let nd = d + w;
+                if nd < dist[b] {
+                    dist[b] = nd;
+                    self.push((nd, b as u32));
+                }
+            }
+        }
+    }
+}
+
+// ---- harness -----------------------------------------------------------------------------
+
+fn distances<Q: Queue>(q: &mut Q, g: &Graph, src: usize) -> Vec<f64> {
+    let mut dist = vec![f64::INFINITY; g.nodes()];
+    q.run(g, src, &mut dist);
+    dist
+}
+
+/// A variant that does not reproduce the stage's distances bit for bit must not be timed.
+fn assert_same<Q: Queue>(g: &Graph) {
+    let n = g.nodes();
+    let (mut reference, mut q) = (BinaryLazy::new(n), Q::new(n));
+    for src in [0, n / 3, n - 1] {
+        let want = distances(&mut reference, g, src);
+        let got = distances(&mut q, g, src);
+        assert!(want.iter().all(|d| d.is_finite()), "the bench graph is disconnected");
+        let same = want.iter().zip(&got).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "{} differs from binary_lazy from source {src} at n = {n}", Q::NAME);
+    }
+}
+
+fn bench_queue<Q: Queue>(c: &mut Criterion, g: &Graph) {
+    assert_same::<Q>(g);
+    let n = g.nodes();
+    let mut q = Q::new(n);
+    let mut dist = vec![f64::INFINITY; n];
+    c.bench_with_input(BenchmarkId::new(format!("queue/{}", Q::NAME), n), g, |bench, g| {
+        bench.iter(|| {
+            dist.fill(f64::INFINITY);
+            q.run(g, 0, &mut dist);
+            black_box(dist[n - 1])
+        })
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    let small = synthetic::bench_graph(3000);
+    let large = synthetic::bench_graph(20000);
+    for g in [&small, &large] {
+        let edges = g.neighbours.len() / 2;
+        eprintln!("bench graph: {} nodes, {edges} undirected edges", g.nodes());
+    }
+
+    {
+        let mut stage = c.benchmark_group("stage");
+        stage.sample_size(10);
+        stage.bench_function("all_pairs/3000", |b| {
+            b.iter(|| reseq_geodesic::all_pairs(black_box(&small)).map(|g| g.values.len()))
+        });
+        stage.bench_function("landmarks100/20000", |b| {
+            b.iter(|| reseq_geodesic::landmarks(black_box(&large), 100).map(|g| g.values.len()))
+        });
+        stage.finish();
+    }
+
+    for g in [&small, &large] {
+        bench_queue::<BinaryLazy>(c, g);
+        bench_queue::<DaryHeap<2>>(c, g);
+        bench_queue::<DaryHeap<4>>(c, g);
+        bench_queue::<RadixLazy>(c, g);
+        bench_queue::<PairingLazy>(c, g);
+    }
+}
+
+criterion_group!(dijkstra, benches);
+criterion_main!(dijkstra);
