@@ -24,6 +24,10 @@ pub struct BenchOpts {
     pub sklearn_max: usize,
     /// Frames of the synthetic library (the real one repeated with small noise); 0 skips it.
     pub synthetic: usize,
+    /// Noise of the synthetic copies (degrees, or length units for positions).
+    pub noise: f64,
+    /// Only the synthetic library (skip the sizes and scikit-learn).
+    pub synthetic_only: bool,
 }
 
 /// Neighbours the metric stage keeps in the benchmark runs: exactly the graph's k.
@@ -301,10 +305,6 @@ struct Synthetic {
     setup_seconds: f64,
 }
 
-/// Noise added to every channel of the synthetic copies: uniform in +-NOISE degrees for a
-/// rotation channel and +-NOISE length units for a position channel; copy 0 is exact.
-const NOISE: f64 = 0.1;
-
 /// `frames` frames of the library repeated, each repetition with its own small noise, run
 /// through the landmark path one stage process at a time (parse, tangent, metric keeping
 /// the K nearest, graph, landmark geodesics, landmark MDS, sequence, write-bvh).
@@ -312,6 +312,7 @@ fn synthetic(
     bin: &Path,
     library: &reseq_artifacts::Motion,
     frames: usize,
+    noise: f64,
     landmarks: usize,
     work: &Path,
 ) -> Result<Synthetic> {
@@ -328,22 +329,30 @@ fn synthetic(
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
     };
-    let mut rows = Vec::with_capacity(frames);
-    for f in 0..frames {
-        let (copy, source) = (f / total, f % total);
-        let row = library.channel_row(source);
-        rows.push(if copy == 0 {
-            row.to_vec()
-        } else {
-            row.iter().map(|v| v + NOISE * uniform()).collect()
-        });
-    }
-    let text = reseq_mocap::write_bvh_rows(&library.skeleton, library.frame_time, &rows)?;
-    drop(rows);
+    // One offset per copy and channel, held over the whole copy: white noise per frame would
+    // be integrated by the tangent stage (its vectors are running sums of relative
+    // rotations) into a random walk that carries each copy far from the others.
+    let channels = library.skeleton.channel_count();
+    let offsets: Vec<Vec<f64>> = (0..copies)
+        .map(|c| (0..channels).map(|_| if c == 0 { 0.0 } else { noise * uniform() }).collect())
+        .collect();
     let dir = work.join(format!("synthetic_{frames}"));
     std::fs::create_dir_all(&dir)?;
-    let bvh = dir.join("library.bvh");
-    std::fs::write(&bvh, text)?;
+    // Each copy its own BVH, so its own clip: the tangent stage restarts its running sums at
+    // a clip start, and a copy carried on from the end of the previous one would sit far
+    // from it in feature space (the sums do not return to 0 over the library).
+    let mut files = Vec::with_capacity(copies);
+    for (copy, offset) in offsets.iter().enumerate() {
+        let rows: Vec<Vec<f64>> = (copy * total..frames.min((copy + 1) * total))
+            .map(|f| {
+                library.channel_row(f % total).iter().zip(offset).map(|(v, o)| v + o).collect()
+            })
+            .collect();
+        let text = reseq_mocap::write_bvh_rows(&library.skeleton, library.frame_time, &rows)?;
+        let bvh = dir.join(format!("copy_{copy:02}.bvh"));
+        std::fs::write(&bvh, text)?;
+        files.push(bvh.display().to_string());
+    }
     let setup_seconds = t0.elapsed().as_secs_f64();
 
     let at = |f: &str| dir.join(f).display().to_string();
@@ -361,7 +370,10 @@ fn synthetic(
         Ok(())
     };
     let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    run("parse", v(&["parse", &at("library.bvh"), "--lead-in", "keep", "-o", &at("motion.art")]))?;
+    let mut parse = vec!["parse".to_owned()];
+    parse.extend(files.iter().cloned());
+    parse.extend(v(&["--lead-in", "keep", "-o", &at("motion.art")]));
+    run("parse", parse)?;
     run(
         "tangent",
         v(&["tangent", &at("motion.art"), "--global", "exclude", "-o", &at("tangent.art")]),
@@ -420,19 +432,18 @@ fn synthetic(
             &at("path.art"),
         ]),
     )?;
-    run(
-        "write-bvh",
-        v(&["write-bvh", &at("motion.art"), "--path", &at("path.art"), "-o", &at("out.bvh")]),
-    )?;
+    run("write-bvh", v(&["write-bvh", &at("motion.art"), &at("path.art"), "-o", &at("out.bvh")]))?;
     let (_, path, _) = reseq_artifacts::read::<reseq_artifacts::Path>(&dir.join("path.art"))?;
     let seconds = stages.iter().map(|s| s.process.seconds).sum();
     let peak_rss_bytes = stages.iter().filter_map(|s| s.process.peak_rss_bytes).max();
-    let _ = std::fs::remove_file(&bvh);
+    for f in &files {
+        let _ = std::fs::remove_file(f);
+    }
     let _ = std::fs::remove_file(dir.join("geodesics.art"));
     Ok(Synthetic {
         frames,
         copies,
-        noise: NOISE,
+        noise,
         landmarks,
         stages,
         seconds,
@@ -450,7 +461,6 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
         bail!("{} not found: the clips live in ../shared/mocap", bvh_dir.display());
     }
     let bin = super::reseq_binary()?;
-    let python = venv(root)?;
     let script = root.join("bench/sklearn_isomap.py");
     let work = root.join("target/bench");
     let out_dir = root.join("bench/out");
@@ -476,6 +486,10 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
 
     let budget = memory_total() / 2;
     let mut results = Vec::new();
+    if opts.synthetic_only {
+        sizes.clear();
+    }
+    let python = if sizes.is_empty() { PathBuf::new() } else { venv(root)? };
     for &n in &sizes {
         let t0 = Instant::now();
         let mut notes = Vec::new();
@@ -569,31 +583,36 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
             notes,
         });
     }
-    let synth = if opts.synthetic > 0 {
-        println!("synthetic library: {} frames", opts.synthetic);
-        Some(synthetic(&bin, &library, opts.synthetic, opts.landmarks, &work)?)
-    } else {
-        None
-    };
-    let mut md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
-    if let Some(sy) = &synth {
-        md.push_str(&render_synthetic(sy));
+    if !opts.synthetic_only {
+        let md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+        std::fs::write(out_dir.join("results.md"), md)?;
+        let json = serde_json::to_string_pretty(&results)? + "\n";
+        std::fs::write(out_dir.join("results.json"), json)?;
+        println!("wrote {}", out_dir.join("results.md").display());
     }
-    std::fs::write(out_dir.join("results.md"), md)?;
-    let json = serde_json::json!({ "sizes": results, "synthetic": synth });
-    std::fs::write(out_dir.join("results.json"), serde_json::to_string_pretty(&json)? + "\n")?;
-    println!("wrote {}", out_dir.join("results.md").display());
+    if opts.synthetic > 0 {
+        println!("synthetic library: {} frames", opts.synthetic);
+        let t0 = Instant::now();
+        let sy = synthetic(&bin, &library, opts.synthetic, opts.noise, opts.landmarks, &work)?;
+        let md = render_synthetic(&sy, t0.elapsed().as_secs_f64());
+        std::fs::write(out_dir.join("synthetic.md"), md)?;
+        let json = serde_json::to_string_pretty(&sy)? + "\n";
+        std::fs::write(out_dir.join("synthetic.json"), json)?;
+        println!("wrote {}", out_dir.join("synthetic.md").display());
+    }
     Ok(())
 }
 
-fn render_synthetic(sy: &Synthetic) -> String {
+fn render_synthetic(sy: &Synthetic, secs: f64) -> String {
     let mut s = String::new();
     let w = &mut s;
     let _ = writeln!(
         w,
-        "\n## Synthetic library: {} frames through the landmark path\n\n\
-         The library repeated {} times (copy 0 exact, each other copy with uniform noise of \
-         +-{} degrees / length units on every channel), one BVH; each stage its own process \
+        "# Synthetic library: {} frames through the landmark path\n\n\
+         Generated by `cargo xtask bench` (this part: {secs:.0} s; see bench/README.md). \
+         The library repeated {} times (copy 0 exact, each other copy with its own constant \
+         offset, uniform in +-{} degrees / length units, on every channel), one BVH (one clip) \
+         per copy; each stage its own process \
          (`reseq parse`, `tangent`, `metric --neighbours {K}`, `graph --k {K} --keep-largest`, \
          `geodesic --landmarks {}`, `mds --dims 4`, `sequence`, `write-bvh`), artifacts written \
          to disk between them. Largest component: {} nodes; path: {} frames. Writing the input \

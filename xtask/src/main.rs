@@ -62,6 +62,13 @@ enum Task {
         /// through the landmark path; 0 skips it.
         #[arg(long, default_value_t = 200_000)]
         synthetic: usize,
+        /// Noise of each synthetic copy: a constant offset uniform in +-N on every channel
+        /// (degrees for rotations, length units for positions).
+        #[arg(long, default_value_t = 0.5)]
+        noise: f64,
+        /// Run only the synthetic library.
+        #[arg(long)]
+        synthetic_only: bool,
     },
     /// Run every fuzz target for the given number of seconds each.
     Fuzz {
@@ -77,8 +84,16 @@ fn main() -> Result<()> {
         Task::Paper => paper::run(&root()),
         Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
-        Task::Bench { sizes, landmarks, sklearn_max, synthetic } => {
-            bench::run(&root(), &bench::BenchOpts { sizes, landmarks, sklearn_max, synthetic })
+        Task::Bench { sizes, landmarks, sklearn_max, synthetic, noise, synthetic_only } => {
+            let opts = bench::BenchOpts {
+                sizes,
+                landmarks,
+                sklearn_max,
+                synthetic,
+                noise,
+                synthetic_only,
+            };
+            bench::run(&root(), &opts)
         }
     }
 }

@@ -83,14 +83,26 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
         });
     }
     // Two runs can differ in the last bit (different summation orders along equal paths).
-    for i in 0..n {
-        for j in i + 1..n {
-            let m = values[i * n + j].min(values[j * n + i]);
-            values[i * n + j] = m;
-            values[j * n + i] = m;
+    symmetrise_min(&mut values, n);
+    Ok(Geodesics { frames: g.frames.clone(), values, sources: None })
+}
+
+/// Sets `G_ij = G_ji = min(G_ij, G_ji)`, in square tiles: a plain row-by-row pass reads the
+/// transposed entry one cache line per value, which made this pass cost as much as all the
+/// Dijkstra runs on a 3000-node graph (bench/micro.md).
+fn symmetrise_min(values: &mut [f64], n: usize) {
+    const TILE: usize = 64;
+    for bi in (0..n).step_by(TILE) {
+        for bj in (bi..n).step_by(TILE) {
+            for i in bi..(bi + TILE).min(n) {
+                for j in bj.max(i + 1)..(bj + TILE).min(n) {
+                    let m = values[i * n + j].min(values[j * n + i]);
+                    values[i * n + j] = m;
+                    values[j * n + i] = m;
+                }
+            }
         }
     }
-    Ok(Geodesics { frames: g.frames.clone(), values, sources: None })
 }
 
 /// Geodesics from `count` max-min landmarks: row `i` holds the distances from node

@@ -351,18 +351,25 @@ struct TopK {
     keys: Vec<(f64, u32)>,
     /// Nothing above this can be among the kept keys (infinite until k keys were seen).
     bound: f64,
+    /// Prune when this many keys are held; doubled when a prune keeps more than half of it
+    /// (many keys inside the slack), so pruning stays linear in the keys offered.
+    cap: usize,
 }
 
 impl TopK {
     fn new(k: usize, slack: f64) -> TopK {
-        TopK { k, slack, keys: Vec::with_capacity(4 * k + 64), bound: f64::INFINITY }
+        let cap = 4 * k + 64;
+        TopK { k, slack, keys: Vec::with_capacity(cap), bound: f64::INFINITY, cap }
     }
 
     fn offer(&mut self, value: f64, index: u32) {
         if value <= self.bound {
             self.keys.push((value, index));
-            if self.keys.len() >= 4 * self.k + 64 {
+            if self.keys.len() >= self.cap {
                 self.prune();
+                if 2 * self.keys.len() > self.cap {
+                    self.cap *= 2;
+                }
             }
         }
     }
@@ -454,15 +461,25 @@ impl Centred {
         s.sqrt()
     }
 
-    /// The k nearest of every row: GEMM screen over fixed 64-row blocks and 2048-column
-    /// tiles (deterministic: no reduction depends on the threads), exact re-ranking.
+    /// The k nearest of every row: a single-precision GEMM screen over fixed 64-row blocks
+    /// and 2048-column tiles (deterministic: no reduction depends on the threads), then an
+    /// exact double-precision re-ranking of the candidates the screen keeps.
+    ///
+    /// f32 halves the GEMM's time (twice the lanes per instruction); the screen's error grows
+    /// to about `dim * 2^-24 * (|a|^2 + |b|^2)`, which only widens the slack: a few more
+    /// candidates are ranked exactly, the result is the same.
     fn nearest(&self, k: usize) -> Vec<Vec<(f64, u32)>> {
         let (n, dim) = (self.n, self.dim);
-        let c = Mat::from_fn(n, dim, |i, d| self.values[i * dim + d]);
+        let c = Mat::<f32>::from_fn(n, dim, |i, d| self.values[i * dim + d] as f32);
+        // Squared norms of the rounded rows, summed in f64: the screen's own |a'|^2.
+        let sq: Vec<f64> =
+            (0..n).map(|i| (0..dim).map(|d| f64::from(c[(i, d)]).powi(2)).sum::<f64>()).collect();
         let sq_max = self.sq.iter().copied().fold(0.0, f64::max);
-        // |fl(|a|^2 + |b|^2 - 2 a.b) - |a - b|^2| <= 2 (dim + 4) eps (|a|^2 + |b|^2), and the
-        // direct sum is within dim eps of |a - b|^2: twice that covers both (see TopK).
-        let gamma = 4.0 * (dim as f64 + 4.0) * f64::EPSILON;
+        // Rounding the rows to f32 moves |a - b|^2 by at most about 4 u (|a|^2 + |b|^2), the
+        // f32 products by 2 dim u |a| |b|, and the direct f64 sum is far tighter: gamma
+        // bounds the screen's error over (|a|^2 + |b|^2), u = 2^-24; twice it covers both
+        // sides of the re-ranking (see TopK).
+        let gamma = 4.0 * (dim as f64 + 8.0) * f64::from(f32::EPSILON);
         let blocks: Vec<usize> = (0..n.div_ceil(ROW_BLOCK)).collect();
         blocks
             .par_iter()
@@ -472,24 +489,53 @@ impl Centred {
                 let mut tops: Vec<TopK> = (first..first + len)
                     .map(|i| TopK::new(k, 2.0 * gamma * (self.sq[i] + sq_max)))
                     .collect();
-                let mut gram = Mat::<f64>::zeros(len, COL_TILE.min(n));
-                for col in (0..n).step_by(COL_TILE) {
+                let mut gram = Mat::<f32>::zeros(len, COL_TILE.min(n));
+                let rows_sq = &sq[first..first + len];
+                let mut bounds: Vec<f64> = tops.iter().map(|t| t.bound).collect();
+                let mut hits: Vec<usize> = Vec::with_capacity(len);
+                // Tiles from the block's own onwards, then wrapping round: a frame's nearest
+                // are mostly its neighbours in time, so the bounds tighten in the first tile
+                // and later tiles offer few keys (the order cannot change the result).
+                let tiles = n.div_ceil(COL_TILE);
+                let own = first / COL_TILE;
+                for col in (0..tiles).map(|t| ((own + t) % tiles) * COL_TILE) {
                     let cols = COL_TILE.min(n - col);
                     matmul(
                         gram.as_mut().subcols_mut(0, cols),
                         Accum::Replace,
                         c.as_ref().subrows(first, len),
                         c.as_ref().subrows(col, cols).transpose(),
-                        1.0,
+                        1.0f32,
                         Par::Seq,
                     );
-                    for (r, top) in tops.iter_mut().enumerate() {
-                        let i = first + r;
-                        for t in 0..cols {
-                            let j = col + t;
-                            if j != i {
-                                let d2 = self.sq[i] + self.sq[j] - 2.0 * gram[(r, t)];
-                                top.offer(d2, j as u32);
+                    for t in 0..cols {
+                        let j = col + t;
+                        let sq_j = sq[j];
+                        let products = gram.col_as_slice(t);
+                        // Values and the bound test in lanes of 8 without a branch (fixed-size
+                        // chunks, so they vectorise); almost every lane fails, and only a lane
+                        // that passes is offered.
+                        let lanes = products
+                            .chunks_exact(8)
+                            .zip(rows_sq.chunks_exact(8))
+                            .zip(bounds.chunks_exact(8))
+                            .enumerate();
+                        hits.clear();
+                        for (c, ((g, si), b)) in lanes {
+                            let mut any = false;
+                            for l in 0..8 {
+                                any |= si[l] + sq_j - 2.0 * f64::from(g[l]) <= b[l];
+                            }
+                            if any {
+                                hits.extend(c * 8..c * 8 + 8);
+                            }
+                        }
+                        hits.extend(len - len % 8..len);
+                        for &r in &hits {
+                            let value = rows_sq[r] + sq_j - 2.0 * f64::from(products[r]);
+                            if value <= bounds[r] && first + r != j {
+                                tops[r].offer(value, j as u32);
+                                bounds[r] = tops[r].bound;
                             }
                         }
                     }
