@@ -270,21 +270,113 @@ pub fn read_any_header(path: &FsPath) -> Result<(Header, Digest), ArtifactError>
     read_header(&bytes).map_err(|p| err(&path.display().to_string(), p))
 }
 
-/// Writes an artifact atomically; returns its digest.
+/// Counts the bytes written through it, and hashes them unless it is the trailing digest.
+struct Hashing<W> {
+    inner: W,
+    hasher: blake3::Hasher,
+    len: u64,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.len += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Counts the bytes written to it and drops them.
+struct Counting(u64);
+
+impl Write for Counting {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0 += buf.len() as u64;
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Writes the artifact bytes of `(header, payload)` to `out` without holding them in memory:
+/// one encoding pass to learn the body's length (the prefix needs it), one through the
+/// hasher into `out`. The bytes and digest are those of [`encode`].
+fn stream<P: Payload, W: Write>(
+    header: &Header,
+    payload: &P,
+    out: W,
+) -> Result<(Digest, W), Problem> {
+    if header.kind != P::KIND {
+        return Err(Problem::KindMismatch { header: header.kind, envelope: P::KIND });
+    }
+    let encode_err = |e: bincode::error::EncodeError| Problem::Encode(e.to_string());
+    let mut counter = Counting(0);
+    let body_len = {
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut counter);
+        bincode::serde::encode_into_std_write((header, payload), &mut w, config())
+            .map_err(encode_err)?;
+        w.flush()?;
+        drop(w);
+        counter.0
+    };
+    let mut hashing = Hashing { inner: out, hasher: blake3::Hasher::new(), len: 0 };
+    {
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut hashing);
+        w.write_all(&MAGIC)?;
+        w.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        w.write_all(&[P::KIND as u8])?;
+        w.write_all(&body_len.to_le_bytes())?;
+        bincode::serde::encode_into_std_write((header, payload), &mut w, config())
+            .map_err(encode_err)?;
+        w.flush()?;
+    }
+    if hashing.len != PREFIX_LEN as u64 + body_len {
+        return Err(Problem::Encode("the payload encoded to a different length twice".into()));
+    }
+    let digest = Digest(*hashing.hasher.finalize().as_bytes());
+    let mut out = hashing.inner;
+    out.write_all(&digest.0)?;
+    Ok((digest, out))
+}
+
+/// The digest [`encode`] would give, computed without holding the encoded bytes (for an
+/// artifact kept in memory, whose bytes may be as large as the payload).
+pub fn digest<P: Payload>(header: &Header, payload: &P) -> Result<Digest, Problem> {
+    stream(header, payload, std::io::sink()).map(|(d, _)| d)
+}
+
+/// Writes an artifact atomically, streaming it (the encoded bytes are never all in memory);
+/// returns its digest.
 pub fn write<P: Payload>(
     path: &FsPath,
     header: &Header,
     payload: &P,
 ) -> Result<Digest, ArtifactError> {
     let name = path.display().to_string();
-    let (bytes, digest) = encode(header, payload).map_err(|p| err(&name, p))?;
-    write_atomic_bytes(path, &bytes)?;
-    Ok(digest)
+    let mut digest = None;
+    write_atomic_with(path, |file| {
+        let (d, _) = stream(header, payload, file)?;
+        digest = Some(d);
+        Ok(())
+    })?;
+    digest.ok_or_else(|| err(&name, Problem::Encode("nothing was written".into())))
 }
 
 /// Writes `bytes` to `path` so that `path` holds either its previous contents or all of
 /// `bytes`, never a part: a temporary file in the same folder, fsync, rename, fsync folder.
 pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactError> {
+    write_atomic_with(path, |file| Ok(file.write_all(bytes)?))
+}
+
+/// [`write_atomic_bytes`] for contents that `fill` writes into the temporary file.
+fn write_atomic_with(
+    path: &FsPath,
+    fill: impl FnOnce(&mut std::fs::File) -> Result<(), Problem>,
+) -> Result<(), ArtifactError> {
     let name = path.display().to_string();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -300,7 +392,7 @@ pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactErr
         builder.permissions(std::fs::Permissions::from_mode(0o644));
     }
     let mut tmp = builder.tempfile_in(&dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
+    fill(tmp.as_file_mut()).map_err(|p| err(&name, p))?;
     tmp.as_file().sync_all().map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;
     // Make the rename itself durable; failure to open a directory is not fatal on every OS.
@@ -335,6 +427,25 @@ mod tests {
         assert_eq!(d1, d2);
         let (h2, t2, d3) = decode::<Tangent>(&bytes).unwrap();
         assert_eq!((h2, t2, d3), (h, t, d1));
+    }
+
+    /// The streamed file and digest are exactly the in-memory encoding's, also for a payload
+    /// larger than the 64 KiB write buffers.
+    #[test]
+    fn streaming_writes_the_encoded_bytes() {
+        let (h, mut t) = sample();
+        for frames in [2, 40_000] {
+            t.frames = frames;
+            t.values = (0..frames * 3).map(|v| v as f64 * 0.25).collect();
+            let (bytes, d) = encode(&h, &t).unwrap();
+            assert_eq!(digest(&h, &t).unwrap(), d);
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("t.art");
+            assert_eq!(write(&path, &h, &t).unwrap(), d);
+            assert_eq!(std::fs::read(&path).unwrap(), bytes);
+        }
+        let wrong = Header::new(ArtifactKind::Motion, "test", "0");
+        assert!(matches!(digest(&wrong, &t), Err(Problem::KindMismatch { .. })));
     }
 
     #[test]

@@ -20,8 +20,9 @@ pub mod quat;
 mod settings;
 
 pub use envelope::{
-    decode, encode, read, read_any_header, read_bytes, read_header, write, write_atomic_bytes,
-    ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC, MAX_ARTIFACT_BYTES,
+    decode, digest, encode, read, read_any_header, read_bytes, read_header, write,
+    write_atomic_bytes, ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC,
+    MAX_ARTIFACT_BYTES,
 };
 pub use payloads::{
     Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,

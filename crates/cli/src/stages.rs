@@ -32,9 +32,10 @@ impl<P: Payload> Loaded<P> {
         Ok(Loaded { header, payload, digest })
     }
 
-    /// Encodes the payload, computing the digest without touching the disk.
+    /// Computes the digest of the payload's artifact bytes, streamed through the hasher (an
+    /// n x n matrix is not encoded into a second copy in memory).
     fn new(header: Header, payload: P) -> Result<Loaded<P>> {
-        let (_, digest) = artifacts::encode(&header, &payload)
+        let digest = artifacts::digest(&header, &payload)
             .map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
         Ok(Loaded { header, payload, digest })
     }
@@ -337,10 +338,10 @@ fn check_frames(o: &SequenceOpts, n: usize) -> Result<()> {
 /// How many n x n matrices of f64 are alive at once at the peak of each dense stage (an
 /// estimate, by reading the stage code: scratch space of the libraries is not counted).
 mod buffers {
-    /// The matrix and its encoded artifact bytes.
-    pub const METRIC: u64 = 2;
-    /// The matrix and its encoded artifact bytes.
-    pub const GEODESIC: u64 = 2;
+    /// The matrix (artifacts are written streamed: their bytes are never all in memory).
+    pub const METRIC: u64 = 1;
+    /// The matrix.
+    pub const GEODESIC: u64 = 1;
     /// The geodesic input, the double-centred matrix B, and the eigenvector matrix.
     pub const MDS: u64 = 3;
 }
@@ -381,8 +382,8 @@ fn check_cells(stage: &str, n: usize, cells: u128, what: &str, o: &MemoryOpts) -
 /// Landmark geodesics: the `L x n` rows and their encoded bytes.
 fn check_landmark_geodesic(stage: &str, n: usize, l: usize, o: &MemoryOpts) -> Result<()> {
     let l = l.min(n) as u128;
-    let cells = 2 * l * n as u128;
-    check_cells(stage, n, cells, &format!("2 matrices of {l} x {n} 8-byte numbers"), o)
+    let cells = l * n as u128;
+    check_cells(stage, n, cells, &format!("a matrix of {l} x {n} 8-byte numbers"), o)
 }
 
 /// Landmark MDS: the `L x n` input, the `L x L` block, B_L and its eigenvectors, and the
@@ -855,9 +856,10 @@ fn timed<T>(
 fn check_run_memory(frames: usize, keep: Keep, a: &RunArgs) -> Result<()> {
     let n = frames as u128;
     let (distance_cells, distance_what) = match keep {
+        // An index and a distance per neighbour: 12 bytes, counted as 2 numbers.
         Keep::Nearest(k) => {
             let k = k.min(frames.saturating_sub(1)) as u128;
-            (2 * 2 * n * k, format!("the {k} nearest of {n} frames"))
+            (2 * n * k, format!("the {k} nearest of {n} frames"))
         }
         // The matrix; its encoded bytes are gone before the geodesics exist.
         _ => (n * n, format!("a {n} x {n} distance matrix")),
@@ -873,11 +875,11 @@ fn check_run_memory(frames: usize, keep: Keep, a: &RunArgs) -> Result<()> {
                 format!("{distance_what}, and about 3 of {l} x {n} for landmark geodesics and MDS"),
             )
         }
-        // Geodesics, their encoded bytes and MDS's B: 3 more n x n (fewer nodes with
-        // --keep-largest, which is not known yet).
+        // The geodesics and MDS's B: 2 more n x n (fewer nodes with --keep-largest, which
+        // is not known yet).
         None => (
-            distance_cells + 3 * n * n,
-            format!("{distance_what}, and 3 of {n} x {n} for the geodesics and MDS"),
+            distance_cells + 2 * n * n,
+            format!("{distance_what}, and 2 of {n} x {n} for the geodesics and MDS"),
         ),
     };
     check_cells("`reseq run`", frames, cells, &what, &a.memory).map_err(|e| {
@@ -1189,11 +1191,11 @@ mod landmark_tests {
         assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
         let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
         assert_eq!(s.landmarks, Some(7));
-        // 100k nodes: all pairs needs 2 x 8e10 bytes, 500 landmarks 2 x 500 x 1e5 x 8 = 8e8.
+        // 100k nodes: all pairs needs 8e10 bytes, 500 landmarks 500 x 1e5 x 8 = 4e8.
         let budget = MemoryOpts { max_memory: Some(1_000_000_000) };
         assert!(check_memory("geodesic", 100_000, buffers::GEODESIC, &budget).is_err());
         check_landmark_geodesic("geodesic", 100_000, 500, &budget).unwrap();
-        let tight = MemoryOpts { max_memory: Some(799_999_999) };
+        let tight = MemoryOpts { max_memory: Some(399_999_999) };
         assert!(check_landmark_geodesic("geodesic", 100_000, 500, &tight).is_err());
         // mds: 500 x 1e5 + 3 x 500^2 + 10 x 1e5 numbers = 4.1e8 bytes.
         check_landmark_mds("mds", 100_000, 500, &budget).unwrap();

@@ -718,20 +718,20 @@ fn memory_budget_is_checked_before_the_dense_stages() {
         &clip,
         0,
         29,
-        &["--lead-in", "keep", "--max-memory", &(need(4) - 1).to_string()],
+        &["--lead-in", "keep", "--max-memory", &(need(3) - 1).to_string()],
     );
-    let (needed, budget) = (need(4).to_string(), (need(4) - 1).to_string());
+    let (needed, budget) = (need(3).to_string(), (need(3) - 1).to_string());
     assert_bad_input(&o, &out, &[&needed, &budget, "--max-memory", "--every", "30 frames"]);
     let (o, out) =
-        run(dir.path(), &clip, 0, 29, &["--lead-in", "keep", "--max-memory", &need(4).to_string()]);
+        run(dir.path(), &clip, 0, 29, &["--lead-in", "keep", "--max-memory", &need(3).to_string()]);
     assert_ok(&o);
 
     // The stage commands, on the run's own artifacts.
     let a = |name: &str| s(&out.join(name)).to_owned();
     let x = dir.path().join("x.art");
     let cases: [(Vec<String>, u64, &str); 3] = [
-        (vec!["metric".into(), a("motion.art"), a("tangent.art")], 2, "metric"),
-        (vec!["geodesic".into(), a("graph.art")], 2, "geodesic"),
+        (vec!["metric".into(), a("motion.art"), a("tangent.art")], 1, "metric"),
+        (vec!["geodesic".into(), a("graph.art")], 1, "geodesic"),
         (vec!["mds".into(), a("geodesics.art")], 3, "mds"),
     ];
     for (cmd, buffers, stage) in cases {
