@@ -50,8 +50,8 @@ const OVERSAMPLING: usize = 10;
 /// Subspace iteration stops when every wanted Ritz pair has `||B u - l u|| <= TOL * l_1`.
 const TOLERANCE: f64 = 1e-10;
 const MAX_ITERATIONS: usize = 500;
-/// Rows of `B` per parallel task in `B X`: fixed, so the result does not depend on threads.
-const ROW_BLOCK: usize = 128;
+/// Columns of `B` per parallel task in `B X`: fixed, so the result does not depend on threads.
+const COLUMN_BLOCK: usize = 128;
 /// Seed of the deterministic start block.
 const SEED: u64 = 0x5eed_1505_a11e_d0c5;
 
@@ -323,10 +323,19 @@ fn check_geodesics(g: &Geodesics) -> Result<(), MdsError> {
         if row[a] != 0.0 {
             return Err(MdsError::NonzeroDiagonal { a, value: row[a] });
         }
-        for (b, &ab) in row.iter().enumerate().skip(a + 1) {
-            let ba = g.values[b * n + a];
-            if ab != ba {
-                return Err(MdsError::NotSymmetric { a, b, ab, ba });
+    }
+    // Symmetry in square tiles, so the transposed entries are read from cache; the first
+    // mismatch in tile order is reported (a fixed order, so the message is deterministic).
+    const TILE: usize = 64;
+    for ta in (0..n).step_by(TILE) {
+        for tb in (ta..n).step_by(TILE) {
+            for a in ta..(ta + TILE).min(n) {
+                for b in tb.max(a + 1)..(tb + TILE).min(n) {
+                    let (ab, ba) = (g.values[a * n + b], g.values[b * n + a]);
+                    if ab != ba {
+                        return Err(MdsError::NotSymmetric { a, b, ab, ba });
+                    }
+                }
             }
         }
     }
@@ -469,25 +478,28 @@ fn subspace_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), Md
     })
 }
 
-/// `B X` for a symmetric `B`, in fixed blocks of rows computed in parallel. Row block `r` of
-/// `B` is the transpose of column block `r`, which is contiguous in faer's column-major
-/// storage.
+/// `B X` for a symmetric `B`, in fixed blocks computed in parallel: block `r` of
+/// `(B X)' = X' B` is `X'` times column block `r` of `B`, which is contiguous in faer's
+/// column-major storage and read as it lies (multiplying by the transposed column block, a
+/// row-major view, made faer repack all of `B` on every iteration: a third of the stage's
+/// time at n = 3000).
 fn mul_symmetric(b: MatRef<'_, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
     let n = b.nrows();
     let p = x.ncols();
-    let starts: Vec<usize> = (0..n).step_by(ROW_BLOCK).collect();
+    let xt = x.transpose().to_owned();
+    let starts: Vec<usize> = (0..n).step_by(COLUMN_BLOCK).collect();
     let blocks: Vec<Mat<f64>> = starts
         .par_iter()
-        .map(|&r0| {
-            let len = ROW_BLOCK.min(n - r0);
-            let mut out = Mat::<f64>::zeros(len, p);
-            matmul(out.as_mut(), Accum::Replace, b.subcols(r0, len).transpose(), x, 1.0, Par::Seq);
+        .map(|&c0| {
+            let len = COLUMN_BLOCK.min(n - c0);
+            let mut out = Mat::<f64>::zeros(p, len);
+            matmul(out.as_mut(), Accum::Replace, xt.as_ref(), b.subcols(c0, len), 1.0, Par::Seq);
             out
         })
         .collect();
     let mut w = Mat::<f64>::zeros(n, p);
-    for (blk, &r0) in blocks.iter().zip(&starts) {
-        w.as_mut().submatrix_mut(r0, 0, blk.nrows(), p).copy_from(blk.as_ref());
+    for (blk, &c0) in blocks.iter().zip(&starts) {
+        w.as_mut().submatrix_mut(c0, 0, blk.ncols(), p).copy_from(blk.transpose());
     }
     w
 }
