@@ -84,3 +84,59 @@ fn pipeline_is_deterministic() {
     assert_eq!(a.bvh, b.bvh);
     assert_eq!(a.embedding, b.embedding);
 }
+
+/// A library of real clips through neighbour lists: the graph is the dense route's, for
+/// Isomap and ST-Isomap, with both metrics (Lee: the same bits; L2: the same edges, weights
+/// within rounding of the Gram form), and its geodesics agree.
+#[test]
+fn library_neighbour_lists_give_the_dense_graphs() {
+    let names = ["14_08.bvh", "16_15.bvh", "05_20.bvh", "16_36.bvh", "07_01.bvh", "60_01.bvh"];
+    let mut clips = Vec::new();
+    for name in names {
+        let Some(m) = read(name) else { return };
+        clips.push(m);
+    }
+    let library = reseq_mocap::concat(clips).unwrap();
+    assert!(library.frames > 4000, "{} frames", library.frames);
+    let t = reseq_tangent::linearise(
+        &library,
+        &reseq_tangent::TangentSettings { global: GlobalDof::Exclude },
+    )
+    .unwrap();
+    for metric in [Metric::Lee, Metric::L2] {
+        let ms = reseq_metric::MetricSettings::new(metric);
+        let dense = reseq_metric::distances(&library, &t, &ms).unwrap();
+        let lists = reseq_metric::nearest(&library, &t, &ms, 400).unwrap();
+        for (method, k) in [(Method::Isomap, 10), (Method::StIsomap, 6)] {
+            let s = reseq_graph::GraphSettings {
+                method,
+                k: reseq_graph::KChoice::Fixed(k),
+                keep_largest: true,
+                ..Default::default()
+            };
+            let a = reseq_graph::build(&dense, &s).unwrap();
+            let mut b = reseq_graph::build_from_neighbours(&lists, &s).unwrap();
+            assert_eq!(
+                (&a.frames, &a.row_offsets, &a.neighbours),
+                (&b.frames, &b.row_offsets, &b.neighbours),
+                "{metric} {method}"
+            );
+            let worst = a
+                .weights
+                .iter()
+                .zip(&b.weights)
+                .map(|(x, y)| (x - y).abs() / x.abs().max(1e-12))
+                .fold(0.0, f64::max);
+            match metric {
+                Metric::Lee => assert_eq!(a.weights, b.weights, "{method}"),
+                Metric::L2 => assert!(worst < 1e-6, "{method}: weights differ by {worst:e}"),
+            }
+            // The minimum k is searched only up to the lists' length.
+            assert!(b.min_k == a.min_k || (b.min_k == 0 && a.min_k > 400), "{metric} {method}");
+            b.min_k = a.min_k;
+            if metric == Metric::Lee {
+                assert_eq!(a, b, "{method}");
+            }
+        }
+    }
+}

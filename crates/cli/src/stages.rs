@@ -1186,6 +1186,37 @@ pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
 mod landmark_tests {
     use super::*;
 
+    fn graph_opts(method: MethodArg, k: &str, tvwin: Option<usize>) -> GraphOpts {
+        GraphOpts {
+            method,
+            st_variant: VariantArg::Jenkins,
+            k: k.into(),
+            c_atn: None,
+            c_ctn: 10.0,
+            tvwin,
+            keep_largest: false,
+        }
+    }
+
+    #[test]
+    fn auto_keeps_the_matrix_up_to_5000_frames_then_enough_neighbours() {
+        let dt = 1.0 / 120.0;
+        let iso = graph_opts(MethodArg::Isomap, "auto", None);
+        assert_eq!(resolve_keep(Keep::Auto, 5000, dt, Some(&iso)).unwrap(), Keep::All);
+        assert_eq!(resolve_keep(Keep::Auto, 5001, dt, Some(&iso)).unwrap(), Keep::Nearest(64));
+        let iso = graph_opts(MethodArg::Isomap, "100", None);
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&iso)).unwrap(), Keep::Nearest(100));
+        // ST-Isomap at 120 Hz: tvwin = 18, so k + 1 windows of 37 frames.
+        let st = graph_opts(MethodArg::StIsomap, "10", None);
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(407));
+        let st = graph_opts(MethodArg::StIsomap, "2", Some(3));
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(64));
+        // Without graph settings (`reseq metric`), and explicit choices untouched.
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, None).unwrap(), Keep::Nearest(64));
+        assert_eq!(resolve_keep(Keep::All, 9000, dt, Some(&st)).unwrap(), Keep::All);
+        assert_eq!(resolve_keep(Keep::Nearest(5), 10, dt, None).unwrap(), Keep::Nearest(5));
+    }
+
     #[test]
     fn landmark_settings_and_memory_checks() {
         assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
