@@ -837,22 +837,28 @@ fn timed<T>(
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
     let t0 = Instant::now();
-    // A spinner with the stage's name and elapsed time, on stderr; indicatif draws nothing
-    // when stderr is not a terminal, so scripts, tests and CI logs see no progress output.
+    let value = with_spinner(stage, f).with_context(|| format!("{stage} stage"));
+    times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
+    value
+}
+
+/// Runs `f` under a spinner with the stage's name and elapsed time, on stderr; indicatif
+/// draws nothing when stderr is not a terminal, so scripts, tests and CI logs see no
+/// progress output.
+fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
     let spinner = indicatif::ProgressBar::new_spinner().with_message(format!("{stage}..."));
     if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}") {
         spinner.set_style(style);
     }
     spinner.enable_steady_tick(std::time::Duration::from_millis(200));
-    let value = f().with_context(|| format!("{stage} stage"));
+    let value = f();
     spinner.finish_and_clear();
-    times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
     value
 }
 
 /// The memory `run` needs, checked before the first dense stage: the distances (n x n, or
 /// n x K lists of an index and a distance), the geodesics and MDS (n x n, or L x n with
-/// landmarks), each artifact also held encoded while its digest is computed.
+/// landmarks).
 fn check_run_memory(frames: usize, keep: Keep, a: &RunArgs) -> Result<()> {
     let n = frames as u128;
     let (distance_cells, distance_what) = match keep {
@@ -1002,8 +1008,8 @@ fn reusable(out: &Path, header: &Header) -> bool {
 }
 
 fn finish<P: Payload>(out: &Path, make: impl FnOnce() -> Result<Loaded<P>>) -> Result<()> {
-    let loaded = make()?;
-    loaded.write(out)?;
+    let loaded = with_spinner(P::KIND.name(), make)?;
+    with_spinner("writing", || loaded.write(out))?;
     println!("ran {} -> {}", P::KIND, out.display());
     Ok(())
 }
@@ -1059,10 +1065,11 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     if keep == Keep::All {
         check_memory("the metric stage", frames, buffers::METRIC, &a.memory)?;
     }
-    let made = stage_metric(&motion, &tangent, &a.metric, keep).with_context(|| {
-        format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
-    })?;
-    made.write(&a.out)?;
+    let made = with_spinner("metric", || stage_metric(&motion, &tangent, &a.metric, keep))
+        .with_context(|| {
+            format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
+        })?;
+    with_spinner("writing", || made.write(&a.out))?;
     println!("ran {} -> {}", made.kind(), a.out.display());
     Ok(())
 }
