@@ -8,8 +8,11 @@
 //! when the user asks for `auto`.
 //!
 //! Eigenpairs: up to [`FULL_DECOMPOSITION_MAX_NODES`] nodes a full dense decomposition is
-//! used; above that, block subspace iteration with Rayleigh-Ritz (see [`subspace_top`]),
-//! because a full decomposition is O(n^3) (about 170 s at n = 10000).
+//! used; above that, block Lanczos with explicit Rayleigh-Ritz (see [`krylov_top`]), then
+//! block subspace iteration from its best vectors if the Krylov basis grows too large,
+//! because a full decomposition is O(n^3) (about 170 s at n = 10000). Block Lanczos took 0.55 s
+//! of CPU where subspace iteration took 2.0 s on a 3019-node library graph, and 30 s where it
+//! took 119 s at 13471 nodes (bench/README.md).
 //!
 //! Determinism: every faer call runs with `Par::Seq`; the one large product `B X` is split
 //! into fixed row blocks that rayon computes independently, and row sums of the residual
@@ -44,8 +47,8 @@ const FALLBACK_MAX_NODES: usize = 6000;
 /// An eigenvalue at or below this fraction of `l_1` counts as zero (METHOD section 6).
 const ZERO_EIGENVALUE: f64 = 1e-9;
 
-/// Subspace iteration: extra block columns beyond the wanted pairs (they speed convergence:
-/// the rate is `l_{p+1} / l_10` rather than `l_11 / l_10`).
+/// Extra block columns beyond the wanted pairs, for block Lanczos and subspace iteration
+/// (they speed convergence: the subspace rate is `l_{p+1} / l_10` rather than `l_11 / l_10`).
 const OVERSAMPLING: usize = 10;
 /// Subspace iteration stops when every wanted Ritz pair has `||B u - l u|| <= TOL * l_1`.
 const TOLERANCE: f64 = 1e-10;
@@ -162,7 +165,7 @@ pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
         if n <= FULL_DECOMPOSITION_MAX_NODES {
             full_top(b.as_ref(), m)?
         } else {
-            match subspace_top(b.as_ref(), m) {
+            match krylov_top(b.as_ref(), m) {
                 Err(MdsError::NotConverged { .. }) if n <= FALLBACK_MAX_NODES => {
                     full_top(b.as_ref(), m)?
                 }
@@ -406,6 +409,120 @@ fn symmetric_eigen(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>), MdsError>
     Ok((values, u))
 }
 
+/// Largest Krylov basis block Lanczos builds (columns) before it hands its best vectors to
+/// subspace iteration.
+const KRYLOV_MAX_COLUMNS: usize = 1200;
+
+/// The top `m` eigenpairs of the symmetric `b` by block Lanczos: a Krylov basis
+/// `[X, B X, B^2 X, ...]` grown one block of `p = m + 10` columns at a time, each new block
+/// orthogonalised against the whole basis (twice, classical Gram-Schmidt, then a Householder
+/// QR), with an explicit Rayleigh-Ritz on `Q' B Q` after every block. `B Q` is kept, so each
+/// Ritz pair's residual `||B u - l u||` is computed, not estimated; the test is the one of
+/// [`subspace_top`] (`<= 1e-10 l_1` for the `m` wanted pairs).
+///
+/// Why: subspace iteration multiplies by all of `B` (memory-bound) once per iteration and
+/// its rate is `l_{p+1} / l_m`; a Krylov space of the same number of products converges
+/// with Chebyshev-like polynomials instead of powers, and a clustered spectrum, where
+/// subspace iteration stalled, is what block Lanczos handles. It finds the largest
+/// algebraic eigenvalues directly (no shift is needed past large negative ones). If the
+/// basis reaches [`KRYLOV_MAX_COLUMNS`] unconverged, subspace iteration continues from its
+/// best vectors.
+fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
+    let n = b.nrows();
+    let m = m.min(n);
+    let p = (m + OVERSAMPLING).min(n);
+    let max_cols = KRYLOV_MAX_COLUMNS.min(n);
+    let mut basis: Vec<Mat<f64>> = Vec::new();
+    let mut products: Vec<Mat<f64>> = Vec::new();
+    // H = Q' B Q, grown by blocks (cols x cols, column major).
+    let mut h = Mat::<f64>::zeros(0, 0);
+    let mut next = start_block(n, p);
+    let mut best: Option<(Vec<f64>, Mat<f64>)> = None;
+    loop {
+        let cols: usize = basis.iter().map(|q| q.ncols()).sum();
+        let width = p.min(max_cols - cols);
+        if width == 0 {
+            break;
+        }
+        let mut block = next.subcols(0, width).to_owned();
+        for _ in 0..2 {
+            for q in &basis {
+                let mut c = Mat::<f64>::zeros(q.ncols(), width);
+                matmul(c.as_mut(), Accum::Replace, q.transpose(), block.as_ref(), 1.0, Par::Seq);
+                matmul(block.as_mut(), Accum::Add, q.as_ref(), c.as_ref(), -1.0, Par::Seq);
+            }
+            block = orthonormal_basis(block.as_ref());
+        }
+        let w = mul_symmetric(b, block.as_ref());
+        // The new column block of H (and, by symmetry, its row block).
+        let new_cols = cols + width;
+        let mut grown = Mat::<f64>::zeros(new_cols, new_cols);
+        grown.as_mut().submatrix_mut(0, 0, cols, cols).copy_from(h.as_ref());
+        let mut at = 0;
+        for q in basis.iter().chain(std::iter::once(&block)) {
+            let mut c = Mat::<f64>::zeros(q.ncols(), width);
+            matmul(c.as_mut(), Accum::Replace, q.transpose(), w.as_ref(), 1.0, Par::Seq);
+            for i in 0..q.ncols() {
+                for j in 0..width {
+                    grown[(at + i, cols + j)] = c[(i, j)];
+                    grown[(cols + j, at + i)] = c[(i, j)];
+                }
+            }
+            at += q.ncols();
+        }
+        // The diagonal block is symmetric up to rounding: make both triangles agree.
+        for i in 0..width {
+            for j in 0..i {
+                let v = 0.5 * (grown[(cols + i, cols + j)] + grown[(cols + j, cols + i)]);
+                grown[(cols + i, cols + j)] = v;
+                grown[(cols + j, cols + i)] = v;
+            }
+        }
+        h = grown;
+        basis.push(block);
+        products.push(w);
+
+        // Rayleigh-Ritz: the top m Ritz pairs and their explicit residuals.
+        let (asc, v_asc) = symmetric_eigen(h.as_ref())?;
+        let keep = p.min(new_cols);
+        let theta: Vec<f64> = asc.iter().rev().take(keep).copied().collect();
+        let y = Mat::from_fn(new_cols, keep, |i, k| v_asc[(i, new_cols - 1 - k)]);
+        let mut u = Mat::<f64>::zeros(n, keep);
+        let mut bu = Mat::<f64>::zeros(n, keep);
+        let mut at = 0;
+        for (q, w) in basis.iter().zip(&products) {
+            let c = q.ncols();
+            let yq = y.as_ref().subrows(at, c);
+            matmul(u.as_mut(), Accum::Add, q.as_ref(), yq, 1.0, Par::Seq);
+            matmul(bu.as_mut(), Accum::Add, w.as_ref(), yq, 1.0, Par::Seq);
+            at += c;
+        }
+        let scale = if theta[0] > 0.0 {
+            theta[0]
+        } else {
+            theta.iter().map(|t| t.abs()).fold(0.0, f64::max)
+        };
+        let wanted = m.min(keep);
+        let worst = (0..wanted)
+            .map(|k| {
+                let r2: f64 = (0..n).map(|i| (bu[(i, k)] - theta[k] * u[(i, k)]).powi(2)).sum();
+                r2.sqrt()
+            })
+            .fold(0.0, f64::max);
+        // A basis of all n columns is exact: its Ritz pairs are the eigenpairs.
+        if wanted == m && (worst <= TOLERANCE * scale || new_cols == n) {
+            let vecs = Mat::from_fn(n, m, |i, k| u[(i, k)]);
+            return Ok((theta[..m].to_vec(), vecs));
+        }
+        best = Some((theta, u));
+        // The next block: B times the newest block, orthogonalised at the top of the loop.
+        next = products.last().map(|w| w.to_owned()).unwrap_or_else(|| start_block(n, p));
+    }
+    // Unconverged at the largest basis: subspace iteration from the best Ritz vectors.
+    let start = best.map(|(_, u)| u);
+    subspace_from(b, m, start)
+}
+
 /// The top `m` eigenpairs of the symmetric `b` by block subspace iteration.
 ///
 /// Simultaneous iteration `X <- orth((B + s I) X)` with a Rayleigh-Ritz step on the small
@@ -421,11 +538,26 @@ fn symmetric_eigen(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>), MdsError>
 ///
 /// Converged when every wanted Ritz pair has `||B u - l u|| <= 1e-10 l_1`; otherwise, after
 /// 500 iterations, an error that reports the residual reached.
+#[cfg(test)]
 fn subspace_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
+    subspace_from(b, m, None)
+}
+
+/// [`subspace_top`] from the columns of `start` (the pseudo-random block when `None` or when
+/// it is not `n x p`).
+fn subspace_from(
+    b: MatRef<'_, f64>,
+    m: usize,
+    start: Option<Mat<f64>>,
+) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
     let n = b.nrows();
     let m = m.min(n);
     let p = (m + OVERSAMPLING).min(n);
-    let mut x = orthonormal_basis(start_block(n, p).as_ref());
+    let start = match start {
+        Some(x) if x.nrows() == n && x.ncols() == p => x,
+        _ => start_block(n, p),
+    };
+    let mut x = orthonormal_basis(start.as_ref());
     let mut shift = 0.0f64;
     let mut worst = f64::INFINITY;
     for _ in 0..MAX_ITERATIONS {

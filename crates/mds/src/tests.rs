@@ -357,9 +357,16 @@ fn swiss_roll_geodesics(n: usize, k: usize) -> Geodesics {
     Geodesics { frames: (0..n).collect(), values, sources: None }
 }
 
+type Solver = fn(MatRef<'_, f64>, usize) -> Result<(Vec<f64>, Mat<f64>), MdsError>;
+
 fn assert_pairs_agree(b: MatRef<'_, f64>, vector_tol: f64) {
+    assert_solver_agrees(subspace_top, b, vector_tol);
+    assert_solver_agrees(krylov_top, b, vector_tol);
+}
+
+fn assert_solver_agrees(solver: Solver, b: MatRef<'_, f64>, vector_tol: f64) {
     let (vf, mut uf) = full_top(b, 10).unwrap();
-    let (vs, mut us) = subspace_top(b, 10).unwrap();
+    let (vs, mut us) = solver(b, 10).unwrap();
     fix_signs(&mut uf);
     fix_signs(&mut us);
     let l1 = vf[0];
@@ -558,4 +565,110 @@ fn bad_landmark_rows_are_errors() {
     assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::Shape { .. })));
     let one = embed(&landmark_rows(&g, &[1]), &MdsSettings::default()).unwrap();
     assert_eq!(one.coords, vec![0.0; 3]);
+}
+
+/// `||B u - l u||` of the worst of the pairs, over `l_1`.
+fn worst_residual(b: MatRef<'_, f64>, vals: &[f64], vecs: &Mat<f64>) -> f64 {
+    let n = b.nrows();
+    let mut worst = 0.0f64;
+    for (k, &l) in vals.iter().enumerate() {
+        let r2: f64 = (0..n)
+            .map(|i| {
+                let bu: f64 = (0..n).map(|j| b[(i, j)] * vecs[(j, k)]).sum();
+                (bu - l * vecs[(i, k)]).powi(2)
+            })
+            .sum();
+        worst = worst.max(r2.sqrt());
+    }
+    worst / vals[0]
+}
+
+/// `Q diag(l) Q'` for a pseudo-random orthonormal `Q`.
+fn with_spectrum(l: &[f64], seed: u64) -> Mat<f64> {
+    let n = l.len();
+    let mut r = Lcg(seed);
+    let q = orthonormal_basis(Mat::from_fn(n, n, |_, _| r.next() - 0.5).as_ref());
+    let b = Mat::from_fn(n, n, |i, j| (0..n).map(|k| q[(i, k)] * l[k] * q[(j, k)]).sum::<f64>());
+    Mat::from_fn(n, n, |i, j| 0.5 * (b[(i, j)] + b[(j, i)]))
+}
+
+#[test]
+fn block_lanczos_converges_on_a_tight_cluster() {
+    // Ten eigenvalues within 1e-6 of each other, the kind of clustered top that made plain
+    // subspace iteration stall on a real clip: block Lanczos (blocks of 20) resolves it.
+    let n = 400;
+    let mut l: Vec<f64> = (0..n).map(|i| 0.5 * (i as f64 / n as f64) - 0.2).collect();
+    for (k, v) in l[..10].iter_mut().enumerate() {
+        *v = 5.0 - 1e-7 * k as f64;
+    }
+    l[10] = 4.0;
+    let b = with_spectrum(&l, 91);
+    let (vals, vecs) = krylov_top(b.as_ref(), 10).unwrap();
+    for (k, v) in vals.iter().enumerate() {
+        assert!((v - l[k]).abs() < 1e-9 * 5.0, "{k}: {v} vs {}", l[k]);
+    }
+    assert!(worst_residual(b.as_ref(), &vals, &vecs) <= 1e-9);
+    // Orthonormal vectors.
+    for a in 0..10 {
+        for c in 0..10 {
+            let dot: f64 = (0..n).map(|i| vecs[(i, a)] * vecs[(i, c)]).sum();
+            let want = if a == c { 1.0 } else { 0.0 };
+            assert!((dot - want).abs() < 1e-10, "({a}, {c}): {dot}");
+        }
+    }
+}
+
+#[test]
+fn block_lanczos_on_a_rank_two_matrix_and_past_the_whole_space() {
+    // Rank 2: the Krylov space is invariant after one block; the eigenvalues past the second
+    // are 0 and must come out as 0 with orthonormal vectors, not as noise.
+    let n = 300;
+    let mut l = vec![0.0; n];
+    l[0] = 9.0;
+    l[1] = 4.0;
+    let b = with_spectrum(&l, 5);
+    let (vals, vecs) = krylov_top(b.as_ref(), 10).unwrap();
+    assert!((vals[0] - 9.0).abs() < 1e-10 && (vals[1] - 4.0).abs() < 1e-10, "{vals:?}");
+    assert!(vals[2..].iter().all(|v| v.abs() < 1e-10), "{vals:?}");
+    assert!(worst_residual(b.as_ref(), &vals, &vecs) <= 1e-9);
+    // A matrix smaller than two blocks: the basis covers the whole space and is exact.
+    let l: Vec<f64> = (0..25).map(|i| 25.0 - i as f64).collect();
+    let b = with_spectrum(&l, 6);
+    let (vals, _) = krylov_top(b.as_ref(), 10).unwrap();
+    for (k, v) in vals.iter().enumerate() {
+        assert!((v - l[k]).abs() < 1e-10, "{k}: {v}");
+    }
+}
+
+#[test]
+fn the_krylov_path_of_embed_is_deterministic_across_threads() {
+    // Above the full-decomposition size, so embed takes block Lanczos. Arc lengths on a
+    // circle with jittered angles: a non-Euclidean metric (B has a long spectrum of both
+    // signs), cheap to build at this size.
+    let n = FULL_DECOMPOSITION_MAX_NODES + 50;
+    let mut r = Lcg(8);
+    let angles: Vec<f64> =
+        (0..n).map(|i| std::f64::consts::TAU * (i as f64 + 0.4 * r.next()) / n as f64).collect();
+    let values = (0..n * n)
+        .map(|e| {
+            let d = (angles[e / n] - angles[e % n]).abs();
+            3.0 * d.min(std::f64::consts::TAU - d)
+        })
+        .collect();
+    let g = Geodesics { frames: (0..n).collect(), values, sources: None };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| embed(&g, &MdsSettings::default()).unwrap())
+    };
+    let e1 = run(1);
+    assert_eq!(e1, run(2));
+    // And the same embedding as the full decomposition, to rounding.
+    let b = double_centered(&g);
+    let (full, _) = full_top(b.as_ref(), 10).unwrap();
+    for (k, (a, f)) in e1.eigenvalues.iter().zip(&full).enumerate() {
+        assert!((a - f).abs() <= 1e-9 * full[0], "{k}: {a} vs {f}");
+    }
 }
