@@ -34,7 +34,7 @@ pub enum Command {
     Parse(ParseArgs),
     /// Stage 2: Lee-Shin linearisation of a motion artifact.
     Tangent(TangentArgs),
-    /// Stage 3: the pairwise distance matrix.
+    /// Stage 3: the pairwise distance matrix, or each frame's nearest (--neighbours K).
     Metric(MetricArgs),
     /// Stage 4: the neighbourhood graph.
     Graph(GraphArgs),
@@ -374,6 +374,7 @@ pub struct MetricArgs {
 
 #[derive(Args, Debug)]
 pub struct GraphArgs {
+    /// The metric stage's output: distances.art (the matrix) or neighbours.art (the lists).
     pub distances: PathBuf,
     #[command(flatten)]
     pub graph: GraphOpts,

@@ -829,7 +829,25 @@ fn print_summary(r: &Report, out: &Path) {
         files.insert(at, crate::report::POSTPROCESS_FILE);
     }
     println!("Wrote {}: {}", out.display(), files.join(", "));
+    // All-pairs geodesics and full MDS grow as n^2 to n^3: past a few thousand nodes say
+    // what the landmark method would save.
+    if r.settings.landmarks.is_none() && r.kept_frames > LANDMARK_HINT_NODES {
+        let seconds: f64 = r
+            .stage_seconds
+            .iter()
+            .filter(|s| s.stage == "geodesic" || s.stage == "mds")
+            .map(|s| s.seconds)
+            .sum();
+        println!(
+            "note: all-pairs geodesics and full MDS on {} nodes took {seconds:.1} s; landmark \
+             Isomap (--landmarks 500) needs memory and time linear in the nodes",
+            r.kept_frames
+        );
+    }
 }
+
+/// Above this many nodes a run without landmarks prints what `--landmarks` would save.
+const LANDMARK_HINT_NODES: usize = 5000;
 
 fn timed<T>(
     times: &mut Vec<StageTime>,
