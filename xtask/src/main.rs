@@ -136,16 +136,17 @@ fn generated() -> Result<Vec<(String, Vec<u8>)>> {
 }
 
 /// Which stage takes which `reseq run` flag (flags given as `--name value` or `--name`).
-const STAGE_FLAGS: [(&str, &[&str]); 6] = [
+const STAGE_FLAGS: [(&str, &[&str]); 7] = [
     ("parse", &["--lead-in", "--frame-time", "--every"]),
     ("tangent", &["--global"]),
-    ("metric", &["--metric", "--velocity-weight"]),
+    ("metric", &["--metric", "--velocity-weight", "--joint-map", "--neighbours"]),
     (
         "graph",
         &["--method", "--st-variant", "--k", "--c-atn", "--c-ctn", "--tvwin", "--keep-largest"],
     ),
+    ("geodesic", &["--landmarks"]),
     ("mds", &["--dims"]),
-    ("sequence", &["--start", "--end", "--frames", "--via"]),
+    ("sequence", &["--start", "--end", "--frames", "--via", "--playback", "--jump-cost"]),
 ];
 const SWITCHES: [&str; 1] = ["--keep-largest"];
 
@@ -200,20 +201,24 @@ fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
     std::fs::create_dir_all(out)?;
     let art = |name: &str| out.join(format!("{name}.art")).display().to_string();
     let clip = clip.display().to_string();
-    let inputs: [(&str, Vec<String>, &str); 6] = [
+    // The metric stage's file is named after what it holds when the flags say (a number
+    // of neighbours); with `auto` the stage decides, and the graph stage reads either kind.
+    let metric_flags = &routed.iter().find(|(s, _)| *s == "metric").map(|(_, f)| f.clone());
+    let lists = metric_flags.as_ref().is_some_and(|f| {
+        f.windows(2).any(|w| w[0] == "--neighbours" && w[1].parse::<usize>().is_ok())
+    });
+    let distances = if lists { "neighbours" } else { "distances" };
+    let inputs: [(&str, Vec<String>, &str); 7] = [
         ("parse", vec![clip], "motion"),
         ("tangent", vec![art("motion")], "tangent"),
-        ("metric", vec![art("motion"), art("tangent")], "distances"),
-        ("graph", vec![art("distances")], "graph"),
+        ("metric", vec![art("motion"), art("tangent")], distances),
+        ("graph", vec![art(distances)], "graph"),
+        ("geodesic", vec![art("graph")], "geodesics"),
         ("mds", vec![art("geodesics")], "embedding"),
         ("sequence", vec![art("graph"), art("embedding")], "path"),
     ];
     let mut summary = Vec::new();
     for (stage, ins, output) in inputs {
-        if stage == "mds" {
-            // geodesic has no flags of its own; it runs between graph and mds.
-            summary.push(run_stage(&bin, "geodesic", &[art("graph")], &[], &art("geodesics"))?);
-        }
         let own =
             routed.iter().find(|(s, _)| *s == stage).map(|(_, f)| f.clone()).unwrap_or_default();
         summary.push(run_stage(&bin, stage, &ins, &own, &art(output))?);
@@ -280,5 +285,14 @@ mod tests {
         assert_eq!(get("graph"), ["--k", "7", "--keep-largest"]);
         assert_eq!(get("sequence"), ["--start", "3"]);
         assert!(route_flags(&["--bogus".to_string()]).is_err());
+        let flags: Vec<String> =
+            ["--neighbours", "20", "--landmarks", "50", "--playback", "forward"]
+                .map(String::from)
+                .into();
+        let routed = route_flags(&flags).unwrap();
+        let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
+        assert_eq!(get("metric"), ["--neighbours", "20"]);
+        assert_eq!(get("geodesic"), ["--landmarks", "50"]);
+        assert_eq!(get("sequence"), ["--playback", "forward"]);
     }
 }
