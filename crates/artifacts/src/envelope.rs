@@ -179,6 +179,12 @@ pub fn encode<P: Payload>(header: &Header, payload: &P) -> Result<(Vec<u8>, Dige
     Ok((bytes, digest))
 }
 
+/// The kind of artifact `bytes` hold, from the prefix alone (magic, version, kind, length):
+/// to choose the payload type before [`decode`], which checks everything else once.
+pub fn kind_of(bytes: &[u8]) -> Result<ArtifactKind, Problem> {
+    check_prefix(bytes).map(|(kind, _)| kind)
+}
+
 /// Reads only the kind of artifact held in `bytes`, checking magic and version.
 fn check_prefix(bytes: &[u8]) -> Result<(ArtifactKind, usize), Problem> {
     if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {

@@ -20,7 +20,7 @@ pub mod quat;
 mod settings;
 
 pub use envelope::{
-    decode, digest, encode, read, read_any_header, read_bytes, read_header, write,
+    decode, digest, encode, kind_of, read, read_any_header, read_bytes, read_header, write,
     write_atomic_bytes, ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC,
     MAX_ARTIFACT_BYTES,
 };

@@ -16,8 +16,8 @@ pub fn export(a: &ExportArgs) -> Result<()> {
     let bytes = artifacts::read_bytes(&a.artifact)?;
     let name = a.artifact.display().to_string();
     let wrap = |p| artifacts::ArtifactError { path: name.clone(), problem: p };
-    let (header, _) = artifacts::read_header(&bytes).map_err(wrap)?;
-    let m = match header.kind {
+    // The prefix names the kind; `decode` then checks the checksum and the payload once.
+    let m = match artifacts::kind_of(&bytes).map_err(wrap)? {
         ArtifactKind::Tangent => {
             let (_, t, _) = artifacts::decode::<artifacts::Tangent>(&bytes).map_err(wrap)?;
             Matrix { rows: t.frames, cols: t.dim, values: t.values }

@@ -1098,8 +1098,8 @@ pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
     let bytes = artifacts::read_bytes(&a.distances)?;
     let name = a.distances.display().to_string();
     let wrap = |problem| artifacts::ArtifactError { path: name.clone(), problem };
-    let (header, _) = artifacts::read_header(&bytes).map_err(wrap)?;
-    let d = match header.kind {
+    // The prefix names the kind; `decode` then checks the checksum and the payload once.
+    let d = match artifacts::kind_of(&bytes).map_err(wrap)? {
         artifacts::ArtifactKind::Neighbours => {
             let (header, payload, digest) = artifacts::decode(&bytes).map_err(wrap)?;
             PoseDistances::Nearest(Loaded { header, payload, digest })

@@ -2,55 +2,11 @@
 //! output.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::*;
+
+use std::path::Path;
 use std::process::{Command, Output};
-
-fn reseq(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-}
-
-fn fixture(name: &str) -> String {
-    repo().join("fixtures").join(name).display().to_string()
-}
-
-fn shared_mocap() -> Option<PathBuf> {
-    let dir = repo().join("../shared/mocap");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("RESEQ_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and RESEQ_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!("SKIP: ../shared/mocap not found (set RESEQ_REQUIRE_SHARED=1 to make this an error)");
-    None
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-/// A failure a user caused: status 2, a message, no panic, and no output left behind.
-fn assert_bad_input(o: &Output, out: &Path, must_mention: &[&str]) {
-    let all = text(o);
-    assert_eq!(o.status.code(), Some(2), "expected exit 2, got {:?}: {all}", o.status.code());
-    assert!(!all.contains("panicked"), "panic: {all}");
-    for m in must_mention {
-        assert!(all.contains(m), "message should mention `{m}`: {all}");
-    }
-    assert!(!out.exists(), "{} was left behind", out.display());
-    if let Some(parent) = out.parent() {
-        let leftovers: Vec<_> = std::fs::read_dir(parent)
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().contains(".reseq"))
-            .collect();
-        assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
-    }
-}
 
 const RUN_FILES: [&str; 10] = [
     "motion.art",

@@ -1,23 +1,11 @@
 //! Forward playback and post-processing through the `reseq` binary, on the fixtures.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn reseq(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn fixture(name: &str) -> String {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures"))
-        .join(name)
-        .display()
-        .to_string()
-}
+use std::path::Path;
+use std::process::Output;
 
 fn ok(args: &[&str]) -> Output {
     let o = reseq(args);

@@ -2,33 +2,10 @@
 //! clip, and bad input.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+use common::*;
+
 use std::fmt::Write as _;
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn reseq(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-}
-
-fn shared_mocap() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/mocap"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("RESEQ_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and RESEQ_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!("SKIP: ../shared/mocap not found (set RESEQ_REQUIRE_SHARED=1 to make this an error)");
-    None
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
 
 fn json(args: &[&str]) -> serde_json::Value {
     let o = reseq(args);

@@ -1,12 +1,11 @@
 //! `reseq render`, `reseq plot` and report.html, from the command line down to decoded bytes.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn reseq(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
-}
 
 fn ok(args: &[&str]) -> Output {
     let o = reseq(args);
@@ -17,17 +16,6 @@ fn ok(args: &[&str]) -> Output {
         String::from_utf8_lossy(&o.stderr)
     );
     o
-}
-
-fn fixture(name: &str) -> String {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures"))
-        .join(name)
-        .display()
-        .to_string()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 /// A run of walk.bvh from frame 0 to 200, and the frame count report.json gives.

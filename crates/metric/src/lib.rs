@@ -442,23 +442,7 @@ impl Centred {
 
     /// `|a - b|` summed directly: the same bits for `(i, j)` and `(j, i)`.
     fn exact(&self, i: usize, j: usize) -> f64 {
-        let (a, b) = (self.row(i), self.row(j));
-        let mut acc = [0.0f64; 4];
-        let ca = a.chunks_exact(4);
-        let cb = b.chunks_exact(4);
-        let (ta, tb) = (ca.remainder(), cb.remainder());
-        for (x, y) in ca.zip(cb) {
-            for l in 0..4 {
-                let d = x[l] - y[l];
-                acc[l] += d * d;
-            }
-        }
-        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        for (x, y) in ta.iter().zip(tb) {
-            let d = x - y;
-            s += d * d;
-        }
-        s.sqrt()
+        lane_sum(self.row(i), self.row(j), |x, y| (x - y) * (x - y)).sqrt()
     }
 
     /// The k nearest of every row: a single-precision GEMM screen over fixed 64-row blocks
@@ -562,19 +546,23 @@ fn mirror(values: &mut [f64], n: usize) {
 /// Dot product with a fixed summation order (four lanes, then the tail), so that the same
 /// inputs always give the same bits.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
+    lane_sum(a, b, |x, y| x * y)
+}
+
+/// `sum f(a_i, b_i)` in a fixed order (four lanes, then the tail).
+fn lane_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
     let ca = a.chunks_exact(4);
     let cb = b.chunks_exact(4);
     let (ta, tb) = (ca.remainder(), cb.remainder());
     let mut acc = [0.0f64; 4];
     for (x, y) in ca.zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+        for l in 0..4 {
+            acc[l] += f(x[l], y[l]);
+        }
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     for (x, y) in ta.iter().zip(tb) {
-        s += x * y;
+        s += f(*x, *y);
     }
     s
 }
