@@ -75,6 +75,8 @@ pub fn run_stages(motion: &artifacts::Motion, s: RunSettings) -> RunOutput {
         end: s.end,
         min_frames: s.min_frames,
         via: vec![],
+        // The paper's method: these are the reproduction's end-to-end checks.
+        playback: reseq_sequence::Playback::Paper,
         ..Default::default()
     };
     let path = through_artifact(

@@ -401,6 +401,7 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
             cost: 3.0,
             jumps: 1,
             total_frames: 2,
+            notes: vec![],
         })?,
         enc(&Neighbours {
             frames: 2,

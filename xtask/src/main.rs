@@ -136,7 +136,7 @@ fn generated() -> Result<Vec<(String, Vec<u8>)>> {
 }
 
 /// Which stage takes which `reseq run` flag (flags given as `--name value` or `--name`).
-const STAGE_FLAGS: [(&str, &[&str]); 7] = [
+const STAGE_FLAGS: [(&str, &[&str]); 8] = [
     ("parse", &["--lead-in", "--frame-time", "--every"]),
     ("tangent", &["--global"]),
     ("metric", &["--metric", "--velocity-weight", "--joint-map", "--neighbours"]),
@@ -146,9 +146,27 @@ const STAGE_FLAGS: [(&str, &[&str]); 7] = [
     ),
     ("geodesic", &["--landmarks"]),
     ("mds", &["--dims"]),
-    ("sequence", &["--start", "--end", "--frames", "--via", "--playback", "--jump-cost"]),
+    (
+        "sequence",
+        &[
+            "--start",
+            "--end",
+            "--frames",
+            "--seconds",
+            "--via",
+            "--playback",
+            "--jump-cost",
+            "--threshold",
+            "--penalty",
+            "--dwell",
+            "--seed",
+        ],
+    ),
+    ("postprocess", &["--root", "--blend", "--blend-window", "--heading", "--foot-lock"]),
 ];
-const SWITCHES: [&str; 1] = ["--keep-largest"];
+const SWITCHES: [&str; 2] = ["--keep-largest", "--paper"];
+/// Flags that several stages read: each of them gets a copy.
+const SHARED_FLAGS: [(&str, &[&str]); 1] = [("--paper", &["sequence", "postprocess"])];
 
 /// Splits `reseq run` flags into the flags of each stage.
 fn route_flags(flags: &[String]) -> Result<Vec<(&'static str, Vec<String>)>> {
@@ -160,6 +178,15 @@ fn route_flags(flags: &[String]) -> Result<Vec<(&'static str, Vec<String>)>> {
             Some((n, v)) => (n.to_string(), Some(v.to_string())),
             None => (flags[i].clone(), None),
         };
+        if let Some((_, stages)) = SHARED_FLAGS.iter().find(|(f, _)| *f == name) {
+            for (stage, bucket) in routed.iter_mut() {
+                if stages.contains(stage) {
+                    bucket.push(name.clone());
+                }
+            }
+            i += 1;
+            continue;
+        }
         let Some(stage) = STAGE_FLAGS.iter().position(|(_, f)| f.contains(&name.as_str())) else {
             bail!(
                 "unknown flag `{}` for the pipeline (flags of `reseq run` are accepted)",
@@ -208,14 +235,20 @@ fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
         f.windows(2).any(|w| w[0] == "--neighbours" && w[1].parse::<usize>().is_ok())
     });
     let distances = if lists { "neighbours" } else { "distances" };
-    let inputs: [(&str, Vec<String>, &str); 7] = [
+    let inputs: [(&str, Vec<String>, &str); 8] = [
         ("parse", vec![clip], "motion"),
         ("tangent", vec![art("motion")], "tangent"),
         ("metric", vec![art("motion"), art("tangent")], distances),
         ("graph", vec![art(distances)], "graph"),
         ("geodesic", vec![art("graph")], "geodesics"),
         ("mds", vec![art("geodesics")], "embedding"),
-        ("sequence", vec![art("graph"), art("embedding")], "path"),
+        (
+            "sequence",
+            vec![art("graph"), art("embedding"), "--motion".into(), art("motion")],
+            "path",
+        ),
+        // Always run: with --paper it post-processes nothing and copies the path's rows.
+        ("postprocess", vec![art("motion"), art("path")], "output"),
     ];
     let mut summary = Vec::new();
     for (stage, ins, output) in inputs {
@@ -224,9 +257,7 @@ fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
         summary.push(run_stage(&bin, stage, &ins, &own, &art(output))?);
     }
     let bvh = out.join("resequenced.bvh").display().to_string();
-    let status = Command::new(&bin)
-        .args(["write-bvh", &art("motion"), &art("path"), "-o", &bvh])
-        .status()?;
+    let status = Command::new(&bin).args(["write-bvh", &art("output"), "-o", &bvh]).status()?;
     if !status.success() {
         bail!("reseq write-bvh failed");
     }
@@ -294,5 +325,12 @@ mod tests {
         assert_eq!(get("metric"), ["--neighbours", "20"]);
         assert_eq!(get("geodesic"), ["--landmarks", "50"]);
         assert_eq!(get("sequence"), ["--playback", "forward"]);
+        // --paper goes to both stages it changes; post-processing flags to postprocess.
+        let flags: Vec<String> =
+            ["--paper", "--seed", "4", "--blend", "none"].map(String::from).into();
+        let routed = route_flags(&flags).unwrap();
+        let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
+        assert_eq!(get("sequence"), ["--paper", "--seed", "4"]);
+        assert_eq!(get("postprocess"), ["--paper", "--blend", "none"]);
     }
 }

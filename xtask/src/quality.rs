@@ -5,7 +5,10 @@
 //! pairs; each written BVH is re-read and scored against its source exactly as `reseq run`
 //! scores it. Writes quality/out/table.md (one row per combination with the means, the
 //! source baselines, and the comparisons behind the paper's Section 4 claims) and
-//! quality/out/summary.json (every run). Nothing written depends on timing or thread count.
+//! quality/out/summary.json (every run). The CLI's default (motion-graph playback with
+//! post-processing, Isomap, L2, global out) and paper mode with the same settings also run at
+//! five times each clip's length, and lead the table. Nothing written depends on timing or
+//! thread count.
 
 mod aggregate;
 mod compute;
@@ -13,8 +16,9 @@ mod compute;
 use aggregate::{aggregate, mean_of, percent_change, Aggregate};
 use anyhow::{bail, Result};
 use compute::{
-    global_name, method_name, metric_name, post_name, Baseline, Kind, Prep, Record, CLIPS, GLOBALS,
-    METHODS, METRICS, PAIRS, PLAYBACKS, POSTS,
+    global_name, method_name, metric_name, post_name, Baseline, Kind, Prep, Record, CLIPS,
+    DEFAULT_GLOBAL, DEFAULT_METHOD, DEFAULT_METRIC, GLOBALS, LONG_FACTOR, METHODS, METRICS, PAIRS,
+    PLAYBACKS, POSTS, VERSUS,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -68,8 +72,11 @@ struct Summary {
     baselines: Vec<Baseline>,
     preparations: Vec<Prep>,
     rows: Vec<Row>,
+    /// The default and paper mode at `long_factor` times each clip's length.
+    long_rows: Vec<Row>,
     claims: Vec<Claim>,
     runs: Vec<Record>,
+    long_runs: Vec<Record>,
 }
 
 #[derive(Serialize)]
@@ -79,7 +86,9 @@ struct SettingsNote {
     st_variant: &'static str,
     pairs_as_fractions: Vec<(f64, f64)>,
     min_frames: &'static str,
+    long_min_frames: String,
     jump_cost: f64,
+    post: String,
     blend_window_seconds: f64,
     quality: &'static str,
 }
@@ -116,46 +125,41 @@ pub fn run(root: &Path) -> Result<()> {
     std::fs::create_dir_all(&out)?;
 
     let clips = compute::load(&bvh_dir)?;
-    let baselines: Vec<Baseline> = clips.iter().map(compute::baseline).collect::<Result<_>>()?;
-    let (preps, records) = compute::all_runs(&clips);
+    let baselines: Vec<Baseline> = clips.iter().map(compute::baseline).collect();
+    let (preps, records, long_runs) = compute::all_runs(&clips);
 
     let mut rows = Vec::new();
     for c in &CLIPS {
         for method in METHODS.map(method_name) {
             for metric in METRICS.map(metric_name) {
                 for global in GLOBALS.map(global_name) {
-                    for playback in PLAYBACKS.map(|p| p.name()) {
-                        for post in POSTS.map(post_name) {
-                            let runs: Vec<std::result::Result<aggregate::Figures, &str>> = records
-                                .iter()
-                                .filter(|r| {
-                                    r.clip == c.key
-                                        && r.method == method
-                                        && r.metric == metric
-                                        && r.global == global
-                                        && r.playback == playback
-                                        && r.post == post
-                                })
-                                .map(|r| r.outcome().cloned())
-                                .collect();
-                            rows.push(Row {
-                                clip: c.key,
-                                method,
-                                metric,
-                                global,
-                                playback,
-                                post,
-                                figures: aggregate(&runs),
-                            });
+                    for playback in PLAYBACKS {
+                        for &post in compute::posts_of(playback) {
+                            let (playback, post) = (playback.name(), post_name(post));
+                            let sel = Sel {
+                                clip: Some(c.key),
+                                method: Some(method),
+                                metric: Some(metric),
+                                global: Some(global),
+                                playback: Some(playback),
+                                post: Some(post),
+                            };
+                            rows.push(row_of(&records, &sel));
                         }
                     }
                 }
             }
         }
     }
+    let long_rows: Vec<Row> = CLIPS
+        .iter()
+        .flat_map(|c| {
+            VERSUS.map(|(playback, post)| row_of(&long_runs, &versus(c.key, playback, post)))
+        })
+        .collect();
     let claims = claims(&rows, &records);
 
-    let table = render(&clips, &baselines, &preps, &rows, &claims, &records);
+    let table = render(&clips, &baselines, &preps, &rows, &long_rows, &claims, &records);
     std::fs::write(out.join("table.md"), table)?;
     let summary = Summary {
         note: "Generated by `cargo xtask quality`; see quality/README.md.",
@@ -165,7 +169,15 @@ pub fn run(root: &Path) -> Result<()> {
             st_variant: "jenkins",
             pairs_as_fractions: PAIRS.to_vec(),
             min_frames: "ceil(1.5 x |end - start|)",
+            long_min_frames: format!(
+                "{LONG_FACTOR} x the clip's frames, for {} with {} {} global {}",
+                VERSUS.map(|(p, post)| format!("{} + {}", p.name(), post_name(post))).join(" and "),
+                method_name(DEFAULT_METHOD),
+                metric_name(DEFAULT_METRIC),
+                global_name(DEFAULT_GLOBAL)
+            ),
             jump_cost: 0.0,
+            post: format!("{} = {:?}", post_name(true), compute::post_settings()),
             blend_window_seconds: compute::post_settings().blend_window,
             quality: "reseq_quality defaults, on the written BVH re-read (LeadIn::Keep), \
                       against the source clip",
@@ -184,16 +196,57 @@ pub fn run(root: &Path) -> Result<()> {
         baselines,
         preparations: preps,
         rows,
+        long_rows,
         claims,
         runs: records,
+        long_runs,
     };
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-    let failed: usize = summary.rows.iter().map(|r| r.figures.failed).sum();
-    let total: usize = summary.rows.iter().map(|r| r.figures.ok + r.figures.failed).sum();
+    let all_rows = || summary.rows.iter().chain(&summary.long_rows);
+    let failed: usize = all_rows().map(|r| r.figures.failed).sum();
+    let total: usize = all_rows().map(|r| r.figures.ok + r.figures.failed).sum();
     println!("wrote {}", out.join("table.md").display());
     println!("wrote {}", out.join("summary.json").display());
     println!("{total} runs, {failed} failed; done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// The row of the runs selected by `sel` (every field given), aggregated in record order.
+fn row_of(records: &[Record], sel: &Sel) -> Row {
+    let runs: Vec<std::result::Result<aggregate::Figures, &str>> = records
+        .iter()
+        .filter(|r| {
+            sel.clip.is_none_or(|v| v == r.clip)
+                && sel.method.is_none_or(|v| v == r.method)
+                && sel.metric.is_none_or(|v| v == r.metric)
+                && sel.global.is_none_or(|v| v == r.global)
+                && sel.playback.is_none_or(|v| v == r.playback)
+                && sel.post.is_none_or(|v| v == r.post)
+        })
+        .map(|r| r.outcome().cloned())
+        .collect();
+    let pick = |v: Option<&'static str>| v.unwrap_or("any");
+    Row {
+        clip: pick(sel.clip),
+        method: pick(sel.method),
+        metric: pick(sel.metric),
+        global: pick(sel.global),
+        playback: pick(sel.playback),
+        post: pick(sel.post),
+        figures: aggregate(&runs),
+    }
+}
+
+/// The default's method, metric and global DOF on `clip` with this playback and post.
+fn versus(clip: &'static str, playback: reseq_sequence::Playback, post: bool) -> Sel {
+    Sel {
+        clip: Some(clip),
+        method: Some(method_name(DEFAULT_METHOD)),
+        metric: Some(metric_name(DEFAULT_METRIC)),
+        global: Some(global_name(DEFAULT_GLOBAL)),
+        playback: Some(playback.name()),
+        post: Some(post_name(post)),
+    }
 }
 
 // ---------- the claims ----------
@@ -223,6 +276,13 @@ fn getter(name: &str) -> fn(&Aggregate) -> Option<f64> {
         "discontinuity max" => |a| a.discontinuity_max,
         "root sliding" => |a| a.root_sliding,
         "foot skate" => |a| a.foot_skate,
+        "segment mean" => |a| a.segment_mean_seconds,
+        "segment p10" => |a| a.segment_p10_seconds,
+        "coverage" => |a| a.coverage,
+        "heading drift" => |a| a.heading_drift_degrees,
+        "backward root" => |a| a.backward_root_fraction,
+        "tempo" => |a| a.tempo,
+        "root teleports" => |a| a.root_teleports,
         _ => |_| None,
     }
 }
@@ -435,6 +495,7 @@ fn render(
     baselines: &[Baseline],
     preps: &[Prep],
     rows: &[Row],
+    long_rows: &[Row],
     claims: &[Claim],
     records: &[Record],
 ) -> String {
@@ -449,9 +510,14 @@ fn render(
          `reseq run` scores it. k auto, dims auto, ST-Isomap `jenkins`, requested length \
          ceil(1.5 x |end - start|) frames, jump cost 0, blend window {} s. Discontinuity is \
          in units of the source's median frame-to-frame Lee distance; root sliding and foot \
-         skate in body heights per second. `disc. max` is the mean over runs of each run's \
-         largest step (`worst`: the largest of any run). \"–\": no successful run (or no \
-         figure).\n",
+         skate in body heights per second; `seg. mean` the mean copied segment in seconds; \
+         `coverage` the fraction of the source's 0.25 s windows the output plays; `heading \
+         drift` the change of facing from the first to the last 0.5 s, degrees; `tempo` the \
+         output's pose change per frame over the source's (1: the source's speed); \
+         `teleports` root steps of more than twice the source's largest. `disc. max` is the \
+         mean over runs of each run's largest step (`worst`: the largest of any run). \
+         `checks`: the checks of `reseq_quality::verdict` (as in report.json) that pass, \
+         summed over the runs, of those decided. \"–\": no successful run (or no figure).\n",
         PAIRS.len(),
         compute::post_settings().blend_window
     );
@@ -479,7 +545,10 @@ fn render(
             pairs.join(", ")
         );
     }
-    let _ = writeln!(w, "\nk and dims chosen by `auto` (forward tvwin in frames):\n");
+    render_versus(w, clips, baselines, rows, long_rows);
+
+    let _ = writeln!(w, "\n## Settings chosen\n");
+    let _ = writeln!(w, "k and dims chosen by `auto` (forward tvwin in frames):\n");
     let _ = writeln!(w, "| clip | method | metric | global | k | min k | dims | fwd tvwin |");
     let _ = writeln!(w, "|---|---|---|---|---:|---:|---:|---:|");
     for p in preps {
@@ -508,28 +577,35 @@ fn render(
         let _ = writeln!(
             w,
             "| clip | method | metric | global | playback | post | ok/failed | frames | jumps \
-             | backward | disc. mean | disc. max | worst | root sliding | foot skate |"
+             | backward | disc. mean | disc. max | worst | root sliding | foot skate | {NEWER} \
+             | checks |"
         );
-        let _ =
-            writeln!(w, "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(
+            w,
+            "|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|",
+            "---:|".repeat(NEWER_COLUMNS)
+        );
         if let Some(b) = baselines.iter().find(|b| b.clip == c.key) {
             let _ = writeln!(
                 w,
-                "| {} | **source** | | | | | | {} | – | – | {:.3} | {:.3} | {:.3} | {:.4} | {} |",
+                "| {} | **source** | | | | | | {} | 0 | 0 | {:.3} | {:.3} | {:.3} | {:.4} | {} | {} \
+                 | – |",
                 c.key,
                 b.frames,
                 b.discontinuity_mean,
                 b.discontinuity_max,
                 b.discontinuity_max,
                 b.root_sliding,
-                num(b.foot_skate, 4)
+                num(b.foot_skate, 4),
+                newer_source_cells(b)
             );
         }
         for r in rows.iter().filter(|r| r.clip == c.key) {
             let a = &r.figures;
             let _ = writeln!(
                 w,
-                "| {} | {} | {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} \
+                 | {} | {} |",
                 r.clip,
                 r.method,
                 r.metric,
@@ -545,7 +621,9 @@ fn render(
                 num(a.discontinuity_max, 3),
                 num(a.discontinuity_worst, 3),
                 num(a.root_sliding, 4),
-                num(a.foot_skate, 4)
+                num(a.foot_skate, 4),
+                newer_cells(a),
+                checks(a)
             );
         }
         let _ = writeln!(w);
@@ -576,6 +654,143 @@ fn render(
         }
     }
     s
+}
+
+/// The newer figures' columns, shared by the tables (the default-vs-paper table has more).
+const NEWER: &str = "seg. mean (s) | coverage | heading drift (deg) | tempo | teleports";
+const NEWER_COLUMNS: usize = 5;
+
+fn newer_cells(a: &Aggregate) -> String {
+    format!(
+        "{} | {} | {} | {} | {}",
+        num(a.segment_mean_seconds, 3),
+        num(a.coverage, 3),
+        num(a.heading_drift_degrees, 1),
+        num(a.tempo, 3),
+        num(a.root_teleports, 1)
+    )
+}
+
+fn newer_source_cells(b: &Baseline) -> String {
+    format!(
+        "{} | {:.3} | {:.1} | {:.3} | {}",
+        num(b.segment_mean_seconds, 3),
+        b.coverage,
+        b.heading_drift_degrees,
+        b.tempo,
+        b.root_teleports
+    )
+}
+
+/// The verdict's checks that pass, summed over the runs, of those decided.
+fn checks(a: &Aggregate) -> String {
+    if a.ok == 0 {
+        return "–".into();
+    }
+    format!("{}/{}", a.checks_passed, a.checks_decided)
+}
+
+/// The section that leads the table: per clip, the source, the default command and paper mode
+/// (Isomap, L2, global out), at five times the clip's length and at the pairs' length.
+fn render_versus(
+    w: &mut String,
+    clips: &[compute::LoadedClip],
+    baselines: &[Baseline],
+    rows: &[Row],
+    long_rows: &[Row],
+) {
+    let _ = writeln!(w, "\n## The default command against the paper's method\n");
+    let _ = writeln!(
+        w,
+        "`reseq run CLIP --start A --end B --frames N` without options plays the {} manifold \
+         ({} metric, global {}) by motion-graph playback with post-processing (root \
+         re-integration, inertialized jumps, heading matching, foot locking); `--paper` plays \
+         the same manifold by the paper's shortest paths, without post-processing. Each row is \
+         the mean over the {} start/end pairs of the clip list, asked for {}x the clip's frame \
+         count (`{}x clip`: what the default is for) or for the pairs' own length (`1.5x \
+         distance`, as in the rest of the table). `checks`: the verdict's checks that pass, \
+         summed over the runs, of those decided (coverage is decided only for outputs at least \
+         5x as long as the source, so a 5x request met a little short leaves it out); \
+         `failing`: each failing check with the number of runs it fails in. Segments in \
+         seconds; `back. root`: fraction of frames whose root moves against the facing.\n",
+        method_name(DEFAULT_METHOD),
+        metric_name(DEFAULT_METRIC),
+        global_name(DEFAULT_GLOBAL),
+        PAIRS.len(),
+        LONG_FACTOR,
+        LONG_FACTOR
+    );
+    let _ = writeln!(
+        w,
+        "| clip | run | length | ok/failed | frames | jumps | backward | disc. mean | disc. max \
+         | root sliding | foot skate | seg. mean | seg. p10 | coverage | heading drift (deg) \
+         | back. root | tempo | teleports | checks | failing |"
+    );
+    let _ = writeln!(
+        w,
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+    );
+    for c in clips {
+        let key = c.spec.key;
+        if let Some(b) = baselines.iter().find(|b| b.clip == key) {
+            let _ = writeln!(
+                w,
+                "| {key} | source | {} frames | | {} | 0 | 0 | {:.3} | {:.3} | {:.4} | {} | {} | {} \
+                 | {:.3} | {:.1} | {:.3} | {:.3} | {} | – | |",
+                b.frames,
+                b.frames,
+                b.discontinuity_mean,
+                b.discontinuity_max,
+                b.root_sliding,
+                num(b.foot_skate, 4),
+                num(b.segment_mean_seconds, 3),
+                num(b.segment_p10_seconds, 3),
+                b.coverage,
+                b.heading_drift_degrees,
+                b.backward_root_fraction,
+                b.tempo,
+                b.root_teleports
+            );
+        }
+        let long = format!("{LONG_FACTOR}x clip");
+        for (length, set) in [(long.as_str(), long_rows), ("1.5x distance", rows)] {
+            for (playback, post) in VERSUS {
+                let sel = versus(key, playback, post);
+                let Some(r) = set.iter().find(|r| r.is(&sel)) else { continue };
+                let a = &r.figures;
+                let run = if post {
+                    format!("default ({} + {})", r.playback, r.post)
+                } else {
+                    format!("--paper ({} + {})", r.playback, r.post)
+                };
+                let failing: Vec<String> =
+                    a.checks_failed.iter().map(|(n, k)| format!("{n} {k}")).collect();
+                let _ = writeln!(
+                    w,
+                    "| {key} | {run} | {length} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} \
+                     | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    a.ok,
+                    a.failed,
+                    num(a.frames, 0),
+                    num(a.jumps, 1),
+                    num(a.backward_steps, 1),
+                    num(a.discontinuity_mean, 3),
+                    num(a.discontinuity_max, 3),
+                    num(a.root_sliding, 4),
+                    num(a.foot_skate, 4),
+                    num(a.segment_mean_seconds, 3),
+                    num(a.segment_p10_seconds, 3),
+                    num(a.coverage, 3),
+                    num(a.heading_drift_degrees, 1),
+                    num(a.backward_root_fraction, 3),
+                    num(a.tempo, 3),
+                    num(a.root_teleports, 1),
+                    checks(a),
+                    failing.join(", ")
+                );
+            }
+        }
+    }
 }
 
 fn render_claims(w: &mut String, claims: &[Claim]) {
@@ -632,7 +847,7 @@ fn render_claims(w: &mut String, claims: &[Claim]) {
     }
 }
 
-/// Per clip, the four playback x post-processing modes, each the mean over method x metric x
+/// Per clip, the playback x post-processing modes, each the mean over method x metric x
 /// global.
 fn render_modes(w: &mut String, rows: &[Row]) {
     let _ =
@@ -640,12 +855,17 @@ fn render_modes(w: &mut String, rows: &[Row]) {
     let _ = writeln!(
         w,
         "| clip | playback | post | ok/failed | jumps | backward | disc. mean | disc. max | root \
-         sliding | foot skate |"
+         sliding | foot skate | {NEWER} | checks |"
     );
-    let _ = writeln!(w, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        w,
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|{}---:|",
+        "---:|".repeat(NEWER_COLUMNS)
+    );
     for c in &CLIPS {
-        for playback in PLAYBACKS.map(|p| p.name()) {
-            for post in POSTS.map(post_name) {
+        for playback in PLAYBACKS {
+            for &post in compute::posts_of(playback) {
+                let (playback, post) = (playback.name(), post_name(post));
                 let sel = Sel {
                     clip: Some(c.key),
                     playback: Some(playback),
@@ -656,16 +876,23 @@ fn render_modes(w: &mut String, rows: &[Row]) {
                 let ok: usize = chosen.iter().map(|r| r.figures.ok).sum();
                 let failed: usize = chosen.iter().map(|r| r.figures.failed).sum();
                 let m = |n: &str| mean_over(rows, &sel, getter(n));
+                let passed: usize = chosen.iter().map(|r| r.figures.checks_passed).sum();
+                let decided: usize = chosen.iter().map(|r| r.figures.checks_decided).sum();
                 let _ = writeln!(
                     w,
-                    "| {} | {playback} | {post} | {ok}/{failed} | {} | {} | {} | {} | {} | {} |",
+                    "| {} | {playback} | {post} | {ok}/{failed} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {passed}/{decided} |",
                     c.key,
                     num(m("jumps"), 1),
                     num(m("backward steps"), 1),
                     num(m("discontinuity mean"), 3),
                     num(m("discontinuity max"), 3),
                     num(m("root sliding"), 4),
-                    num(m("foot skate"), 4)
+                    num(m("foot skate"), 4),
+                    num(m("segment mean"), 3),
+                    num(m("coverage"), 3),
+                    num(m("heading drift"), 1),
+                    num(m("tempo"), 3),
+                    num(m("root teleports"), 1)
                 );
             }
         }
@@ -686,6 +913,16 @@ mod tests {
             discontinuity_max: 2.0 * disc,
             root_sliding: slide,
             foot_skate: None,
+            segment_mean_seconds: None,
+            segment_p10_seconds: None,
+            coverage: 0.0,
+            heading_drift_degrees: 0.0,
+            backward_root_fraction: 0.0,
+            tempo: 1.0,
+            root_teleports: 0,
+            checks_passed: 0,
+            checks_decided: 0,
+            checks_failed: vec![],
         }
     }
 

@@ -537,6 +537,7 @@ mod tests {
                 cost: 0.0,
                 jumps: 0,
                 total_frames: 1,
+                notes: vec![],
             };
             let (bytes, _) = encode(&header, &path).unwrap();
             let (_, back, _) = decode::<crate::Path>(&bytes).unwrap();

@@ -549,6 +549,9 @@ pub struct Path {
     pub jumps: usize,
     /// Number of motion frames the path indexes into.
     pub total_frames: usize,
+    /// What the planner changed in the request (a start or end frame moved into the
+    /// playable component), in words for the report.
+    pub notes: Vec<String>,
 }
 
 impl Payload for Path {

@@ -228,30 +228,52 @@ pub struct SequenceOpts {
     /// Start frame (0-based, after the lead-in).
     #[arg(long)]
     pub start: usize,
-    /// End frame (0-based, after the lead-in).
+    /// End frame (0-based, after the lead-in); it may come before the start.
     #[arg(long)]
     pub end: usize,
-    /// Minimum number of output frames; keyframes are added as waypoints to reach it.
-    #[arg(long)]
+    /// Output length in frames. Motion-graph playback meets it within 2%; paper and forward
+    /// playback take it as a minimum (keyframes are added as waypoints to reach it).
+    #[arg(long, conflicts_with = "seconds")]
     pub frames: Option<usize>,
+    /// Output length in seconds (the frames it makes at the clip's frame time, rounded).
+    #[arg(long)]
+    pub seconds: Option<f64>,
     /// Frames the path must pass through, in order (comma separated).
     #[arg(long, value_delimiter = ',')]
     pub via: Vec<usize>,
-    /// `paper`: shortest path over the graph's edges in either direction (the paper).
-    /// `forward`: only normal playback (frame i to i+1, within a clip) and transitions to the
-    /// frame after a non-trivial neighbour, so the motion never plays backwards.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub playback: PlaybackArg,
+    /// `motion-graph` (the default): forward playback through transitions worth taking
+    /// (window-distance local minima below --threshold, at least --dwell apart), planned to
+    /// the requested length. `forward`: normal playback and transitions to the frame after
+    /// any non-trivial graph neighbour, shortest in the embedding. `paper` (the default with
+    /// --paper): shortest path over the graph's edges in either direction, as in the paper.
+    #[arg(long, value_enum)]
+    pub playback: Option<PlaybackArg>,
     /// Forward playback: extra cost of each transition, in embedding units, on top of its
     /// embedding distance (0: the shortest forward path; larger: fewer jumps).
     #[arg(long, default_value_t = 0.0)]
     pub jump_cost: f64,
+    /// Motion-graph playback: the largest window distance of a transition, in units of the
+    /// clip's own median step between consecutive windows.
+    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_THRESHOLD)]
+    pub threshold: f64,
+    /// Motion-graph playback: the fixed cost of a transition on top of its distance (in the
+    /// same units); larger gives fewer, longer copied segments.
+    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_PENALTY)]
+    pub penalty: f64,
+    /// Motion-graph playback: the least playback between two transitions, in seconds.
+    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_DWELL_SECONDS)]
+    pub dwell: f64,
+    /// Motion-graph playback: 0 gives the cheapest path; another seed a variation of the same
+    /// request (deterministic per seed).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlaybackArg {
     Paper,
     Forward,
+    MotionGraph,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -267,29 +289,68 @@ pub enum BlendArg {
     Crossfade,
 }
 
-/// Post-processing of the re-sequenced clip (beyond the paper). With every option at its
-/// default nothing is post-processed.
+/// Post-processing of the re-sequenced clip (beyond the paper). By default the root is
+/// re-integrated and every jump inertialized; with --paper nothing is post-processed.
 #[derive(Args, Debug, Clone)]
 pub struct PostOpts {
-    /// Root translation and heading: `source` (copied from each frame, the paper) or
-    /// `reintegrate` (the floor-plane translation and heading rebuilt by integrating each
-    /// chosen frame's displacement along the new sequence: no back-and-forth sliding).
-    #[arg(long, value_enum, default_value = "source")]
-    pub root: RootArg,
-    /// Smoothing at every jump: `none`, `inertialize` (Bollo: the offset to the new frame
-    /// decays to zero over the window) or `crossfade` (Kovar: slerp from the old clip's
-    /// continuation to the new clip over the window).
-    #[arg(long, value_enum, default_value = "none")]
-    pub blend: BlendArg,
+    /// Root translation and heading: `reintegrate` (the default: the floor-plane translation
+    /// and heading rebuilt by integrating each chosen frame's displacement along the new
+    /// sequence, each transition aligned in the floor plane) or `source` (copied from each
+    /// frame, the paper; the default with --paper).
+    #[arg(long, value_enum)]
+    pub root: Option<RootArg>,
+    /// Smoothing at every jump: `inertialize` (the default: Bollo, the offset to the new frame
+    /// decays to zero over the window), `crossfade` (Kovar: slerp from the old clip's
+    /// continuation to the new clip over the window) or `none` (the default with --paper).
+    #[arg(long, value_enum)]
+    pub blend: Option<BlendArg>,
     /// Length of a blend in seconds.
     #[arg(long, default_value_t = 0.2)]
     pub blend_window: f64,
+    /// With --root reintegrate: `match-source` (the default) brings the output's net turn to
+    /// the source's with a slow constant yaw rate (at most 8 degrees/s), so that a lengthened
+    /// straight walk stays straight; `free` keeps whatever turn the copied runs add up to.
+    #[arg(long, value_enum, default_value = "match-source")]
+    pub heading: HeadingArg,
+    /// With any post-process on: `on` holds a foot where the source has it planted (two-bone
+    /// IK on the leg, released over 0.1 s); `off` leaves the legs as blended. Default: on,
+    /// except with `--playback paper`, whose paths play the local motion backwards (holding
+    /// the source's contacts there twists the leg).
+    #[arg(long, value_enum)]
+    pub foot_lock: Option<Switch>,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Switch {
+    On,
+    Off,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadingArg {
+    MatchSource,
+    Free,
 }
 
 impl Default for PostOpts {
     fn default() -> Self {
-        PostOpts { root: RootArg::Source, blend: BlendArg::None, blend_window: 0.2 }
+        PostOpts {
+            root: None,
+            blend: None,
+            blend_window: 0.2,
+            heading: HeadingArg::MatchSource,
+            foot_lock: None,
+        }
     }
+}
+
+/// The paper's own method, one flag away.
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct ModeOpts {
+    /// The paper's method as published: `--playback paper --root source --blend none` unless
+    /// those flags are given (the paper's tables and figures use it).
+    #[arg(long)]
+    pub paper: bool,
 }
 
 #[derive(Args, Debug)]
@@ -316,6 +377,8 @@ pub struct RunArgs {
     /// and resequenced.bvh from it.
     #[command(flatten)]
     pub post: PostOpts,
+    #[command(flatten)]
+    pub mode: ModeOpts,
     /// Output folder (created if missing). The files are written to a staging folder next to
     /// it and moved in when all are complete; report.json is moved last, so a folder that
     /// holds report.json holds one complete run.
@@ -414,8 +477,13 @@ pub struct MdsArgs {
 pub struct SequenceArgs {
     pub graph: PathBuf,
     pub embedding: PathBuf,
+    /// The motion artifact (motion.art): motion-graph playback compares its poses.
+    #[arg(long)]
+    pub motion: Option<PathBuf>,
     #[command(flatten)]
     pub sequence: SequenceOpts,
+    #[command(flatten)]
+    pub mode: ModeOpts,
     #[arg(short, long)]
     pub out: PathBuf,
     #[arg(long)]
@@ -430,6 +498,8 @@ pub struct PostprocessArgs {
     pub path: PathBuf,
     #[command(flatten)]
     pub post: PostOpts,
+    #[command(flatten)]
+    pub mode: ModeOpts,
     /// Output motion artifact (write its BVH with `reseq write-bvh output.art -o out.bvh`).
     #[arg(short, long)]
     pub out: PathBuf,

@@ -79,6 +79,10 @@ fn table(name: &str, q: &Quality) -> String {
     let count = |v: Option<usize>| {
         v.map_or_else(|| "n/a (source frames unknown)".into(), |v| v.to_string())
     };
+    let seconds = |v: Option<f64>| {
+        v.map_or_else(|| "n/a (source frames unknown)".into(), |v| format!("{v:.4}"))
+    };
+    let unit = |v: Option<f64>| if v.is_some() { "s" } else { "" };
     let rows: Vec<(&str, String, &str)> = vec![
         ("frames", q.frames.to_string(), ""),
         ("jumps", count(q.jumps), ""),
@@ -94,6 +98,13 @@ fn table(name: &str, q: &Quality) -> String {
             ),
             if q.foot_skate.is_some() { "H/s" } else { "" },
         ),
+        ("copied segment mean", seconds(q.segment_mean_seconds), unit(q.segment_mean_seconds)),
+        ("copied segment p10", seconds(q.segment_p10_seconds), unit(q.segment_p10_seconds)),
+        ("coverage", format!("{:.4}", q.coverage), "of the reference's 0.25 s windows"),
+        ("heading drift", format!("{:.2}", q.heading_drift_degrees), "degrees"),
+        ("backward root", format!("{:.4}", q.backward_root_fraction), "of frames"),
+        ("tempo", format!("{:.4}", q.tempo), "x reference"),
+        ("root teleports", q.root_teleports.to_string(), ""),
     ];
     let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
     let mut out = format!("{name}\n");
@@ -104,8 +115,9 @@ fn table(name: &str, q: &Quality) -> String {
     }
     let feet = q.feet.as_ref().map_or_else(|| "none".to_owned(), |f| f.join(", "));
     out.push_str(&format!(
-        "  (Lee weights: {} profile; feet: {feet}; contact within {:.4} units)\n",
-        q.profile, q.foot_height
+        "  (Lee weights: {} profile; feet: {feet}; contact within {:.4} units; coverage within \
+         {} rad)\n",
+        q.profile, q.foot_height, q.coverage_threshold
     ));
     out
 }

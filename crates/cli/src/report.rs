@@ -55,11 +55,20 @@ pub struct Settings {
     pub neighbours: Option<usize>,
     pub start: usize,
     pub end: usize,
+    /// The requested length in frames (from --frames, or --seconds at the frame time).
     pub min_frames: Option<usize>,
     pub via: Vec<usize>,
-    /// `paper` or `forward`.
+    /// True with --paper: the paper's method unless flags said otherwise.
+    pub paper: bool,
+    /// `motion-graph`, `forward` or `paper`.
     pub playback: String,
     pub jump_cost: f64,
+    /// Motion-graph playback: transition threshold and penalty (source steps), dwell
+    /// (seconds) and seed; null in the other modes.
+    pub threshold: Option<f64>,
+    pub penalty: Option<f64>,
+    pub dwell: Option<f64>,
+    pub seed: Option<u64>,
     /// Root post-process: `source` or `reintegrate`.
     pub root: String,
     /// Blend at jumps: `none`, `inertialize` or `crossfade`.
@@ -97,6 +106,9 @@ pub struct Report {
     pub path_length: usize,
     pub path_cost: f64,
     pub waypoints: Vec<usize>,
+    /// What the planner changed in the request (a start or end moved into the playable
+    /// component of the motion graph).
+    pub path_notes: Vec<String>,
     /// Output steps that are not the next source frame.
     pub jumps: usize,
     /// Forward playback: the temporal window (frames) that made neighbours trivial (the
@@ -108,12 +120,19 @@ pub struct Report {
     pub source_quality: Option<reseq_quality::Quality>,
     /// Why the figures are missing, when they are.
     pub quality_note: Option<String>,
+    /// The output's figures checked against the source's (`reseq_quality::verdict`): figure,
+    /// value, source value, limit and pass (null: a value is missing or the rule does not
+    /// apply). Null when the figures are.
+    pub verdict: Option<Vec<reseq_quality::Check>>,
     pub stage_seconds: Vec<StageTime>,
 }
 
 impl Report {
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         a: &RunArgs,
+        seq: &reseq_sequence::SequenceSettings,
+        post: &reseq_postprocess::PostSettings,
         motion: &Motion,
         graph: &Graph,
         embedding: &Embedding,
@@ -121,8 +140,8 @@ impl Report {
         forward_tvwin: Option<usize>,
         stage_seconds: Vec<StageTime>,
     ) -> Report {
-        let post_processed = a.post.root != crate::args::RootArg::Source
-            || a.post.blend != crate::args::BlendArg::None;
+        let post_processed = !post.is_off();
+        let graph_mode = seq.playback == reseq_sequence::Playback::MotionGraph;
         let st = a.graph.method == crate::args::MethodArg::StIsomap;
         Report {
             settings: Settings {
@@ -145,13 +164,18 @@ impl Report {
                 neighbours: None,
                 start: a.sequence.start,
                 end: a.sequence.end,
-                min_frames: a.sequence.frames,
-                via: a.sequence.via.clone(),
-                playback: graph_name(&a.sequence.playback),
-                jump_cost: a.sequence.jump_cost,
-                root: graph_name(&a.post.root),
-                blend: graph_name(&a.post.blend),
-                blend_window: a.post.blend_window,
+                min_frames: seq.min_frames,
+                via: seq.via.clone(),
+                paper: a.mode.paper,
+                playback: seq.playback.name().to_owned(),
+                jump_cost: seq.jump_cost,
+                threshold: graph_mode.then_some(seq.threshold),
+                penalty: graph_mode.then_some(seq.penalty),
+                dwell: graph_mode.then_some(seq.dwell),
+                seed: graph_mode.then_some(seq.seed),
+                root: post.root.name().to_owned(),
+                blend: post.blend.name().to_owned(),
+                blend_window: post.blend_window,
                 post_processed,
             },
             frames: motion.frames,
@@ -170,11 +194,13 @@ impl Report {
             path_length: path.frames.len(),
             path_cost: path.cost,
             waypoints: path.waypoints.clone(),
+            path_notes: path.notes.clone(),
             jumps: path.jumps,
             forward_tvwin,
             quality: None,
             source_quality: None,
             quality_note: None,
+            verdict: None,
             stage_seconds,
         }
     }

@@ -18,6 +18,11 @@ use std::time::Instant;
 /// The synthetic walk that `reseq demo` runs on, so that it works on a fresh machine.
 const DEMO_CLIP: &[u8] = include_bytes!("../../../fixtures/walk.bvh");
 const DEMO_NAME: &str = "walk.bvh (built-in synthetic fixture)";
+/// The demo's request: the default command lengthening the walk (360 frames) three times,
+/// ending before it starts.
+const DEMO_START: usize = 200;
+const DEMO_END: usize = 40;
+const DEMO_FRAMES: usize = 1080;
 
 /// A payload with the header it was written with and its digest.
 pub struct Loaded<P> {
@@ -270,38 +275,85 @@ fn geodesic_settings(o: &LandmarkOpts) -> Result<reseq_geodesic::GeodesicSetting
     Ok(reseq_geodesic::GeodesicSettings { landmarks: o.landmarks })
 }
 
-fn sequence_settings(o: &SequenceOpts) -> Result<reseq_sequence::SequenceSettings> {
+/// The sequence stage's settings. `frame_time` turns `--seconds` into frames; before the
+/// motion is read (None) only the values are checked.
+fn sequence_settings(
+    o: &SequenceOpts,
+    mode: ModeOpts,
+    frame_time: Option<f64>,
+) -> Result<reseq_sequence::SequenceSettings> {
     if !(o.jump_cost.is_finite() && o.jump_cost >= 0.0) {
         bail!("--jump-cost must be a finite number >= 0, not {}", o.jump_cost);
     }
+    for (flag, v) in [("--threshold", o.threshold), ("--penalty", o.penalty), ("--dwell", o.dwell)]
+    {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{flag} must be a finite number >= 0, not {v}");
+        }
+    }
+    if let Some(sec) = o.seconds {
+        if !(sec.is_finite() && sec > 0.0) {
+            bail!("--seconds must be a finite number of seconds > 0, not {sec}");
+        }
+    }
+    let min_frames = match (o.frames, o.seconds, frame_time) {
+        (Some(f), _, _) => Some(f),
+        (None, Some(sec), Some(dt)) => Some(((sec / dt).round() as usize).max(1)),
+        _ => None,
+    };
+    let playback = o.playback.unwrap_or(if mode.paper {
+        PlaybackArg::Paper
+    } else {
+        PlaybackArg::MotionGraph
+    });
     Ok(reseq_sequence::SequenceSettings {
         start: o.start,
         end: o.end,
-        min_frames: o.frames,
+        min_frames,
         via: o.via.clone(),
-        playback: match o.playback {
+        playback: match playback {
             PlaybackArg::Paper => reseq_sequence::Playback::Paper,
             PlaybackArg::Forward => reseq_sequence::Playback::Forward,
+            PlaybackArg::MotionGraph => reseq_sequence::Playback::MotionGraph,
         },
         jump_cost: o.jump_cost,
+        threshold: o.threshold,
+        penalty: o.penalty,
+        dwell: o.dwell,
+        seed: o.seed,
     })
 }
 
-fn post_settings(o: &PostOpts) -> Result<reseq_postprocess::PostSettings> {
+/// The post-processing settings: re-integrated root and inertialized jumps unless --paper.
+fn post_settings(
+    o: &PostOpts,
+    mode: ModeOpts,
+    playback: reseq_sequence::Playback,
+) -> Result<reseq_postprocess::PostSettings> {
     if !(o.blend_window.is_finite() && o.blend_window >= 0.0) {
         bail!("--blend-window must be a finite number of seconds >= 0, not {}", o.blend_window);
     }
+    let root = o.root.unwrap_or(if mode.paper { RootArg::Source } else { RootArg::Reintegrate });
+    let blend = o.blend.unwrap_or(if mode.paper { BlendArg::None } else { BlendArg::Inertialize });
     Ok(reseq_postprocess::PostSettings {
-        root: match o.root {
+        root: match root {
             RootArg::Source => reseq_postprocess::RootMode::Source,
             RootArg::Reintegrate => reseq_postprocess::RootMode::Reintegrate,
         },
-        blend: match o.blend {
+        blend: match blend {
             BlendArg::None => reseq_postprocess::Blend::None,
             BlendArg::Inertialize => reseq_postprocess::Blend::Inertialize,
             BlendArg::Crossfade => reseq_postprocess::Blend::Crossfade,
         },
         blend_window: o.blend_window,
+        match_heading: o.heading == HeadingArg::MatchSource,
+        // Measured on 16_15 (st-isomap, 23 -> 373, 525 frames, paper + reintegrate +
+        // inertialize): discontinuity mean 2.32 without locking, 5.10 with it.
+        foot_lock: o.foot_lock.unwrap_or(if playback == reseq_sequence::Playback::Paper {
+            Switch::Off
+        } else {
+            Switch::On
+        }) == Switch::On,
     })
 }
 
@@ -606,25 +658,37 @@ fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> 
 fn stage_sequence(
     g: &Loaded<Graph>,
     e: &Loaded<Embedding>,
-    o: &SequenceOpts,
+    motion: Option<&Loaded<Motion>>,
+    s: &reseq_sequence::SequenceSettings,
 ) -> Result<Loaded<PathArt>> {
-    let s = sequence_settings(o)?;
-    let header = reseq_sequence::header(&s)
+    let mut header = reseq_sequence::header(s)
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
-    Loaded::new(header, reseq_sequence::resequence(&g.payload, &e.payload, &s)?)
+    let path = match (s.playback, motion) {
+        (reseq_sequence::Playback::MotionGraph, Some(m)) => {
+            header = header.input(artifacts::ArtifactKind::Motion, m.digest);
+            reseq_sequence::motion_graph::plan(&g.payload, &e.payload, &m.payload, s)?
+        }
+        (reseq_sequence::Playback::MotionGraph, None) => {
+            bail!(
+                "motion-graph playback compares poses: give the motion artifact with --motion \
+                 motion.art (or choose --playback forward or --paper)"
+            )
+        }
+        _ => reseq_sequence::resequence(&g.payload, &e.payload, s)?,
+    };
+    Loaded::new(header, path)
 }
 
 fn stage_postprocess(
     motion: &Loaded<Motion>,
     path: &Loaded<PathArt>,
-    o: &PostOpts,
+    s: &reseq_postprocess::PostSettings,
 ) -> Result<Loaded<Motion>> {
-    let s = post_settings(o)?;
-    let header = reseq_postprocess::header(&s)
+    let header = reseq_postprocess::header(s)
         .input(artifacts::ArtifactKind::Motion, motion.digest)
         .input(artifacts::ArtifactKind::Path, path.digest);
-    Loaded::new(header, reseq_postprocess::postprocess(&motion.payload, &path.payload, &s)?)
+    Loaded::new(header, reseq_postprocess::postprocess(&motion.payload, &path.payload, s)?)
 }
 
 /// BVH text of every frame of a motion, in order (a post-processed output clip).
@@ -764,14 +828,20 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         landmarks: LandmarkOpts::default(),
         mds: MdsOpts { dims: "auto".into() },
         sequence: SequenceOpts {
-            start: 10,
-            end: 200,
-            frames: Some(240),
+            start: DEMO_START,
+            end: DEMO_END,
+            frames: Some(DEMO_FRAMES),
+            seconds: None,
             via: vec![],
-            playback: PlaybackArg::Paper,
+            playback: None,
             jump_cost: 0.0,
+            threshold: reseq_sequence::motion_graph::DEFAULT_THRESHOLD,
+            penalty: reseq_sequence::motion_graph::DEFAULT_PENALTY,
+            dwell: reseq_sequence::motion_graph::DEFAULT_DWELL_SECONDS,
+            seed: 0,
         },
         post: PostOpts::default(),
+        mode: ModeOpts::default(),
         out: a.out.clone(),
         memory: MemoryOpts::default(),
     };
@@ -815,6 +885,22 @@ fn print_summary(r: &Report, out: &Path) {
                 println!("quality figures not computed: {note}");
             }
         }
+    }
+    if let Some(checks) = &r.verdict {
+        let applies: Vec<_> = checks.iter().filter_map(|c| c.pass.map(|p| (c.figure, p))).collect();
+        let failed: Vec<&str> = applies.iter().filter(|c| !c.1).map(|c| c.0).collect();
+        let passed = applies.len() - failed.len();
+        match failed.is_empty() {
+            true => println!("verdict: {passed} of {} checks pass", applies.len()),
+            false => println!(
+                "verdict: {passed} of {} checks pass; failing: {}",
+                applies.len(),
+                failed.join(", ")
+            ),
+        }
+    }
+    for note in &r.path_notes {
+        println!("note: {note}");
     }
     let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
     if r.settings.neighbours.is_some() {
@@ -925,14 +1011,15 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     graph_settings(&a.graph)?;
     geodesic_settings(&a.landmarks)?;
     mds_settings(&a.mds)?;
-    sequence_settings(&a.sequence)?;
-    let post = post_settings(&a.post)?;
+    let early = sequence_settings(&a.sequence, a.mode, None)?;
+    let post = post_settings(&a.post, a.mode, early.playback)?;
     let staging = Staging::new(&a.out)?;
     let mut times = Vec::new();
 
     let keep = keep_choice(&a.metric, Keep::Auto)?;
     let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
     check_frames(&a.sequence, motion.payload.frames)?;
+    let seq = sequence_settings(&a.sequence, a.mode, Some(motion.payload.frame_time))?;
     // The node count after --keep-largest is not known yet; the frame count bounds it.
     let frames = motion.payload.frames;
     let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
@@ -943,11 +1030,12 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
     let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
     let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
-    let path = timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, &a.sequence))?;
+    let path =
+        timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, Some(&motion), &seq))?;
     let output = if post.is_off() {
         None
     } else {
-        Some(timed(&mut times, "postprocess", || stage_postprocess(&motion, &path, &a.post))?)
+        Some(timed(&mut times, "postprocess", || stage_postprocess(&motion, &path, &post))?)
     };
     let bvh = timed(&mut times, "write-bvh", || match &output {
         Some(out) => bvh_text_all(&out.payload),
@@ -968,10 +1056,12 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     write_text(&staging.path("resequenced.bvh"), &bvh)?;
     times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
 
-    let forward_tvwin = (a.sequence.playback == PlaybackArg::Forward)
+    let forward_tvwin = (seq.playback != reseq_sequence::Playback::Paper)
         .then(|| reseq_sequence::forward_tvwin(&graph.payload));
     let mut report = Report::new(
         a,
+        &seq,
+        &post,
         &motion.payload,
         &graph.payload,
         &embedding.payload,
@@ -982,6 +1072,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     report.settings.neighbours = distances.kept();
     match score_output(&bvh, &motion.payload, &path.payload) {
         Ok((output, source)) => {
+            let ratio = output.frames as f64 / source.frames as f64;
+            report.verdict = Some(reseq_quality::verdict(&output, &source, ratio));
             report.quality = Some(output);
             report.source_quality = Some(source);
         }
@@ -999,7 +1091,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
 }
 
 /// Quality figures of the written BVH (re-read, so they score exactly what is in the file,
-/// post-processed rows included) and of the source as a baseline.
+/// post-processed rows included) and of the source as a baseline, scored with source frames
+/// `0..n` (its copied segments are then its clips, its jumps and backward steps 0).
 fn score_output(
     bvh: &str,
     source: &Motion,
@@ -1012,8 +1105,9 @@ fn score_output(
     let settings = reseq_quality::QualitySettings::default();
     let output = reseq_quality::quality(&written, Some(&path.frames), source, &settings)
         .map_err(|e| e.to_string())?;
-    let baseline =
-        reseq_quality::quality(source, None, source, &settings).map_err(|e| e.to_string())?;
+    let every_frame: Vec<usize> = (0..source.frames).collect();
+    let baseline = reseq_quality::quality(source, Some(&every_frame), source, &settings)
+        .map_err(|e| e.to_string())?;
     Ok((output, baseline))
 }
 
@@ -1149,26 +1243,38 @@ pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
 pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let e = Loaded::<Embedding>::read(&a.embedding)?;
+    let motion = a.motion.as_deref().map(Loaded::<Motion>::read).transpose()?;
     check_frames(&a.sequence, g.payload.total_frames)?;
-    let expected = reseq_sequence::header(&sequence_settings(&a.sequence)?)
+    let s = sequence_settings(&a.sequence, a.mode, Some(g.payload.frame_time))?;
+    let mut expected = reseq_sequence::header(&s)
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
+    if let (reseq_sequence::Playback::MotionGraph, Some(m)) = (s.playback, &motion) {
+        expected = expected.input(artifacts::ArtifactKind::Motion, m.digest);
+    }
     stage_cmd(&a.out, a.reuse, expected, || {
-        stage_sequence(&g, &e, &a.sequence).with_context(|| {
+        stage_sequence(&g, &e, motion.as_ref(), &s).with_context(|| {
             format!("sequence stage on {} and {}", a.graph.display(), a.embedding.display())
         })
     })
 }
 
 pub fn cmd_postprocess(a: &PostprocessArgs) -> Result<()> {
-    let s = post_settings(&a.post)?;
+    // Settings first; the playback (which decides the foot-lock default) is the path's own.
+    post_settings(&a.post, a.mode, reseq_sequence::Playback::MotionGraph)?;
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let path = Loaded::<PathArt>::read(&a.path)?;
+    let playback = match path.header.settings.get("playback").map(String::as_str) {
+        Some("paper") => reseq_sequence::Playback::Paper,
+        Some("forward") => reseq_sequence::Playback::Forward,
+        _ => reseq_sequence::Playback::MotionGraph,
+    };
+    let s = post_settings(&a.post, a.mode, playback)?;
     let expected = reseq_postprocess::header(&s)
         .input(artifacts::ArtifactKind::Motion, motion.digest)
         .input(artifacts::ArtifactKind::Path, path.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        stage_postprocess(&motion, &path, &a.post).with_context(|| {
+        stage_postprocess(&motion, &path, &s).with_context(|| {
             format!("postprocess stage on {} and {}", a.motion.display(), a.path.display())
         })
     })

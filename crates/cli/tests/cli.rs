@@ -60,7 +60,8 @@ fn run_writes_every_artifact_and_a_report() {
         report["path"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
     assert_eq!(path.first(), Some(&5));
     assert_eq!(path.last(), Some(&300));
-    assert!(path.len() >= 320);
+    // The default (motion-graph playback) meets --frames within 2%.
+    assert!(path.len().abs_diff(320) <= 6, "{} frames", path.len());
     assert_eq!(report["path_length"].as_u64(), Some(path.len() as u64));
     assert!(report["k"].as_u64().unwrap() >= report["min_k"].as_u64().unwrap());
     assert_eq!(report["residual_variance"].as_array().unwrap().len(), 10);
@@ -125,17 +126,21 @@ fn stage_commands_reproduce_run_byte_for_byte_and_reuse() {
             "0".into(),
             "--end".into(),
             "200".into(),
+            "--motion".into(),
+            s("motion.art"),
             "-o".into(),
             s("path.art"),
         ],
-        vec!["write-bvh".into(), s("motion.art"), s("path.art"), "-o".into(), s("resequenced.bvh")],
+        // The default post-processing: re-integrated root, inertialized jumps.
+        vec!["postprocess".into(), s("motion.art"), s("path.art"), "-o".into(), s("output.art")],
+        vec!["write-bvh".into(), s("output.art"), "-o".into(), s("resequenced.bvh")],
     ];
     for step in &steps {
         let args: Vec<&str> = step.iter().map(String::as_str).collect();
         let o = reseq(&args);
         assert!(o.status.success(), "{step:?}: {}", text(&o));
     }
-    for f in &RUN_FILES[..8] {
+    for f in RUN_FILES[..8].iter().chain(&["output.art"]) {
         assert_eq!(
             std::fs::read(run.join(f)).unwrap(),
             std::fs::read(dir.path().join(f)).unwrap(),

@@ -191,8 +191,11 @@ fn two_and_three_frames() {
     assert_ok(&o);
     assert_eq!(path_of(&report(&out)), vec![1]);
     std::fs::remove_dir_all(&out).unwrap();
-    let (o, out) = run(dir.path(), &two, 0, 1, &["--frames", "5"]);
+    let (o, out) = run(dir.path(), &two, 0, 1, &["--paper", "--frames", "5"]);
     assert_bad_input(&o, &out, &["cannot reach 5 frames", "2 nodes"]);
+    // Two frames hold no transition: the default cannot lengthen them either, and says so.
+    let (o, out) = run(dir.path(), &two, 0, 1, &["--frames", "5"]);
+    assert_bad_input(&o, &out, &["no usable cycle of transitions", "--threshold"]);
 
     // Three frames of steadily growing steps: the path from 0 to 2 is playback, 0, 1, 2.
     let three = write(dir.path(), "three.bvh", &PLAIN.bvh(3, |i, c| moving(i, c) * i as f64));
@@ -213,7 +216,7 @@ fn two_and_three_frames() {
 fn motionless_clip_has_a_defined_zero_cost_path() {
     let dir = tempfile::tempdir().unwrap();
     let clip = write(dir.path(), "still.bvh", &PLAIN.bvh(20, |_, _| 0.0));
-    let (o, out) = run(dir.path(), &clip, 0, 19, &[]);
+    let (o, out) = run(dir.path(), &clip, 0, 19, &["--paper"]);
     assert_ok(&o);
     let r = report(&out);
     assert!(distances(dir.path(), &out).iter().flatten().all(|&d| d == 0.0));
@@ -222,8 +225,14 @@ fn motionless_clip_has_a_defined_zero_cost_path() {
     assert_eq!(r["path_cost"].as_f64(), Some(0.0));
     std::fs::remove_dir_all(&out).unwrap();
 
+    // The default (motion-graph playback) plays the clip forward from 0 to 19.
+    let (o, out) = run(dir.path(), &clip, 0, 19, &[]);
+    assert_ok(&o);
+    assert_eq!(path_of(&report(&out)), (0..20).collect::<Vec<u64>>());
+    std::fs::remove_dir_all(&out).unwrap();
+
     // --frames lengthens it anyway (waypoints are inserted until the path is long enough).
-    let (o, out) = run(dir.path(), &clip, 0, 19, &["--frames", "10"]);
+    let (o, out) = run(dir.path(), &clip, 0, 19, &["--paper", "--frames", "10"]);
     assert_ok(&o);
     let path = path_of(&report(&out));
     assert!(path.len() >= 10 && path[0] == 0 && path[path.len() - 1] == 19, "{path:?}");
@@ -399,7 +408,8 @@ fn assert_deterministic(clip: &str, extra: &[&str], runs: &[&[&str]]) {
         args.extend_from_slice(extra);
         assert_ok(&reseq(&args));
         let files = run_files(&out);
-        assert_eq!(files.len(), 10, "{:?}", files.iter().map(|f| &f.0).collect::<Vec<_>>());
+        let expected = if args.contains(&"--paper") { 10 } else { 11 };
+        assert_eq!(files.len(), expected, "{:?}", files.iter().map(|f| &f.0).collect::<Vec<_>>());
         match &first {
             None => first = Some(files),
             Some(want) => {
@@ -558,7 +568,8 @@ fn killed_run_leaves_no_partial_folder() {
     assert_ok(&reseq(&args(&out).iter().map(String::as_str).collect::<Vec<_>>()));
     let full_time = t0.elapsed();
     let complete = run_files(&out);
-    assert_eq!(complete.len(), 10);
+    // The ten files of every run, and output.art: the default post-processes.
+    assert_eq!(complete.len(), 11);
     std::fs::remove_dir_all(&out).unwrap();
 
     let kill_at = |delay: Duration| {
@@ -603,10 +614,12 @@ fn killed_run_leaves_no_partial_folder() {
             assert!(previous.contains(f) || complete.contains(f), "{} is partial", f.0);
         }
         if now.iter().any(|f| f.0 == "report.json") {
-            assert!(now == previous || now.len() == 11, "report.json beside a mix of runs");
+            // The new run's files and the user's.
+            let whole = complete.len() + 1;
+            assert!(now == previous || now.len() == whole, "report.json beside a mix of runs");
             let from_new: Vec<_> = now.iter().filter(|f| complete.contains(f)).collect();
             assert!(
-                now == previous || from_new.len() == 10,
+                now == previous || from_new.len() == complete.len(),
                 "report.json is present but not every file is from the new run"
             );
         }

@@ -130,11 +130,13 @@ fn without_post_processing_run_writes_no_output_motion() {
         "10",
         "--end",
         "100",
+        "--paper",
         "-o",
         out.to_str().unwrap(),
     ]);
     assert!(!out.join("output.art").exists());
     let r = report(&out);
+    assert_eq!(r["settings"]["paper"], true);
     assert_eq!(r["settings"]["playback"], "paper");
     assert_eq!(r["settings"]["jump_cost"], 0.0);
     assert_eq!(r["settings"]["post_processed"], false);

@@ -43,6 +43,12 @@
 //!   from the output as shown: the continuation is the previous run carrying the offset that
 //!   the last output frame had from it.
 //!
+//! - **Foot locking** ([`footlock`], Kovar, Schreiner & Gleicher): on the output frames whose
+//!   source frame has a foot planted (low and still), the foot's floor-plane position is held
+//!   where it was at the start of the contact by a two-bone IK on its leg (hip and knee turned,
+//!   the foot's world orientation kept), and the correction is let go over 0.1 s after it.
+//!   It runs last, on the output of the steps above, whenever one of them is on.
+//!
 //! A frame that no post-process changes (in the first run and outside every blend window)
 //! has its channel row copied bit for bit from the source, so the identity re-sequence comes
 //! out unchanged. Computed rows hold Euler angles in each joint's own channel order,
@@ -96,13 +102,35 @@ pub struct PostSettings {
     pub blend: Blend,
     /// Length of a blend in seconds (finite, >= 0; 0 turns blending off).
     pub blend_window: f64,
+    /// With re-integration: spread the difference between the output's net turn and the
+    /// source's over the output as a constant yaw rate (at most `MAX_HEADING_RATE`), so that
+    /// a lengthened straight walk stays straight ([`straighten`]).
+    pub match_heading: bool,
+    /// Footskate cleanup: hold a foot planted on the output frames whose source frame has it
+    /// in contact (two-bone IK on the leg, let go smoothly; [`footlock`]). Applies only when
+    /// some post-process is on.
+    pub foot_lock: bool,
 }
 
 impl Default for PostSettings {
     fn default() -> Self {
-        PostSettings { root: RootMode::Source, blend: Blend::None, blend_window: 0.2 }
+        PostSettings {
+            root: RootMode::Source,
+            blend: Blend::None,
+            blend_window: 0.2,
+            match_heading: true,
+            foot_lock: true,
+        }
     }
 }
+
+/// The fastest heading correction [`straighten`] applies, radians per second (8 degrees/s: a
+/// walk bending that slowly takes 11 s to turn a right angle, and a planted foot half a body
+/// width from the root's axis slides about 0.01 H/s, a few percent of a walk's own skate).
+pub const MAX_HEADING_RATE: f64 = 8.0 * std::f64::consts::PI / 180.0;
+/// The net turn is measured between the mean headings of the first and the last this many
+/// seconds (the quality figure's window).
+pub const HEADING_WINDOW: f64 = 0.5;
 
 impl PostSettings {
     /// True when no post-process is on (the output would be the source rows unchanged).
@@ -137,10 +165,21 @@ pub enum PostError {
 
 /// The artifact header of a post-processed motion, with every setting.
 pub fn header(settings: &PostSettings) -> Header {
-    Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+    let h = Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .setting("root", settings.root.name())
         .setting("blend", settings.blend.name())
-        .setting("blend_window", settings.blend_window)
+        .setting("blend_window", settings.blend_window);
+    // Recorded only where it applies (re-integration), so other headers are as before.
+    let h = match settings.root {
+        RootMode::Reintegrate => h.setting("match_heading", settings.match_heading),
+        RootMode::Source => h,
+    };
+    // Likewise foot locking, which applies only when some post-process is on.
+    if settings.is_off() {
+        h
+    } else {
+        h.setting("foot_lock", settings.foot_lock)
+    }
 }
 
 /// One pose: per joint its local rotation, and the root translation.
@@ -541,7 +580,82 @@ pub fn postprocess(
         shown.push(out);
     }
 
+    if settings.root == RootMode::Reintegrate && settings.match_heading {
+        straighten(source, frames, &mut shown, raw);
+    }
+    if settings.foot_lock && !settings.is_off() {
+        footlock::lock(source, frames, &mut shown, raw);
+    }
     build(source, frames, &shown)
+}
+
+/// The mean heading (circular mean of the root's yaw) of frames `range` of `yaw`.
+fn mean_heading(yaw: impl Iterator<Item = f64>) -> f64 {
+    let (mut c, mut s) = (0.0, 0.0);
+    for a in yaw {
+        c += a.cos();
+        s += a.sin();
+    }
+    s.atan2(c)
+}
+
+/// The signed net turn of a sequence of root yaws: mean heading of the last `w` frames minus
+/// that of the first `w`.
+fn net_turn(yaw: &[f64], w: usize) -> f64 {
+    let w = w.clamp(1, yaw.len().max(1));
+    let first = mean_heading(yaw[..w].iter().copied());
+    let last = mean_heading(yaw[yaw.len() - w..].iter().copied());
+    wrap(last - first)
+}
+
+/// Heading correction (METHOD section 8, alignment): the output's net turn (mean heading of
+/// its last `HEADING_WINDOW` seconds minus its first) is brought to the source's (the mean of
+/// its clips' net turns) by a constant extra yaw rate, at most `MAX_HEADING_RATE`. Frame `t`
+/// turns by `rate * t` about the vertical, and its floor-plane root step is turned with it
+/// (`p'_t = p'_(t-1) + Yaw(rate t) (p_t - p_(t-1))`), so that the path bends without any
+/// step getting longer: the feet move as they did, the walk goes straight.
+fn straighten(
+    source: &Motion,
+    frames: &[usize],
+    shown: &mut [Option<Pose>],
+    raw: impl Fn(usize) -> Pose,
+) {
+    let n = frames.len();
+    let w = ((HEADING_WINDOW / source.frame_time).round() as usize).max(1);
+    if n < 2 * w + 1 {
+        return;
+    }
+    let poses: Vec<Pose> = (0..n).map(|t| shown[t].clone().unwrap_or_else(|| raw(t))).collect();
+    let out_yaw: Vec<f64> = poses.iter().map(|p| yaw_of(p.rot[0])).collect();
+    let src = Source { m: source, joints: source.joint_count() };
+    let mut turns = Vec::new();
+    let mut start = 0;
+    while start < source.frames {
+        let end = src.clip_end(start);
+        let yaw: Vec<f64> = (start..end).map(|f| src.yaw(f)).collect();
+        if yaw.len() > 2 * w {
+            turns.push(net_turn(&yaw, w));
+        }
+        start = end;
+    }
+    let target =
+        if turns.is_empty() { 0.0 } else { turns.iter().sum::<f64>() / turns.len() as f64 };
+    let per_frame_limit = MAX_HEADING_RATE * source.frame_time;
+    let rate = (wrap(target - net_turn(&out_yaw, w)) / (n - w) as f64)
+        .clamp(-per_frame_limit, per_frame_limit);
+    if rate == 0.0 {
+        return;
+    }
+    let mut pos = poses[0].pos;
+    // Frame 0 has no turn: it keeps its row (copied, when it was).
+    for t in 1..n {
+        let turn = yaw_quat(rate * t as f64);
+        let step = quat::rotate(turn, sub(poses[t].pos, poses[t - 1].pos));
+        pos = [pos[0] + step[0], poses[t].pos[1], pos[2] + step[2]];
+        let mut rot = poses[t].rot.clone();
+        rot[0] = quat::mul(turn, rot[0]);
+        shown[t] = Some(Pose { rot, pos });
+    }
 }
 
 /// The output Motion: copied rows where `shown` is None, computed rows elsewhere.
@@ -631,6 +745,8 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
         every: 1,
     })
 }
+
+pub mod footlock;
 
 #[cfg(test)]
 mod tests;

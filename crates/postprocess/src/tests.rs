@@ -62,11 +62,11 @@ fn motion(rows: &[[f64; 9]], clip_starts: Vec<usize>) -> Motion {
 }
 
 fn path(frames: Vec<usize>, total_frames: usize) -> Path {
-    Path { frames, waypoints: vec![], cost: 0.0, jumps: 0, total_frames }
+    Path { frames, waypoints: vec![], cost: 0.0, jumps: 0, total_frames, notes: vec![] }
 }
 
 fn settings(root: RootMode, blend: Blend, blend_window: f64) -> PostSettings {
-    PostSettings { root, blend, blend_window }
+    PostSettings { root, blend, blend_window, match_heading: false, foot_lock: false }
 }
 
 fn all_settings() -> Vec<PostSettings> {
@@ -404,6 +404,17 @@ fn header_records_every_setting() {
     );
     assert!(PostSettings::default().is_off());
     assert_eq!(PostSettings::default().blend_window, 0.2);
+    // Foot locking is recorded only when some post-process is on (paper-mode headers are
+    // unchanged), match_heading only with re-integration.
+    assert_eq!(get("foot_lock"), "false");
+    let on = PostSettings { blend: Blend::Inertialize, ..PostSettings::default() };
+    assert!(on.foot_lock);
+    let h = header(&on);
+    assert_eq!(h.settings.get("foot_lock").map(String::as_str), Some("true"));
+    assert!(!h.settings.contains_key("match_heading"));
+    let paper = header(&PostSettings::default());
+    assert!(!paper.settings.contains_key("foot_lock"));
+    assert!(!paper.settings.contains_key("match_heading"));
 }
 
 /// The turn (radians) between two rotations.

@@ -2,8 +2,9 @@
 //!
 //! Every figure is computed on the output as a clip in its own right, from its own
 //! frame-to-frame differences, so the same function scores a re-sequence, its source clip, or
-//! another tool's BVH. The output is always taken as ONE clip (a re-sequence is one); the
-//! reference's clip boundaries are respected (no step is taken across a concatenation).
+//! another tool's BVH. A re-sequence is one clip; when a library of several clips is scored
+//! as its own baseline, its clip boundaries are respected like the reference's (no step,
+//! teleport or pace is taken across a concatenation).
 //!
 //! Definitions fixed here (METHOD leaves them open):
 //! - **Facing** is the root's local +Z axis, rotated into the world and projected on the floor
@@ -20,6 +21,17 @@
 //! - **Contact**: a foot is in contact during step `t -> t+1` when its height is within
 //!   `foot_height` of the lowest foot height of the clip (both feet, all frames) at both `t` and
 //!   `t+1`. Default `foot_height = 0.05 H`.
+//! - **Rotating joints** (coverage, tempo): the joints with a rotation channel, the root
+//!   excluded (its rotation is the global orientation), that the reference moves at all (more
+//!   than 1e-6 rad from its first frame); still finger and toe joints would only dilute a
+//!   mean angle.
+//! - **Copied segments** need the source frames. To score the source itself as a baseline,
+//!   pass source frames `0..n`: its segments are then its clips (a segment also breaks where
+//!   the source frames step onto the first frame of a reference clip), and its jumps and
+//!   backward steps are 0.
+//! - **Coverage**: see the `coverage` module (window, stride, threshold and its measurement).
+//! - The **verdict** ([`verdict`]) compares a re-sequence's figures with its source's under
+//!   limits defined once, in the `verdict` module.
 
 // Naming profiles and Table 1 weights, shared by the metric stage and the quality figures.
 use reseq_artifacts::kinematics::motion_pose;
@@ -27,6 +39,11 @@ use reseq_artifacts::profiles;
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{Motion, Payload, Skeleton};
 use serde::Serialize;
+
+mod coverage;
+mod verdict;
+pub use coverage::{COVERAGE_THRESHOLD, COVERAGE_WINDOW_SECONDS};
+pub use verdict::*;
 
 /// Settings of the quality figures; `Default` is every automatic choice.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -70,6 +87,42 @@ pub struct Quality {
     pub profile: String,
     /// The reference's median frame-to-frame Lee distance (the discontinuity's unit).
     pub reference_median: f64,
+    /// Mean length, seconds, of the copied segments: the maximal runs of consecutive source
+    /// frames (a run breaks wherever `source_frames[t+1] != source_frames[t] + 1`, and where
+    /// `source_frames[t+1]` starts a clip of the reference), each run's frame count times the
+    /// output's frame time. None: source frames unknown. The source itself is scored with
+    /// source frames `0..n`, so its segments are its clips (one segment for one clip).
+    pub segment_mean_seconds: Option<f64>,
+    /// 10th percentile of the same lengths, seconds, by nearest rank: the `ceil(0.1 N)`-th
+    /// smallest of the N lengths.
+    pub segment_p10_seconds: Option<f64>,
+    /// Fraction (0..1) of the reference's 0.25 s windows (never across a reference clip
+    /// boundary) whose distance to some output window is at most `coverage_threshold`; a
+    /// window distance is the mean over frames (stride 1/30 s) and over the rotating non-root
+    /// joints (those the reference moves) of the rotation angle `2 acos(|q1 . q2|)` between
+    /// corresponding frames.
+    pub coverage: f64,
+    /// The coverage threshold used, radians of mean per-joint rotation angle.
+    pub coverage_threshold: f64,
+    /// Change of facing (root local +Z on the floor), degrees in [0, 180], between the mean
+    /// facing of the first 0.5 s and of the last 0.5 s of the output (means of unit vectors;
+    /// first and last quarter for clips shorter than 1 s; 0 when a mean vanishes). A
+    /// re-sequence compares with its source's own drift.
+    pub heading_drift_degrees: f64,
+    /// Fraction (0..1) of all output frames whose smoothed floor-plane root velocity (central
+    /// difference over +-0.1 s, clamped at the ends) points against the facing (dot < 0)
+    /// while its speed exceeds 0.05 H per second.
+    pub backward_root_fraction: f64,
+    /// Mean per-frame pose change of the output over the reference's; a step's pose change is
+    /// the mean over the rotating non-root joints (those the reference moves) of the rotation
+    /// angle between consecutive frames. With source frames known, the reference's is its step
+    /// at each played frame (so 1 means played at the source's speed, whichever part was
+    /// chosen); otherwise its mean within its clips. Playing every second frame gives 2. Both
+    /// 0 (nothing rotates): 1.
+    pub tempo: f64,
+    /// Output steps whose root moves (3-D distance) more than twice the reference's largest
+    /// within-clip root step and more than 0.01 H: visible jumps of the whole body.
+    pub root_teleports: usize,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -87,6 +140,11 @@ pub enum QualityError {
          discontinuity has no unit"
     )]
     StillReference,
+    #[error(
+        "no joint of the reference clip rotates (its mean frame-to-frame joint rotation is 0), \
+         so the tempo has no unit"
+    )]
+    StillJoints,
     #[error("the output and reference skeletons differ ({0})")]
     SkeletonMismatch(String),
     #[error("{given} source frame numbers were given for {frames} output frames")]
@@ -103,6 +161,21 @@ pub enum QualityError {
 }
 
 const CONTACT_FRACTION_OF_H: f64 = 0.05;
+/// Heading drift compares the mean facing of this many seconds at each end.
+const HEADING_SECONDS: f64 = 0.5;
+/// Backward root: central difference over this many seconds each side.
+const SMOOTHING_SECONDS: f64 = 0.1;
+/// Backward root: frames slower than this (H per second) are standing, never backward.
+const MOVING_FRACTION_OF_H: f64 = 0.05;
+/// A teleport is a root step larger than this many times the reference's largest ...
+const TELEPORT_FACTOR: f64 = 2.0;
+/// ... and larger than this fraction of H.
+const TELEPORT_FLOOR_FRACTION_OF_H: f64 = 0.01;
+/// A joint whose rotation never moves further than this from its first frame does not
+/// rotate (radians).
+const STILL_JOINT_RADIANS: f64 = 1e-6;
+/// Copied segments: the percentile reported.
+const SEGMENT_PERCENTILE: f64 = 0.1;
 
 fn joint_names(skeleton: &Skeleton) -> String {
     skeleton.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
@@ -258,6 +331,160 @@ fn foot_skate(motion: &Motion, feet: [usize; 2], threshold: f64) -> Option<f64> 
     (!speeds.is_empty()).then(|| mean(&speeds) / motion.height)
 }
 
+/// The joints whose rotation counts as pose, for coverage and tempo: every joint with a
+/// rotation channel except a root (a joint without a parent, whose rotation is the global
+/// orientation), and only those whose rotation changes somewhere in the reference (by more
+/// than 1e-6 rad from its first frame). Joints the reference never moves (the 26 finger and
+/// toe joints of the cgspeed skeleton, out of 42) would only dilute the mean angle, making a
+/// fixed threshold mean different things on different skeletons.
+fn rotating_joints(reference: &Motion) -> Vec<usize> {
+    let rotates = |j: &reseq_artifacts::Joint| j.channels.iter().any(|c| c.is_rotation());
+    let moves = |k: usize| {
+        let first = reference.rotation(0, k);
+        (1..reference.frames).any(|t| {
+            2.0 * quat::dot(first, reference.rotation(t, k)).abs().min(1.0).acos()
+                > STILL_JOINT_RADIANS
+        })
+    };
+    reference
+        .skeleton
+        .joints
+        .iter()
+        .enumerate()
+        .filter(|&(k, j)| j.parent.is_some() && rotates(j) && moves(k))
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// Mean over `joints` of the rotation angle `2 acos(|q1 . q2|)` between frame `f` of `a` and
+/// frame `g` of `b`, radians (0 with no joints).
+fn pose_angle(a: &Motion, f: usize, b: &Motion, g: usize, joints: &[usize]) -> f64 {
+    if joints.is_empty() {
+        return 0.0;
+    }
+    let total: f64 = joints
+        .iter()
+        .map(|&k| 2.0 * quat::dot(a.rotation(f, k), b.rotation(g, k)).abs().min(1.0).acos())
+        .sum();
+    total / joints.len() as f64
+}
+
+/// The mean over `frames` of the reference's pose step from each frame to the next in its clip
+/// (from the one before, at a clip's last frame).
+fn played_pace(reference: &Motion, joints: &[usize], frames: &[usize]) -> f64 {
+    let ranges = clip_ranges(reference);
+    let step = |f: usize| {
+        let end = ranges.iter().find(|&&(s, e)| s <= f && f < e).map_or(reference.frames, |r| r.1);
+        let start = ranges.iter().find(|&&(s, e)| s <= f && f < e).map_or(0, |r| r.0);
+        if f + 1 < end {
+            pose_angle(reference, f, reference, f + 1, joints)
+        } else if f > start {
+            pose_angle(reference, f - 1, reference, f, joints)
+        } else {
+            0.0
+        }
+    };
+    mean(&frames.iter().map(|&f| step(f)).collect::<Vec<_>>())
+}
+
+/// Segment lengths in frames: maximal runs of consecutive source frames, broken also where
+/// a run would step onto the first frame of a reference clip.
+fn segments(source_frames: &[usize], clip_starts: &[usize]) -> Vec<usize> {
+    let mut runs = Vec::new();
+    let mut len = 0usize;
+    for (t, &f) in source_frames.iter().enumerate() {
+        let continues =
+            t > 0 && source_frames[t - 1].checked_add(1) == Some(f) && !clip_starts.contains(&f);
+        if !continues && len > 0 {
+            runs.push(len);
+            len = 0;
+        }
+        len += 1;
+    }
+    if len > 0 {
+        runs.push(len);
+    }
+    runs
+}
+
+/// The nearest-rank percentile `p` (0..=1] of `values`: the `ceil(p N)`-th smallest.
+fn nearest_rank(mut values: Vec<f64>, p: f64) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    let rank = ((p * n as f64).ceil() as usize).clamp(1, n.max(1));
+    values.get(rank - 1).copied()
+}
+
+/// Heading drift, degrees in [0, 180] (see [`Quality::heading_drift_degrees`]).
+fn heading_drift(motion: &Motion) -> f64 {
+    let n = motion.frames;
+    let dt = motion.frame_time;
+    let k = if n as f64 * dt < 1.0 {
+        (n / 4).max(1)
+    } else {
+        ((HEADING_SECONDS / dt).round() as usize).clamp(1, n)
+    };
+    let mean_facing = |range: std::ops::Range<usize>| {
+        range.filter_map(|t| facing(motion, t)).fold([0.0, 0.0], |s, f| [s[0] + f[0], s[1] + f[1]])
+    };
+    let a = mean_facing(0..k);
+    let b = mean_facing(n - k..n);
+    if a[0].hypot(a[1]) < 1e-9 || b[0].hypot(b[1]) < 1e-9 {
+        return 0.0;
+    }
+    let cross = a[0] * b[1] - a[1] * b[0];
+    let dot = a[0] * b[0] + a[1] * b[1];
+    cross.abs().atan2(dot).to_degrees()
+}
+
+/// Backward root fraction (see [`Quality::backward_root_fraction`]).
+fn backward_root_fraction(motion: &Motion) -> f64 {
+    let n = motion.frames;
+    let dt = motion.frame_time;
+    let k = ((SMOOTHING_SECONDS / dt).round() as usize).max(1);
+    let min_speed = MOVING_FRACTION_OF_H * motion.height;
+    let backward = (0..n)
+        .filter(|&t| {
+            let (lo, hi) = (t.saturating_sub(k), (t + k).min(n - 1));
+            let d = sub3(motion.root_positions[hi], motion.root_positions[lo]);
+            let time = (hi - lo) as f64 * dt;
+            let speed = d[0].hypot(d[2]) / time;
+            speed > min_speed && facing(motion, t).is_some_and(|f| d[0] * f[0] + d[2] * f[1] < 0.0)
+        })
+        .count();
+    backward as f64 / n as f64
+}
+
+/// Mean pose change per step over the steps inside `ranges`.
+fn mean_pose_step(motion: &Motion, joints: &[usize], ranges: &[(usize, usize)]) -> f64 {
+    let steps: Vec<f64> = ranges
+        .iter()
+        .flat_map(|&(s, e)| {
+            (s..e.saturating_sub(1)).map(|t| pose_angle(motion, t, motion, t + 1, joints))
+        })
+        .collect();
+    if steps.is_empty() {
+        0.0
+    } else {
+        mean(&steps)
+    }
+}
+
+/// Root teleports (see [`Quality::root_teleports`]).
+fn root_teleports(output: &Motion, reference: &Motion) -> usize {
+    let step = |m: &Motion, t: usize| sq3(m.root_positions[t], m.root_positions[t + 1]).sqrt();
+    let largest = clip_ranges(reference)
+        .iter()
+        .flat_map(|&(s, e)| (s..e.saturating_sub(1)).map(|t| step(reference, t)))
+        .fold(0.0, f64::max);
+    let limit = (TELEPORT_FACTOR * largest).max(TELEPORT_FLOOR_FRACTION_OF_H * reference.height);
+    clip_ranges(output)
+        .iter()
+        .flat_map(|&(s, e)| s..e.saturating_sub(1))
+        .filter(|&t| step(output, t) > limit)
+        .count()
+}
+
 /// The quality figures of `output` (METHOD section 9).
 ///
 /// `source_frames`, when known, gives each output frame's source frame number (a path's
@@ -321,7 +548,7 @@ pub fn quality(
         return Err(QualityError::StillReference);
     }
     let steps: Vec<f64> =
-        step_distances(output, &joints, &[(0, output.frames)]).iter().map(|d| d / unit).collect();
+        step_distances(output, &joints, &clip_ranges(output)).iter().map(|d| d / unit).collect();
     let discontinuity_max = steps.iter().copied().fold(0.0, f64::max);
 
     let foot_height = settings.foot_height.unwrap_or(CONTACT_FRACTION_OF_H * output.height);
@@ -340,6 +567,33 @@ pub fn quality(
     };
     let feet = feet_found.map(|f| f.map(|k| output.skeleton.joints[k].name.clone()));
 
+    let rotating = rotating_joints(reference);
+    let reference_pace = match source_frames {
+        // The source's own pace at the frames the output plays: tempo then measures speed
+        // (skipped or stretched frames), not which part of the clip was chosen (a lengthened
+        // start-walk-stop clip loops its walk, which moves more than its standing).
+        Some(s) if output.frames > 1 && s.iter().all(|&f| f < reference.frames) => {
+            played_pace(reference, &rotating, &s[..s.len() - 1])
+        }
+        _ => mean_pose_step(reference, &rotating, &clip_ranges(reference)),
+    };
+    let output_pace = mean_pose_step(output, &rotating, &clip_ranges(output));
+    let tempo = if reference_pace > 0.0 {
+        output_pace / reference_pace
+    } else if output_pace == 0.0 {
+        1.0
+    } else {
+        return Err(QualityError::StillJoints);
+    };
+    let lengths = source_frames.map(|s| {
+        segments(s, &reference.clip_starts)
+            .into_iter()
+            .map(|l| l as f64 * output.frame_time)
+            .collect::<Vec<f64>>()
+    });
+    let segment_mean_seconds = lengths.as_deref().map(mean);
+    let segment_p10_seconds = lengths.and_then(|l| nearest_rank(l, SEGMENT_PERCENTILE));
+
     Ok(Quality {
         frames: output.frames,
         jumps,
@@ -354,6 +608,14 @@ pub fn quality(
         foot_height,
         profile,
         reference_median: unit,
+        segment_mean_seconds,
+        segment_p10_seconds,
+        coverage: coverage::coverage(output, reference, &rotating),
+        coverage_threshold: COVERAGE_THRESHOLD,
+        heading_drift_degrees: heading_drift(output),
+        backward_root_fraction: backward_root_fraction(output),
+        tempo,
+        root_teleports: root_teleports(output, reference),
     })
 }
 

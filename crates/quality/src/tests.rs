@@ -386,7 +386,555 @@ fn serialises_with_nulls_for_unknown_figures() {
 }
 
 #[test]
+fn serialises_the_new_figures_by_name() {
+    let m = travelling(0.0, [0.0, 0.0, 10.0], 40);
+    let json = serde_json::to_value(score(&m)).unwrap();
+    assert!(json["segment_mean_seconds"].is_null() && json["segment_p10_seconds"].is_null());
+    for key in [
+        "coverage",
+        "coverage_threshold",
+        "heading_drift_degrees",
+        "backward_root_fraction",
+        "tempo",
+        "root_teleports",
+    ] {
+        assert!(json[key].is_number(), "{key}: {json}");
+    }
+}
+
+#[test]
 fn deterministic() {
     let m = steady(30, Some(12));
     assert_eq!(score(&m), score(&m));
+}
+
+// ---------- copied segments, coverage, heading, backward root, tempo, teleports ----------
+
+/// `frames` of `m` in the given order, as a new one-clip Motion (no root re-integration).
+fn replay(m: &Motion, frames: &[usize]) -> Motion {
+    let j = m.joint_count();
+    let rows = frames
+        .iter()
+        .map(|&f| (m.root_positions[f], m.rotations[f * j..(f + 1) * j].to_vec()))
+        .collect();
+    let mut out = clip(m.skeleton.clone(), rows);
+    out.frame_time = m.frame_time;
+    out.height = m.height;
+    out
+}
+
+/// `../shared/mocap/cmu/bvh/NAME` read with the lead-in dropped, or None (SKIP) when the
+/// shared folder is missing; a failure when RESEQ_REQUIRE_SHARED is set.
+fn shared_clip(name: &str) -> Option<Motion> {
+    let dir =
+        std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/mocap"));
+    if !dir.is_dir() {
+        if std::env::var_os("RESEQ_REQUIRE_SHARED").is_some() {
+            panic!("{} is missing and RESEQ_REQUIRE_SHARED is set", dir.display());
+        }
+        eprintln!(
+            "SKIP: ../shared/mocap not found (set RESEQ_REQUIRE_SHARED=1 to make this an error)"
+        );
+        return None;
+    }
+    let opts = reseq_mocap::ReadOptions {
+        lead_in: reseq_mocap::LeadIn::Auto,
+        ..reseq_mocap::ReadOptions::default()
+    };
+    Some(reseq_mocap::read_bvh_file(&dir.join("cmu/bvh").join(name), &opts).unwrap())
+}
+
+/// The first `n` frames of `m` (one clip).
+fn truncated(m: &Motion, n: usize) -> Motion {
+    let frames: Vec<usize> = (0..n).collect();
+    replay(m, &frames)
+}
+
+/// A deterministic pseudo-random re-sequence of `len` frames: runs of 30..150 consecutive
+/// frames from pseudo-random starts.
+fn shuffled_runs(n: usize, len: usize) -> Vec<usize> {
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = |k: usize| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % k as u64) as usize
+    };
+    let mut out = Vec::with_capacity(len);
+    while out.len() < len {
+        let run = 30 + next(121);
+        let start = next(n - run);
+        out.extend((start..start + run).take(len - out.len()));
+    }
+    out
+}
+
+#[test]
+#[ignore = "slow in debug builds: cargo test --release -p reseq-quality -- --ignored"]
+fn coverage_of_a_20x_output_of_a_2000_frame_clip_is_fast() {
+    for name in ["14_08.bvh", "94_01_max.bvh"] {
+        let Some(m) = shared_clip(name) else { return };
+        let source = truncated(&m, 2000);
+        let path = shuffled_runs(2000, 40_000);
+        let output = replay(&source, &path);
+        let moving = rotating_joints(&source);
+        let all: Vec<usize> = (1..source.joint_count()).collect();
+        for joints in [moving, all] {
+            let t0 = std::time::Instant::now();
+            let c = coverage::coverage(&output, &source, &joints);
+            let t1 = t0.elapsed().as_secs_f64();
+            // Nothing covered: every block of every diagonal is searched.
+            let mut far = output.clone();
+            let j = far.joint_count();
+            for t in 0..far.frames {
+                for &k in &joints {
+                    let r = far.rotations[t * j + k];
+                    far.rotations[t * j + k] = quat::mul(axis_angle([1.0, 0.0, 0.0], 90.0), r);
+                }
+            }
+            let t0 = std::time::Instant::now();
+            let c_far = coverage::coverage(&far, &source, &joints);
+            let t2 = t0.elapsed().as_secs_f64();
+            eprintln!(
+                "{name}, {} joints, 40000 x 2000 frames: re-sequence coverage {c:.4} in {t1:.2} s, \
+                 nothing covered {c_far:.4} in {t2:.2} s",
+                joints.len()
+            );
+            assert_eq!(c_far, 0.0);
+        }
+    }
+}
+
+/// `m` with its frame time set to `dt`.
+fn with_dt(mut m: Motion, dt: f64) -> Motion {
+    m.frame_time = dt;
+    m
+}
+
+#[test]
+fn copied_segments_of_a_hand_made_path() {
+    // Runs 0,1,2 | 10,11 | 5: 3, 2 and 1 frames of 0.1 s.
+    let source = with_dt(travelling(0.0, [0.0, 0.0, 5.0], 12), 0.1);
+    let path = [0, 1, 2, 10, 11, 5];
+    let out = with_dt(replay(&source, &path), 0.1);
+    let q = quality(&out, Some(&path), &source, &QualitySettings::default()).unwrap();
+    assert!((q.segment_mean_seconds.unwrap() - 0.2).abs() < 1e-12, "{q:?}");
+    // Nearest rank: ceil(0.1 x 3) = 1st smallest.
+    assert!((q.segment_p10_seconds.unwrap() - 0.1).abs() < 1e-12, "{q:?}");
+    // Unknown source frames: unknown segments.
+    let q = quality(&out, None, &source, &QualitySettings::default()).unwrap();
+    assert_eq!((q.segment_mean_seconds, q.segment_p10_seconds), (None, None));
+    // The source scored with source frames 0..n is one segment, the whole clip.
+    let all: Vec<usize> = (0..12).collect();
+    let q = quality(&source, Some(&all), &source, &QualitySettings::default()).unwrap();
+    assert!((q.segment_mean_seconds.unwrap() - 1.2).abs() < 1e-12);
+    assert!((q.segment_p10_seconds.unwrap() - 1.2).abs() < 1e-12);
+    assert_eq!((q.jumps, q.backward_steps), (Some(0), Some(0)));
+}
+
+#[test]
+fn copied_segments_break_at_reference_clip_starts_and_p10_is_nearest_rank() {
+    // Two clips, 0..6 and 6..12: 4, 5, 6, 7 is two runs although the numbers are consecutive.
+    let mut source = with_dt(travelling(0.0, [0.0, 0.0, 5.0], 12), 0.1);
+    source.clip_starts = vec![0, 6];
+    assert_eq!(segments(&[4, 5, 6, 7], &source.clip_starts), vec![2, 2]);
+    let all: Vec<usize> = (0..12).collect();
+    assert_eq!(segments(&all, &source.clip_starts), vec![6, 6]);
+    // Nearest rank: 10 lengths give the smallest, 11 the second smallest.
+    let ten: Vec<f64> = (1..=10).map(f64::from).collect();
+    assert_eq!(nearest_rank(ten, 0.1), Some(1.0));
+    let eleven: Vec<f64> = (1..=11).rev().map(f64::from).collect();
+    assert_eq!(nearest_rank(eleven, 0.1), Some(2.0));
+    assert_eq!(nearest_rank(vec![], 0.1), None);
+}
+
+/// 240 frames (2 s): the first half swings the left shoulder; in the second half every
+/// non-root joint is also turned 90 degrees, so no second-half frame is near a first-half one.
+fn two_halves() -> Motion {
+    let frames = (0..240)
+        .map(|t| {
+            let mut r = pose(t);
+            if t >= 120 {
+                for q in r.iter_mut().skip(1) {
+                    *q = quat::mul(axis_angle([1.0, 0.0, 0.0], 90.0), *q);
+                }
+            }
+            ([0.0, 90.0, 0.0], r)
+        })
+        .collect();
+    clip(skeleton(["lFoot", "rFoot"]), frames)
+}
+
+#[test]
+fn coverage_of_a_clip_against_itself_is_one() {
+    for m in [two_halves(), steady(100, None), travelling(30.0, [0.0, 0.0, 40.0], 50)] {
+        let q = score(&m);
+        assert_eq!(q.coverage, 1.0);
+        assert_eq!(q.coverage_threshold, COVERAGE_THRESHOLD);
+    }
+}
+
+#[test]
+fn coverage_of_an_output_playing_only_the_first_half_is_about_half() {
+    let m = two_halves();
+    let first: Vec<usize> = (0..120).collect();
+    let out = replay(&m, &first);
+    let q = quality(&out, Some(&first), &m, &QualitySettings::default()).unwrap();
+    // 30-frame windows start at 0..=210 (211); those whose strided frames (offsets 0, 4, ..,
+    // 28) all lie in the first half start at 0..=91 (92). One second-half frame alone puts a
+    // window at least 1.41 / 8 = 0.18 rad away.
+    assert_eq!(q.coverage, 92.0 / 211.0);
+}
+
+/// A reference of three clips and an output of the same kind of motion at another speed and
+/// amplitude, so that many windows lie near the threshold.
+fn near_threshold() -> (Motion, Motion) {
+    let make = |n: usize, speed: f64, amplitude: f64| {
+        let frames = (0..n)
+            .map(|t| {
+                let u = t as f64 * speed;
+                let mut r = vec![quat::IDENTITY; JOINTS];
+                r[L_THIGH] = axis_angle([1.0, 0.0, 0.0], amplitude * (u * 0.05).sin());
+                r[R_THIGH] = axis_angle([1.0, 0.0, 0.0], amplitude * (u * 0.05 + 1.0).sin());
+                r[L_SHLDR] = axis_angle([0.0, 0.0, 1.0], 0.5 * amplitude * (u * 0.03).cos());
+                r[2] = axis_angle([1.0, 0.0, 0.0], 20.0 + 10.0 * (u * 0.11).sin());
+                ([0.0, 90.0, 0.0], r)
+            })
+            .collect();
+        clip(skeleton(["lFoot", "rFoot"]), frames)
+    };
+    let mut reference = make(150, 1.0, 40.0);
+    reference.clip_starts = vec![0, 50, 100];
+    let output = make(200, 1.3, 28.0);
+    (output, reference)
+}
+
+#[test]
+fn coverage_search_matches_the_direct_definition() {
+    let (output, reference) = near_threshold();
+    let joints = rotating_joints(&reference);
+    assert_eq!(joints.len(), 4);
+    let (w, _) = coverage::window(&reference, output.frames);
+    // Windows never cross a reference clip boundary: 3 x (50 - 30 + 1).
+    let starts: Vec<usize> =
+        (0..3).flat_map(|c| (c * 50..=c * 50 + 50 - w).collect::<Vec<_>>()).collect();
+    assert_eq!(starts.len(), 63);
+    let nearest: Vec<f64> = starts
+        .iter()
+        .map(|&a| {
+            (0..=output.frames - w)
+                .map(|b| coverage::window_distance(&output, b, &reference, a, &joints))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let within =
+        |margin: f64| nearest.iter().filter(|&&d| d <= COVERAGE_THRESHOLD + margin).count();
+    let fast = coverage::coverage(&output, &reference, &joints) * 63.0;
+    // Up to the polynomial arccosine and f32 rounding (1e-4 rad), the same windows.
+    let (lo, hi) = (within(-1e-4), within(1e-4));
+    assert!(lo as f64 <= fast + 1e-9 && fast <= hi as f64 + 1e-9, "{lo} {fast} {hi}");
+    eprintln!("covered: {lo}..={hi} by the definition, {fast} by the search, of 63");
+    // Not a trivial case: some windows are covered and some are not.
+    assert!(lo > 5 && hi < 58, "{lo} {hi}: {nearest:?}");
+}
+
+#[test]
+fn polynomial_arccosine_is_within_7e_5_radians() {
+    let worst = (0..=1_000_000)
+        .map(|i| {
+            let x = i as f64 * 1e-6;
+            (f64::from(coverage::acos01(x as f32)) - x.acos()).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 7e-5, "{worst}");
+    assert_eq!(coverage::acos01(1.0), 0.0);
+}
+
+/// 240 frames whose root yaw is 0 for the first 0.5 s, `turn` degrees for the last 0.5 s,
+/// and turns steadily in between.
+fn turning(turn: f64, n: usize, hold: usize) -> Motion {
+    let frames = (0..n)
+        .map(|t| {
+            let f = (t.saturating_sub(hold) as f64 / (n - 2 * hold) as f64).min(1.0);
+            let mut r = pose(t);
+            r[0] = axis_angle([0.0, 1.0, 0.0], turn * f);
+            ([0.0, 90.0, 0.0], r)
+        })
+        .collect();
+    clip(skeleton(["lFoot", "rFoot"]), frames)
+}
+
+#[test]
+fn heading_drift_of_a_clip_turning_90_degrees_is_90() {
+    let q = score(&turning(90.0, 240, 60));
+    assert!((q.heading_drift_degrees - 90.0).abs() < 1e-9, "{}", q.heading_drift_degrees);
+    // Either way round, and the smaller angle past 180.
+    assert!((score(&turning(-90.0, 240, 60)).heading_drift_degrees - 90.0).abs() < 1e-9);
+    assert!((score(&turning(200.0, 240, 60)).heading_drift_degrees - 160.0).abs() < 1e-9);
+    assert_eq!(score(&turning(0.0, 240, 60)).heading_drift_degrees, 0.0);
+    // Shorter than 1 s (40 frames): the first and last quarter (10 frames each).
+    assert!((score(&turning(45.0, 40, 10)).heading_drift_degrees - 45.0).abs() < 1e-9);
+}
+
+#[test]
+fn backward_root_fraction_walking_backwards_is_one_forwards_zero() {
+    let yaw = 30.0f64;
+    let f = [yaw.to_radians().sin(), 0.0, yaw.to_radians().cos()];
+    let along = |v: f64| [v * f[0], 0.0, v * f[2]];
+    assert_eq!(score(&travelling(yaw, along(-70.0), 60)).backward_root_fraction, 1.0);
+    assert_eq!(score(&travelling(yaw, along(70.0), 60)).backward_root_fraction, 0.0);
+    // Standing, or creeping back slower than 0.05 H/s (7 units/s): no frame counts.
+    assert_eq!(score(&travelling(yaw, along(0.0), 60)).backward_root_fraction, 0.0);
+    assert_eq!(score(&travelling(yaw, along(-6.0), 60)).backward_root_fraction, 0.0);
+    // Forwards for 60 frames then backwards for 60: the smoothed velocity (+-12 frames) turns
+    // at the switch, so half the frames, give or take the smoothing window.
+    let fwd = travelling(yaw, along(70.0), 60);
+    let mut m = travelling(yaw, along(70.0), 120);
+    for t in 60..120 {
+        let p = fwd.root_positions[119 - t];
+        m.root_positions[t] = p;
+    }
+    let b = score(&m).backward_root_fraction;
+    assert!((b - 0.5).abs() <= 12.0 / 120.0, "{b}");
+}
+
+#[test]
+fn tempo_of_a_clip_played_at_every_second_frame_is_two() {
+    let m = steady(80, None);
+    let every_second: Vec<usize> = (0..80).step_by(2).collect();
+    let out = replay(&m, &every_second);
+    let q = quality(&out, Some(&every_second), &m, &QualitySettings::default()).unwrap();
+    assert!((q.tempo - 2.0).abs() < 1e-6, "{}", q.tempo);
+    assert_eq!(score(&m).tempo, 1.0);
+    // Playing each frame twice halves it (every other step does not move).
+    let doubled: Vec<usize> = (0..80).flat_map(|f| [f, f]).collect();
+    let q = quality(&replay(&m, &doubled), Some(&doubled), &m, &QualitySettings::default());
+    assert!((q.unwrap().tempo - 79.0 / 159.0).abs() < 1e-6);
+}
+
+/// Tempo measures speed, not which part was chosen: looping the fast half of a clip that is
+/// slow in its first half and fast in its second plays every step at the source's speed there,
+/// so only the two loop seams raise it; against the clip's overall pace it reads higher.
+#[test]
+fn tempo_compares_with_the_source_at_the_frames_played() {
+    let frames = (0..80)
+        .map(|t: usize| {
+            let mut r = vec![quat::IDENTITY; JOINTS];
+            // 1 degree a frame for 40 frames, then 2 degrees a frame.
+            let angle = if t < 40 { t as f64 } else { 40.0 + 2.0 * (t - 40) as f64 };
+            r[L_THIGH] = axis_angle([1.0, 0.0, 0.0], angle);
+            ([0.0, 90.0, 0.0], r)
+        })
+        .collect();
+    let m = clip(skeleton(["lFoot", "rFoot"]), frames);
+    let fast_loop: Vec<usize> = (0..3).flat_map(|_| 40..79).collect();
+    let out = replay(&m, &fast_loop);
+    let q = quality(&out, Some(&fast_loop), &m, &QualitySettings::default()).unwrap();
+    // Every step plays 2 degrees against the source's 2 there, except the two loop seams
+    // (78 -> 40: a step of 76 degrees against 2).
+    let expected = (114.0 * 2.0 + 2.0 * 76.0) / (116.0 * 2.0);
+    assert!((q.tempo - expected).abs() < 1e-6, "{} against {expected}", q.tempo);
+    // Without source frames the reference is the whole clip's pace: 118/79 degrees a frame.
+    let q = quality(&out, None, &m, &QualitySettings::default()).unwrap();
+    let overall = (114.0 * 2.0 + 2.0 * 76.0) / 116.0 / (118.0 / 79.0);
+    assert!((q.tempo - overall).abs() < 1e-6, "{} against {overall}", q.tempo);
+}
+
+#[test]
+fn one_big_root_jump_without_reintegration_is_one_teleport() {
+    // 50 units/s: 0.42 a frame, so the limit is the floor 0.01 H = 1.4; 19 -> 100 moves 34.
+    let source = travelling(0.0, [0.0, 0.0, 50.0], 120);
+    let path: Vec<usize> = (0..20).chain(100..120).collect();
+    let out = replay(&source, &path);
+    let q = quality(&out, Some(&path), &source, &QualitySettings::default()).unwrap();
+    assert_eq!((q.root_teleports, q.jumps), (1, Some(1)));
+    assert_eq!(score(&source).root_teleports, 0);
+    // A fast source (300 units/s, 2.5 a frame): twice its step (5) is the limit; a step of
+    // 4.9 is not a teleport, one of 5.1 is.
+    let fast = travelling(0.0, [0.0, 0.0, 300.0], 120);
+    let mut out = replay(&fast, &(0..120).collect::<Vec<_>>());
+    for t in 60..120 {
+        out.root_positions[t][2] += 2.4;
+    }
+    let q = quality(&out, None, &fast, &QualitySettings::default()).unwrap();
+    assert_eq!(q.root_teleports, 0);
+    for t in 60..120 {
+        out.root_positions[t][2] += 0.2;
+    }
+    let q = quality(&out, None, &fast, &QualitySettings::default()).unwrap();
+    assert_eq!(q.root_teleports, 1);
+}
+
+#[test]
+fn the_walk_16_15_against_itself() {
+    let Some(m) = shared_clip("16_15.bvh") else { return };
+    let all: Vec<usize> = (0..m.frames).collect();
+    let q = quality(&m, Some(&all), &m, &QualitySettings::default()).unwrap();
+    eprintln!("16_15 against itself: {q:?}");
+    assert_eq!(q.coverage, 1.0);
+    assert_eq!(q.tempo, 1.0);
+    assert_eq!(q.root_teleports, 0);
+    assert!(q.backward_root_fraction < 0.05, "{}", q.backward_root_fraction);
+    assert_eq!((q.jumps, q.backward_steps), (Some(0), Some(0)));
+    assert!((q.segment_mean_seconds.unwrap() - m.frames as f64 * m.frame_time).abs() < 1e-9);
+    // Every applicable check of the verdict passes for the source itself.
+    let v = verdict(&q, &q, 1.0);
+    assert!(v.iter().all(|c| c.pass != Some(false)), "{v:#?}");
+}
+
+/// The gait cycle of 16_15 in frames: the shift in 60..250 whose windows are nearest to the
+/// unshifted ones (median over windows).
+fn gait_cycle(m: &Motion, joints: &[usize]) -> usize {
+    let (w, _) = coverage::window(m, m.frames);
+    let median_at = |delta: usize| {
+        median(
+            (0..m.frames - w - delta)
+                .map(|a| coverage::window_distance(m, a + delta, m, a, joints))
+                .collect(),
+        )
+    };
+    (60..250).min_by(|&a, &b| median_at(a).total_cmp(&median_at(b))).unwrap()
+}
+
+#[test]
+fn coverage_threshold_separates_half_a_gait_cycle_on_16_15() {
+    let Some(m) = shared_clip("16_15.bvh") else { return };
+    let joints = rotating_joints(&m);
+    let (w, s) = coverage::window(&m, m.frames);
+    assert_eq!((w, s), (30, 4));
+    let cycle = gait_cycle(&m, &joints);
+    let shifted = |delta: usize| {
+        let mut d: Vec<f64> = (0..m.frames - w - delta)
+            .map(|a| coverage::window_distance(&m, a + delta, &m, a, &joints))
+            .collect();
+        d.sort_by(f64::total_cmp);
+        (d[0], d[d.len() / 2], d[d.len() - 1])
+    };
+    let half = shifted(cycle / 2);
+    let whole = shifted(cycle);
+    eprintln!(
+        "16_15: {} moving joints, cycle {cycle} frames; half a cycle on: {half:.3?}, a whole \
+         cycle on: {whole:.3?} (min, median, max rad)",
+        joints.len()
+    );
+    assert!((120..=160).contains(&cycle), "{cycle}");
+    // Half a cycle on (the other leg leading) is never within the threshold ...
+    assert!(half.0 > COVERAGE_THRESHOLD, "{half:?}");
+    // ... a whole cycle on (the same step again) mostly is.
+    assert!(whole.1 < COVERAGE_THRESHOLD, "{whole:?}");
+    // So the threshold counts a repeated step as the same motion: the clip's first half
+    // alone covers (almost) all of it, the second half's steps being the first half's again.
+    let firsthalf: Vec<usize> = (0..m.frames / 2).collect();
+    let c = coverage::coverage(&replay(&m, &firsthalf), &m, &joints);
+    eprintln!("16_15: its first half covers {c:.3}");
+    assert!(c > 0.95, "{c}");
+}
+
+fn base() -> Quality {
+    let m = steady(100, None);
+    let all: Vec<usize> = (0..100).collect();
+    quality(&m, Some(&all), &m, &QualitySettings::default()).unwrap()
+}
+
+#[test]
+fn verdict_of_a_source_against_itself() {
+    let q = base();
+    let v = verdict(&q, &q, 1.0);
+    let names: Vec<&str> = v.iter().map(|c| c.figure).collect();
+    assert_eq!(
+        names,
+        [
+            "backward steps",
+            "root teleports",
+            "copied segment mean (s)",
+            "copied segment p10 (s)",
+            "discontinuity mean",
+            "discontinuity max",
+            "foot skate (H/s)",
+            "heading drift (deg)",
+            "backward root fraction",
+            "tempo",
+            "coverage",
+        ]
+    );
+    for c in &v {
+        match c.figure {
+            "coverage" => {
+                assert_eq!((c.pass, c.limit.as_str()), (None, "n/a below 4.9x"));
+            }
+            _ => assert_eq!(c.pass, Some(true), "{c:?}"),
+        }
+    }
+    let v = verdict(&q, &q, 5.0);
+    let coverage = v.iter().find(|c| c.figure == "coverage").unwrap();
+    assert_eq!((coverage.pass, coverage.limit.as_str()), (Some(true), ">= 0.6"));
+    assert_eq!((coverage.value, coverage.source), (Some(1.0), Some(1.0)));
+}
+
+#[test]
+fn verdict_applies_each_limit() {
+    let source = base();
+    let pass = |o: &Quality, figure: &str, ratio: f64| {
+        verdict(o, &source, ratio).into_iter().find(|c| c.figure == figure).unwrap().pass
+    };
+    let with = |f: &dyn Fn(&mut Quality)| {
+        let mut q = source.clone();
+        f(&mut q);
+        q
+    };
+    assert_eq!(pass(&with(&|q| q.backward_steps = Some(1)), "backward steps", 1.0), Some(false));
+    assert_eq!(pass(&with(&|q| q.backward_steps = None), "backward steps", 1.0), None);
+    assert_eq!(pass(&with(&|q| q.root_teleports = 1), "root teleports", 1.0), Some(false));
+    let seg = |v: f64| with(&move |q: &mut Quality| q.segment_mean_seconds = Some(v));
+    assert_eq!(pass(&seg(0.25), "copied segment mean (s)", 1.0), Some(true));
+    assert_eq!(pass(&seg(0.24), "copied segment mean (s)", 1.0), Some(false));
+    let p10 = with(&|q| q.segment_p10_seconds = Some(0.05));
+    assert_eq!(pass(&p10, "copied segment p10 (s)", 1.0), Some(false));
+    assert_eq!(pass(&with(&|q| q.segment_p10_seconds = None), "copied segment p10 (s)", 1.0), None);
+    let dm = source.discontinuity_mean;
+    let mean = |r: f64| with(&move |q: &mut Quality| q.discontinuity_mean = r * dm);
+    assert_eq!(pass(&mean(1.29), "discontinuity mean", 1.0), Some(true));
+    assert_eq!(pass(&mean(1.31), "discontinuity mean", 1.0), Some(false));
+    let dx = source.discontinuity_max;
+    let max = |r: f64| with(&move |q: &mut Quality| q.discontinuity_max = r * dx);
+    assert_eq!(pass(&max(1.49), "discontinuity max", 1.0), Some(true));
+    assert_eq!(pass(&max(1.51), "discontinuity max", 1.0), Some(false));
+    // Foot skate: 1.2 x the source's; unknown on either side is no verdict.
+    let skate = |v: Option<f64>| with(&move |q: &mut Quality| q.foot_skate = v);
+    let mut skating = source.clone();
+    skating.foot_skate = Some(0.1);
+    let check = |o: &Quality, s: &Quality| {
+        verdict(o, s, 1.0).into_iter().find(|c| c.figure == "foot skate (H/s)").unwrap().pass
+    };
+    assert_eq!(check(&skate(Some(0.119)), &skating), Some(true));
+    assert_eq!(check(&skate(Some(0.121)), &skating), Some(false));
+    assert_eq!(check(&skate(None), &skating), None);
+    assert_eq!(check(&skate(Some(0.1)), &skate(None)), None);
+    let drift = |v: f64| with(&move |q: &mut Quality| q.heading_drift_degrees = v);
+    let sd = source.heading_drift_degrees;
+    assert_eq!(pass(&drift(sd + 9.9), "heading drift (deg)", 1.0), Some(true));
+    assert_eq!(pass(&drift(sd + 10.1), "heading drift (deg)", 1.0), Some(false));
+    let back = |v: f64| with(&move |q: &mut Quality| q.backward_root_fraction = v);
+    let sb = source.backward_root_fraction;
+    assert_eq!(pass(&back(sb + 0.04), "backward root fraction", 1.0), Some(true));
+    assert_eq!(pass(&back(sb + 0.06), "backward root fraction", 1.0), Some(false));
+    let tempo = |v: f64| with(&move |q: &mut Quality| q.tempo = v);
+    assert_eq!(pass(&tempo(0.9), "tempo", 1.0), Some(true));
+    assert_eq!(pass(&tempo(1.1), "tempo", 1.0), Some(true));
+    assert_eq!(pass(&tempo(0.89), "tempo", 1.0), Some(false));
+    assert_eq!(pass(&tempo(1.11), "tempo", 1.0), Some(false));
+    let cov = |v: f64| with(&move |q: &mut Quality| q.coverage = v);
+    assert_eq!(pass(&cov(0.59), "coverage", 20.0), Some(false));
+    assert_eq!(pass(&cov(0.6), "coverage", 20.0), Some(true));
+    // From 5x less the 2% a length may be short.
+    assert_eq!(pass(&cov(0.1), "coverage", 4.89), None);
+    assert_eq!(pass(&cov(0.1), "coverage", 4.9), Some(false));
+    // The checks carry both values and the rule as text.
+    let v = verdict(&mean(2.0), &source, 1.0);
+    let c = v.iter().find(|c| c.figure == "discontinuity mean").unwrap();
+    assert_eq!(c.limit, "<= 1.3 x source");
+    assert_eq!((c.value, c.source), (Some(2.0 * dm), Some(dm)));
+    let json = serde_json::to_value(&v).unwrap();
+    assert_eq!(json[4]["figure"], "discontinuity mean");
+    assert_eq!(json[4]["pass"], false);
 }

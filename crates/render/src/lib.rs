@@ -9,6 +9,8 @@ mod plots;
 mod preview;
 mod report;
 mod run;
+#[cfg(test)]
+mod testutil;
 mod text;
 
 pub use check::{gif_info, png_size, GifInfo};

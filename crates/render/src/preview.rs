@@ -9,6 +9,7 @@ use crate::{text, RenderError};
 use reseq_artifacts::kinematics::{self, Pose};
 use reseq_artifacts::Motion;
 use std::borrow::Cow;
+use std::fmt::Write as _;
 use std::sync::OnceLock;
 use tiny_skia::{Color, LineCap, Paint, PathBuilder, Pixmap, PixmapPaint, Stroke, Transform};
 
@@ -18,8 +19,12 @@ pub struct Sequence<'a> {
     /// Shown at the top of the panel.
     pub title: String,
     pub motion: &'a Motion,
-    /// Motion frame numbers in playback order.
+    /// Motion frame numbers in playback order (the poses drawn).
     pub frames: Vec<usize>,
+    /// Per entry of `frames`: the source frame it stands for, named in the labels ("src N",
+    /// "jump a → b"). Differs from `frames` when `motion` is not the source (a
+    /// post-processed output); `None` when it is not known, and then no label names one.
+    pub source_frames: Option<Vec<usize>>,
     /// Per entry of `frames`: true when the step into it is a jump (drawn highlighted).
     pub jumps: Vec<bool>,
 }
@@ -31,13 +36,45 @@ impl<'a> Sequence<'a> {
             title: title.into(),
             motion,
             frames: (0..motion.frames).collect(),
+            source_frames: Some((0..motion.frames).collect()),
             jumps: vec![false; motion.frames],
         }
     }
 
     /// `motion` played along a re-sequenced path; a step that is not `f -> f + 1` is a jump.
     pub fn path(title: impl Into<String>, motion: &'a Motion, frames: &[usize]) -> Sequence<'a> {
-        Sequence { title: title.into(), motion, frames: frames.to_vec(), jumps: jumps_of(frames) }
+        Sequence {
+            title: title.into(),
+            motion,
+            frames: frames.to_vec(),
+            source_frames: Some(frames.to_vec()),
+            jumps: jumps_of(frames),
+        }
+    }
+
+    /// The source frame shown at entry `i` of `frames`, when known.
+    fn source_frame(&self, i: usize) -> Option<usize> {
+        self.source_frames.as_ref().and_then(|s| s.get(i)).copied()
+    }
+
+    /// The counter of entry `i`: "frame i/len · src N" (`total` false: "frame i · src N");
+    /// without the "src" part when the source frame is not known.
+    pub(crate) fn counter(&self, i: usize, total: bool) -> String {
+        let mut c =
+            if total { format!("frame {i}/{}", self.frames.len()) } else { format!("frame {i}") };
+        if let Some(src) = self.source_frame(i) {
+            let _ = write!(c, " \u{b7} src {src}");
+        }
+        c
+    }
+
+    /// The label of the jump into entry `i`: "jump a → b" in source frames, or just "jump"
+    /// when they are not known.
+    pub(crate) fn jump_label(&self, i: usize) -> String {
+        match (i.checked_sub(1).and_then(|p| self.source_frame(p)), self.source_frame(i)) {
+            (Some(a), Some(b)) => format!("jump {a} \u{2192} {b}"),
+            _ => "jump".into(),
+        }
     }
 
     fn check(&self) -> Result<(), RenderError> {
@@ -52,6 +89,15 @@ impl<'a> Sequence<'a> {
                 "panel `{}` has {} jump flags for {} frames",
                 self.title,
                 self.jumps.len(),
+                self.frames.len()
+            )));
+        }
+        if let Some(n) =
+            self.source_frames.as_ref().map(Vec::len).filter(|&n| n != self.frames.len())
+        {
+            return Err(RenderError::Inconsistent(format!(
+                "panel `{}` has {n} source frame labels for {} frames",
+                self.title,
                 self.frames.len()
             )));
         }
@@ -339,13 +385,6 @@ fn draw_panel(
     Ok(pm)
 }
 
-fn jump_label(s: &Sequence, i: usize) -> String {
-    match (i.checked_sub(1).and_then(|p| s.frames.get(p)), s.frames.get(i)) {
-        (Some(a), Some(b)) => format!("jump {a} \u{2192} {b}"),
-        _ => "jump".into(),
-    }
-}
-
 /// How many rendered frames a jump stays highlighted.
 const HOLD: usize = 6;
 
@@ -423,7 +462,7 @@ pub fn preview_gif(panels: &[Sequence], opts: &PreviewOptions) -> Result<Vec<u8>
                 // Jumps that landed since the last drawn frame (skipped frames included).
                 let from = last[p].map_or(0, |l| l + 1);
                 if let Some(j) = (from..=i).rev().find(|&k| s.jumps.get(k) == Some(&true)) {
-                    hold[p] = (HOLD, jump_label(s, j));
+                    hold[p] = (HOLD, s.jump_label(j));
                 }
                 last[p] = Some(i);
                 let jump = if hold[p].0 > 0 {
@@ -432,11 +471,7 @@ pub fn preview_gif(panels: &[Sequence], opts: &PreviewOptions) -> Result<Vec<u8>
                 } else {
                     None
                 };
-                let shot = Shot {
-                    title: &s.title,
-                    counter: format!("frame {i}/{len} \u{b7} src {}", s.frames[i]),
-                    jump,
-                };
+                let shot = Shot { title: &s.title, counter: s.counter(i, true), jump };
                 let panel = draw_panel(s.motion, s.frames[i], &scene, pw, ph, &shot)?;
                 frame.draw_pixmap(
                     (p as u32 * pw) as i32,
@@ -495,8 +530,8 @@ pub fn contact_sheet_png(panels: &[Sequence], opts: &SheetOptions) -> Result<Vec
             let i = if shown == 1 { 0 } else { c * (len - 1) / (shown - 1) };
             let shot = Shot {
                 title: "",
-                counter: format!("frame {i} \u{b7} src {}", s.frames[i]),
-                jump: s.jumps[i].then(|| jump_label(s, i)),
+                counter: s.counter(i, false),
+                jump: s.jumps[i].then(|| s.jump_label(i)),
             };
             let cell = draw_panel(s.motion, s.frames[i], &scene, cw, ch, &shot)?;
             let (col, row) = ((c % opts.columns) as u32, (c / opts.columns) as u32);
@@ -632,50 +667,7 @@ impl Palette {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-
-    use reseq_artifacts::{quat, Channel, Joint, Skeleton};
-
-    /// A hip with two legs that swing while the hip walks along +X.
-    pub(crate) fn walker(frames: usize) -> Motion {
-        let leg = |name: &str, x: f64| Joint {
-            name: name.into(),
-            parent: Some(0),
-            offset: [x, 0.0, 0.0],
-            channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
-            end_site: Some([0.0, -1.0, 0.0]),
-        };
-        let hip = Joint {
-            name: "hip".into(),
-            parent: None,
-            offset: [0.0, 0.0, 0.0],
-            channels: vec![Channel::Xposition, Channel::Yposition, Channel::Zposition],
-            end_site: Some([0.0, 0.6, 0.0]),
-        };
-        let skeleton = Skeleton { joints: vec![hip, leg("lLeg", 0.2), leg("rLeg", -0.2)] };
-        let mut rotations = Vec::new();
-        let mut root_positions = Vec::new();
-        for f in 0..frames {
-            let swing = 0.5 * (f as f64 * 0.3).sin();
-            rotations.push(quat::IDENTITY);
-            rotations.push(quat::from_axis_angle([1.0, 0.0, 0.0], swing));
-            rotations.push(quat::from_axis_angle([1.0, 0.0, 0.0], -swing));
-            root_positions.push([0.05 * f as f64, 1.0, 0.0]);
-        }
-        Motion {
-            sources: vec!["walker".into()],
-            skeleton,
-            frame_time: 1.0 / 30.0,
-            frames,
-            channels: vec![0.0; frames * 9],
-            rotations,
-            root_positions,
-            height: 1.6,
-            clip_starts: vec![0],
-            source_frames: (0..frames).collect(),
-            lead_in_dropped: vec![0],
-            every: 1,
-        }
-    }
+    use crate::testutil::walker;
 
     /// Decodes every frame and paints it over the last (dispose Keep), as a viewer does.
     fn composite(bytes: &[u8]) -> Vec<Vec<u8>> {
@@ -749,6 +741,48 @@ mod tests {
         // The sheet shows the first and the last frame; only a jump into the last is orange.
         assert_eq!(count(&[0, 1, 2]), 0);
         assert!(count(&[0, 1, 20]) > 50);
+    }
+
+    #[test]
+    fn sheet_cells_are_labelled_with_the_source_frames() {
+        // Poses from motion frames 0..4, labelled as source frames 10, 11, 12, 30: the last
+        // cell is drawn with the counter and jump label of the source frames.
+        let m = walker(40);
+        let seq = Sequence {
+            title: "r".into(),
+            motion: &m,
+            frames: vec![0, 1, 2, 3],
+            source_frames: Some(vec![10, 11, 12, 30]),
+            jumps: vec![false, false, false, true],
+        };
+        assert_eq!(seq.counter(3, false), "frame 3 \u{b7} src 30");
+        assert_eq!(seq.jump_label(3), "jump 12 \u{2192} 30");
+        let opts = SheetOptions { cell_width: 100, cell_height: 100, count: 2, columns: 2 };
+        let panels = std::slice::from_ref(&seq);
+        let sheet = Pixmap::decode_png(&contact_sheet_png(panels, &opts).unwrap()).unwrap();
+        let (lo, hi) = bounds(panels).unwrap();
+        let sc = scene(lo, hi, 100, 100);
+        let cell = |counter: &str, jump: &str| {
+            let shot = Shot { title: "", counter: counter.into(), jump: Some(jump.into()) };
+            draw_panel(&m, 3, &sc, 100, 100, &shot).unwrap()
+        };
+        // The second cell of the sheet, at x 100..200 under the 34 px title.
+        let drawn: Vec<u8> = (34..134)
+            .flat_map(|y| {
+                let row = (y * 200 + 100) * 4;
+                sheet.data()[row..row + 400].to_vec()
+            })
+            .collect();
+        assert_eq!(drawn, cell("frame 3 \u{b7} src 30", "jump 12 \u{2192} 30").data());
+        assert_ne!(drawn, cell("frame 3 \u{b7} src 3", "jump 2 \u{2192} 3").data());
+
+        // Unknown source frames: no "src" part; a label count that does not match is an error.
+        let unknown = Sequence { source_frames: None, ..seq.clone() };
+        assert_eq!(unknown.counter(3, true), "frame 3/4");
+        assert_eq!(unknown.jump_label(3), "jump");
+        contact_sheet_png(&[unknown], &opts).unwrap();
+        let short = Sequence { source_frames: Some(vec![1, 2]), ..seq };
+        assert!(matches!(contact_sheet_png(&[short], &opts), Err(RenderError::Inconsistent(_))));
     }
 
     #[test]

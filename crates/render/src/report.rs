@@ -17,6 +17,15 @@ pub const REPORT_FILE: &str = "report.html";
 const REPORT_PREVIEW: PreviewOptions =
     PreviewOptions { panel_width: 320, panel_height: 240, max_fps: 20.0, max_frames: 160 };
 
+/// report.json's list of checks, shown first as the verdict table.
+const VERDICT: &str = "verdict";
+
+/// True for report.json's verdict when it is a list (its own section) or null (none): it is
+/// then left out of the summary and the numbers. Anything else there is shown as it is.
+fn is_verdict(key: &str, v: &Value) -> bool {
+    key == VERDICT && (v.is_array() || v.is_null())
+}
+
 /// Long number lists (the path) are cut to this many entries in tables.
 const LIST_LIMIT: usize = 60;
 
@@ -140,7 +149,59 @@ table{border-collapse:collapse;margin:.5em 0}th,td{border:1px solid #ddd;padding
 text-align:left;vertical-align:top}th{background:#f4f4f4;font-weight:600}\
 table.kv th{width:14em}td{font-variant-numeric:tabular-nums}.list{max-width:60em;\
 word-wrap:break-word}figure{margin:1em 0}img{max-width:100%;height:auto;border:1px solid #eee}\
-figcaption{color:#555;font-size:.9em}.note{color:#777}nav a{margin-right:1em}";
+figcaption{color:#555;font-size:.9em}.note{color:#777}nav a{margin-right:1em}\
+table.verdict td.pass{background:#e3f4e6;color:#1a7f37;font-weight:600}\
+table.verdict td.fail{background:#fbe3e3;color:#c0262d;font-weight:600}\
+table.verdict td.na{color:#777}p.verdict{font-weight:600}";
+
+/// The verdict of report.json (a list of checks, each `{figure, value, source, limit,
+/// pass}`) as a summary line and a table; pass in green, fail in red, no answer as n/a.
+fn verdict_html(checks: &[Value]) -> String {
+    let pass = |c: &Value| c.get("pass").and_then(Value::as_bool);
+    let passed = checks.iter().filter(|c| pass(c) == Some(true)).count();
+    let failed = checks.iter().filter(|c| pass(c) == Some(false)).count();
+    let unknown = checks.len() - passed - failed;
+    let mut h = format!("<p class=\"verdict\">{passed} of {} checks pass", checks.len());
+    let mut rest = Vec::new();
+    if failed > 0 {
+        rest.push(format!("{failed} fail"));
+    }
+    if unknown > 0 {
+        rest.push(format!("{unknown} n/a"));
+    }
+    if !rest.is_empty() {
+        let _ = write!(h, " ({})", rest.join(", "));
+    }
+    h.push_str(".</p>\n");
+    if checks.is_empty() {
+        return h;
+    }
+    h.push_str(
+        "<table class=\"verdict\"><tr><th>figure</th><th>result</th><th>source</th>\
+         <th>limit</th><th>check</th></tr>",
+    );
+    let cell = |c: &Value, key: &str| match c.get(key) {
+        Some(v) => value_html(v),
+        None => value_html(&Value::Null),
+    };
+    for c in checks {
+        let (class, word) = match pass(c) {
+            Some(true) => ("pass", "pass"),
+            Some(false) => ("fail", "fail"),
+            None => ("na", "n/a"),
+        };
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{class}\">{word}</td></tr>",
+            cell(c, "figure"),
+            cell(c, "value"),
+            cell(c, "source"),
+            cell(c, "limit"),
+        );
+    }
+    h.push_str("</table>\n");
+    h
+}
 
 /// The report of the run folder `run_dir` (motion.art and path.art required; graph.art,
 /// embedding.art, output.art and report.json are used when present).
@@ -169,20 +230,30 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
         run.path.frames.len(),
         run.path.jumps
     );
+    let obj = report.as_ref().and_then(Value::as_object);
+    // The verdict (a list of checks) opens the page; older runs have none (absent or null).
+    let verdict = obj.and_then(|m| m.get(VERDICT)).and_then(Value::as_array);
+    h.push_str("<nav>");
+    if verdict.is_some() {
+        h.push_str("<a href=\"#verdict\">Verdict</a>");
+    }
     h.push_str(
-        "<nav><a href=\"#summary\">Summary</a><a href=\"#settings\">Settings</a>\
+        "<a href=\"#summary\">Summary</a><a href=\"#settings\">Settings</a>\
          <a href=\"#preview\">Preview</a><a href=\"#figures\">Figures</a>\
          <a href=\"#numbers\">Numbers</a></nav>\n",
     );
+    if let Some(checks) = verdict {
+        h.push_str("<h2 id=\"verdict\">Verdict</h2>\n");
+        h.push_str(&verdict_html(checks));
+    }
 
     // Summary: the top-level scalars of report.json, or what the artifacts say.
     h.push_str("<h2 id=\"summary\">Summary</h2>\n");
-    let obj = report.as_ref().and_then(Value::as_object);
     match obj {
         Some(map) => {
             let rows: Vec<(String, &Value)> = map
                 .iter()
-                .filter(|(_, v)| scalar(v).is_some())
+                .filter(|(k, v)| !is_verdict(k, v) && scalar(v).is_some())
                 .map(|(k, v)| (k.clone(), v))
                 .collect();
             h.push_str(&kv_table(&rows));
@@ -269,7 +340,7 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
         for (k, v) in map {
             // Wall times stay in report.json: without them this page is the same bytes for
             // the same input and settings, like every other output.
-            if k == "settings" || k == "stage_seconds" || scalar(v).is_some() {
+            if k == "settings" || k == "stage_seconds" || is_verdict(k, v) || scalar(v).is_some() {
                 continue;
             }
             let _ = writeln!(h, "<h3>{}</h3>\n{}", esc(k), value_html(v));
@@ -289,7 +360,141 @@ pub fn write_report_html(run_dir: &Path) -> Result<PathBuf, RenderError> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::testutil::write_run;
+
+    /// A report.json as `reseq run` writes it, with the newer quality figures, and `verdict`
+    /// set to `verdict` (left out when None).
+    fn report_json(verdict: Option<Value>) -> String {
+        let figures = |scale: f64| {
+            serde_json::json!({
+                "discontinuity_max": 1.21 * scale,
+                "segment_mean_seconds": 0.8 * scale,
+                "segment_p10_seconds": 0.25 * scale,
+                "coverage": 0.625 * scale,
+                "coverage_threshold": 0.5,
+                "heading_drift_degrees": 3.5 * scale,
+                "backward_root_fraction": 0.0,
+                "tempo": 1.02 * scale,
+                "root_teleports": 0,
+            })
+        };
+        let mut report = serde_json::json!({
+            "frames": 40,
+            "path_length": 8,
+            "jumps": 2,
+            "settings": {"clips": ["walker.bvh"], "k": 8},
+            "quality": figures(1.0),
+            "source_quality": figures(2.0),
+            "stage_seconds": [{"stage": "parse", "seconds": 0.01}],
+        });
+        if let (Some(v), Some(map)) = (verdict, report.as_object_mut()) {
+            map.insert(VERDICT.into(), v);
+        }
+        serde_json::to_string_pretty(&report).unwrap()
+    }
+
+    fn report_of(report: &str) -> String {
+        let tmp = tempfile::tempdir().unwrap();
+        write_run(tmp.path(), 40, &[0, 1, 2, 30, 31, 32, 5, 6], Some(8), Some(report));
+        let html = report_html(tmp.path()).unwrap();
+        assert_eq!(html, report_html(tmp.path()).unwrap(), "same run, same bytes");
+        assert!(!html.contains("<script") && !html.contains("http://"), "self-contained");
+        html
+    }
+
+    #[test]
+    fn report_opens_with_the_verdict_table() {
+        let verdict = serde_json::json!([
+            {"figure": "discontinuity max", "value": 1.21, "source": 1.0,
+             "limit": "<= 1.5 x source", "pass": true},
+            {"figure": "root teleports", "value": 3, "source": 0, "limit": "0", "pass": false},
+            {"figure": "coverage", "value": null, "source": null, "limit": ">= 0.5",
+             "pass": null},
+            {"figure": "tempo", "value": 1.02, "source": 1.0, "limit": "0.9 .. 1.1 x source",
+             "pass": true},
+        ]);
+        let html = report_of(&report_json(Some(verdict)));
+        // The first section after the title, linked first from the navigation.
+        let first_h2 = html.find("<h2 ").unwrap();
+        assert_eq!(first_h2, html.find("<h2 id=\"verdict\">Verdict</h2>").unwrap());
+        assert!(first_h2 > html.find("<h1>").unwrap());
+        assert!(html.contains("<nav><a href=\"#verdict\">Verdict</a><a href=\"#summary\">"));
+        let section = &html[first_h2..html.find("<h2 id=\"summary\">").unwrap()];
+        assert!(
+            section.contains("<p class=\"verdict\">2 of 4 checks pass (1 fail, 1 n/a).</p>"),
+            "{section}"
+        );
+        assert!(section.contains(
+            "<table class=\"verdict\"><tr><th>figure</th><th>result</th><th>source</th>\
+             <th>limit</th><th>check</th></tr>"
+        ));
+        for row in [
+            "<tr><td>discontinuity max</td><td>1.21</td><td>1</td><td>&lt;= 1.5 x source</td>\
+             <td class=\"pass\">pass</td></tr>",
+            "<tr><td>root teleports</td><td>3</td><td>0</td><td>0</td>\
+             <td class=\"fail\">fail</td></tr>",
+            "<tr><td>coverage</td><td>\u{2014}</td><td>\u{2014}</td><td>&gt;= 0.5</td>\
+             <td class=\"na\">n/a</td></tr>",
+            "<tr><td>tempo</td><td>1.02</td><td>1</td><td>0.9 .. 1.1 x source</td>\
+             <td class=\"pass\">pass</td></tr>",
+        ] {
+            assert!(section.contains(row), "missing {row} in {section}");
+        }
+        assert_eq!(section.matches("<tr>").count(), 5, "a header and four checks");
+        // Green and red come from the inline style sheet.
+        assert!(html.contains("table.verdict td.pass{background:#e3f4e6;color:#1a7f37"));
+        assert!(html.contains("table.verdict td.fail{background:#fbe3e3;color:#c0262d"));
+        // Shown once: not again among the numbers.
+        assert_eq!(html.matches("discontinuity max").count(), 1);
+        assert!(!html.contains("<h3>verdict</h3>"));
+    }
+
+    #[test]
+    fn report_without_verdict_has_no_verdict_section() {
+        let html = report_of(&report_json(None));
+        assert!(!html.contains("Verdict") && !html.contains("checks pass"));
+        assert!(!html.contains("class=\"verdict\"") && !html.contains("#verdict"));
+        assert!(html.contains("<nav><a href=\"#summary\">Summary</a>"));
+        assert_eq!(html.find("<h2 ").unwrap(), html.find("<h2 id=\"summary\">").unwrap());
+        // A null verdict (no checks were made) is the same page.
+        assert_eq!(report_of(&report_json(Some(Value::Null))), html);
+    }
+
+    #[test]
+    fn report_lists_every_quality_figure() {
+        let html = report_of(&report_json(None));
+        for section in ["<h3>quality</h3>", "<h3>source_quality</h3>"] {
+            let at = html.find(section).unwrap();
+            let table = &html[at..at + html[at..].find("</table>").unwrap()];
+            for field in [
+                "discontinuity_max",
+                "segment_mean_seconds",
+                "segment_p10_seconds",
+                "coverage",
+                "coverage_threshold",
+                "heading_drift_degrees",
+                "backward_root_fraction",
+                "tempo",
+                "root_teleports",
+            ] {
+                assert!(table.contains(&format!("<tr><th>{field}</th><td>")), "{section} {field}");
+            }
+        }
+        assert!(html.contains("<tr><th>segment_mean_seconds</th><td>0.8</td></tr>"));
+        assert!(html.contains("<tr><th>root_teleports</th><td>0</td></tr>"));
+    }
+
+    #[test]
+    fn empty_verdict_says_so_without_a_table() {
+        assert_eq!(verdict_html(&[]), "<p class=\"verdict\">0 of 0 checks pass.</p>\n");
+        let one = [serde_json::json!({"figure": "tempo", "value": 1.0, "pass": true})];
+        let h = verdict_html(&one);
+        assert!(h.starts_with("<p class=\"verdict\">1 of 1 checks pass.</p>"), "{h}");
+        // A check without a source or limit shows dashes there.
+        assert!(h.contains("<td>tempo</td><td>1</td><td>\u{2014}</td><td>\u{2014}</td>"), "{h}");
+    }
 
     #[test]
     fn escapes_markup() {

@@ -75,21 +75,106 @@ impl RunDir {
         Sequence::clip("source", &self.motion)
     }
 
-    /// The result: output.art if present, else the motion along the path. Jumps come from
-    /// the path (for output.art too, when it has one frame per path step).
+    /// The result: output.art if present, else the motion along the path.
+    ///
+    /// output.art's frames are its own (0..n), not source frames: when it has one frame per
+    /// path step, its labels and jumps come from the path; otherwise nothing says which
+    /// source frame a picture shows (no "src" label, no jumps) rather than something wrong.
     pub fn result(&self) -> Sequence<'_> {
         match &self.output {
-            Some(out) => Sequence {
-                title: "result (post-processed)".into(),
-                motion: out,
-                frames: (0..out.frames).collect(),
-                jumps: if out.frames == self.path.frames.len() {
-                    jumps_of(&self.path.frames)
-                } else {
-                    vec![false; out.frames]
-                },
-            },
+            Some(out) => {
+                let aligned = out.frames == self.path.frames.len();
+                Sequence {
+                    title: "result (post-processed)".into(),
+                    motion: out,
+                    frames: (0..out.frames).collect(),
+                    source_frames: aligned.then(|| self.path.frames.clone()),
+                    jumps: if aligned {
+                        jumps_of(&self.path.frames)
+                    } else {
+                        vec![false; out.frames]
+                    },
+                }
+            }
             None => Sequence::path("result", &self.motion, &self.path.frames),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::testutil::write_run;
+
+    /// Source frames 0..40; the path jumps 2 -> 30 and 32 -> 5.
+    const PATH: [usize; 8] = [0, 1, 2, 30, 31, 32, 5, 6];
+
+    #[test]
+    fn post_processed_result_labels_show_path_frames() {
+        let tmp = tempfile::tempdir().unwrap();
+        write_run(tmp.path(), 40, &PATH, Some(PATH.len()), None);
+        let run = RunDir::load(tmp.path()).unwrap();
+        let r = run.result();
+        // The poses drawn are output.art's own frames; the labels name the source frames.
+        assert_eq!(r.frames, (0..PATH.len()).collect::<Vec<_>>());
+        assert_eq!(r.source_frames.as_deref(), Some(&PATH[..]));
+        assert_eq!(r.counter(0, true), "frame 0/8 \u{b7} src 0");
+        assert_eq!(r.counter(3, true), "frame 3/8 \u{b7} src 30");
+        assert_eq!(r.counter(7, false), "frame 7 \u{b7} src 6");
+        assert_eq!(r.jumps, vec![false, false, false, true, false, false, true, false]);
+        // The whole result renders (labels and frames are consistent).
+        let opts = crate::SheetOptions { cell_width: 64, cell_height: 64, count: 2, columns: 2 };
+        crate::contact_sheet_png(&[run.source(), r], &opts).unwrap();
+    }
+
+    #[test]
+    fn post_processed_jump_labels_name_the_paths_source_frames() {
+        let tmp = tempfile::tempdir().unwrap();
+        write_run(tmp.path(), 40, &PATH, Some(PATH.len()), None);
+        let run = RunDir::load(tmp.path()).unwrap();
+        let r = run.result();
+        assert_eq!(r.jump_label(3), "jump 2 \u{2192} 30");
+        assert_eq!(r.jump_label(6), "jump 32 \u{2192} 5");
+        // The same labels as the un-post-processed result of the same path.
+        let plain = Sequence::path("result", &run.motion, &run.path.frames);
+        for i in 0..PATH.len() {
+            assert_eq!(r.jump_label(i), plain.jump_label(i), "step {i}");
+            assert_eq!(r.counter(i, true), plain.counter(i, true), "step {i}");
+        }
+    }
+
+    #[test]
+    fn post_processed_result_of_another_length_names_no_source_frame() {
+        let tmp = tempfile::tempdir().unwrap();
+        write_run(tmp.path(), 40, &PATH, Some(12), None);
+        let run = RunDir::load(tmp.path()).unwrap();
+        let r = run.result();
+        assert_eq!(r.frames.len(), 12);
+        assert_eq!(r.source_frames, None);
+        assert_eq!(r.counter(3, true), "frame 3/12");
+        assert_eq!(r.counter(11, false), "frame 11");
+        assert!(r.jumps.iter().all(|&j| !j));
+        assert_eq!(r.jump_label(3), "jump");
+        let opts = crate::PreviewOptions {
+            panel_width: 64,
+            panel_height: 64,
+            ..crate::PreviewOptions::default()
+        };
+        crate::preview_gif(&[r], &opts).unwrap();
+    }
+
+    #[test]
+    fn result_without_output_is_the_motion_along_the_path() {
+        let tmp = tempfile::tempdir().unwrap();
+        write_run(tmp.path(), 40, &PATH, None, None);
+        let run = RunDir::load(tmp.path()).unwrap();
+        let r = run.result();
+        assert_eq!(r.frames, PATH);
+        assert_eq!(r.source_frames.as_deref(), Some(&PATH[..]));
+        assert_eq!(r.counter(3, true), "frame 3/8 \u{b7} src 30");
+        assert_eq!(r.jump_label(3), "jump 2 \u{2192} 30");
+        let s = run.source();
+        assert_eq!(s.counter(39, true), "frame 39/40 \u{b7} src 39");
     }
 }

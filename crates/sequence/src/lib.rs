@@ -10,6 +10,8 @@
 //! `i -> j+1` for every non-trivial graph neighbour `j` of `i`, so that the local motion never
 //! plays backwards. A transition costs its embedding distance plus `jump_cost`.
 
+pub mod motion_graph;
+
 use reseq_artifacts::{ArtifactKind, Embedding, Graph, Header, Path};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -17,12 +19,16 @@ use std::collections::BinaryHeap;
 /// How the path may move through the frames (METHOD section 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Playback {
-    /// The paper: any graph edge, in either direction (reproduction; the default).
-    #[default]
+    /// The paper: any graph edge, in either direction (reproduction).
     Paper,
     /// Normal playback `i -> i+1` plus transitions `i -> j+1` to the frame after a
     /// non-trivial neighbour `j` of `i`.
     Forward,
+    /// Forward playback through transitions worth taking (window-distance local minima below
+    /// a threshold, a dwell between them, the largest strongly connected component), planned
+    /// to a requested length: [`motion_graph::plan`]. The default.
+    #[default]
+    MotionGraph,
 }
 
 impl Playback {
@@ -30,11 +36,12 @@ impl Playback {
         match self {
             Playback::Paper => "paper",
             Playback::Forward => "forward",
+            Playback::MotionGraph => "motion-graph",
         }
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SequenceSettings {
     /// First frame of the path (a motion frame number).
     pub start: usize,
@@ -52,6 +59,33 @@ pub struct SequenceSettings {
     /// path is simply the shortest in the embedding, and raising it trades jumps for length.
     /// Unused in paper mode (recorded all the same).
     pub jump_cost: f64,
+    /// Motion-graph mode: the largest window distance of a transition, in units of the
+    /// source's median window step (the ratio of root-mean-square distances).
+    pub threshold: f64,
+    /// Motion-graph mode: the fixed cost of a transition on top of its distance ratio.
+    pub penalty: f64,
+    /// Motion-graph mode: the least playback between two transitions, seconds.
+    pub dwell: f64,
+    /// Motion-graph mode: 0 plans the cheapest path; any other seed scales each transition's
+    /// cost by a deterministic factor in [1, 1.5) for a variation of the same request.
+    pub seed: u64,
+}
+
+impl Default for SequenceSettings {
+    fn default() -> Self {
+        SequenceSettings {
+            start: 0,
+            end: 0,
+            min_frames: None,
+            via: Vec::new(),
+            playback: Playback::default(),
+            jump_cost: 0.0,
+            threshold: motion_graph::DEFAULT_THRESHOLD,
+            penalty: motion_graph::DEFAULT_PENALTY,
+            dwell: motion_graph::DEFAULT_DWELL_SECONDS,
+            seed: 0,
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +123,27 @@ pub enum SequenceError {
     InfiniteCost,
     #[error("the jump cost must be a finite number >= 0, not {0}")]
     BadJumpCost(f64),
+    #[error("the {what} must be a finite number >= 0, not {value}")]
+    BadSetting { what: &'static str, value: f64 },
+    #[error("the motion has {motion} frames but the graph indexes {graph}: they come from different runs")]
+    MotionFrames { motion: usize, graph: usize },
+    #[error(
+        "motion-graph playback found no usable cycle of transitions (window distance at most \
+         {threshold} source steps, with the dwell): raise --threshold, or use --playback forward"
+    )]
+    NoTransitions { threshold: f64 },
+    #[error(
+        "no path of {wanted} frames (within 2%) from frame {from} to frame {to} through the \
+         motion graph; try another length, or a larger --threshold"
+    )]
+    LengthUnreachable { wanted: usize, from: usize, to: usize },
+    #[error(
+        "{wanted} frames over {events} decision frames is too large a plan; ask for fewer \
+         frames"
+    )]
+    TooManyStates { wanted: usize, events: usize },
+    #[error("motion-graph playback needs the motion artifact (motion.art) as well")]
+    NeedsMotion,
     #[error(
         "no forward path from frame {from} to frame {to}: playing forward (frame i to i+1, or \
          a transition to the frame after a non-trivial neighbour) never reaches it; the first \
@@ -110,13 +165,23 @@ pub fn header(settings: &SequenceSettings) -> Header {
         None => "none".to_owned(),
     };
     let via: Vec<String> = settings.via.iter().map(|v| v.to_string()).collect();
-    Header::new(ArtifactKind::Path, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+    let mut h = Header::new(ArtifactKind::Path, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .setting("start", settings.start)
         .setting("end", settings.end)
         .setting("min_frames", min_frames)
         .setting("via", via.join(","))
         .setting("playback", settings.playback.name())
-        .setting("jump_cost", settings.jump_cost)
+        .setting("jump_cost", settings.jump_cost);
+    // The motion-graph settings are recorded only where they apply, so that a paper-mode or
+    // forward-mode artifact is the same as before they existed.
+    if settings.playback == Playback::MotionGraph {
+        h = h
+            .setting("threshold", settings.threshold)
+            .setting("penalty", settings.penalty)
+            .setting("dwell", settings.dwell)
+            .setting("seed", settings.seed);
+    }
+    h
 }
 
 /// The temporal window that decides which neighbours are trivial in forward mode: the graph's
@@ -157,6 +222,9 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
     if !(s.jump_cost.is_finite() && s.jump_cost >= 0.0) {
         return Err(SequenceError::BadJumpCost(s.jump_cost));
     }
+    if s.playback == Playback::MotionGraph {
+        return Err(SequenceError::NeedsMotion);
+    }
     check_inputs(g, e)?;
     let start = node_of(g, "start", s.start)?;
     let end = node_of(g, "end", s.end)?;
@@ -164,7 +232,7 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
 
     let adjacency = match s.playback {
         Playback::Paper => paper_adjacency(g),
-        Playback::Forward => forward_adjacency(g, forward_tvwin(g)),
+        Playback::Forward | Playback::MotionGraph => forward_adjacency(g, forward_tvwin(g)),
     };
     let forward = s.playback == Playback::Forward;
     let planner = Planner { g, e, adjacency: &adjacency, jump_cost: s.jump_cost, forward };
@@ -233,6 +301,7 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
         frames,
         cost,
         total_frames: g.total_frames,
+        notes: Vec::new(),
     })
 }
 
@@ -243,14 +312,14 @@ fn path_len(legs: &[Vec<usize>]) -> usize {
 
 /// Steps that are not normal playback `i -> i+1`. A step from the last frame of one clip to
 /// the first of the next (several clips as one frame set) is a jump too: it is not playback.
-fn count_jumps(frames: &[usize], clip_starts: &[usize]) -> usize {
+pub(crate) fn count_jumps(frames: &[usize], clip_starts: &[usize]) -> usize {
     frames
         .windows(2)
         .filter(|w| w[1] != w[0] + 1 || clip_starts.binary_search(&w[1]).is_ok())
         .count()
 }
 
-fn check_inputs(g: &Graph, e: &Embedding) -> Result<(), SequenceError> {
+pub(crate) fn check_inputs(g: &Graph, e: &Embedding) -> Result<(), SequenceError> {
     let n = g.nodes();
     if e.nodes() != n {
         return Err(SequenceError::NodeCount { graph: n, embedding: e.nodes() });
@@ -284,7 +353,7 @@ fn check_inputs(g: &Graph, e: &Embedding) -> Result<(), SequenceError> {
 }
 
 /// The node of a motion frame, or an error that says why the frame has none.
-fn node_of(g: &Graph, what: &'static str, frame: usize) -> Result<usize, SequenceError> {
+pub(crate) fn node_of(g: &Graph, what: &'static str, frame: usize) -> Result<usize, SequenceError> {
     if g.total_frames == 0 {
         return Err(SequenceError::NoFrames);
     }

@@ -57,7 +57,7 @@ fn chain(n: usize) -> (Graph, Embedding) {
 }
 
 fn settings(start: usize, end: usize) -> SequenceSettings {
-    SequenceSettings { start, end, ..Default::default() }
+    SequenceSettings { start, end, playback: Playback::Paper, ..Default::default() }
 }
 
 #[test]
@@ -112,8 +112,14 @@ fn equal_costs_go_through_the_lower_predecessor() {
 #[test]
 fn via_waypoints_are_visited_in_order() {
     let (g, e) = chain(10);
-    let s =
-        SequenceSettings { start: 2, end: 5, min_frames: None, via: vec![8], ..Default::default() };
+    let s = SequenceSettings {
+        start: 2,
+        end: 5,
+        min_frames: None,
+        via: vec![8],
+        playback: Playback::Paper,
+        ..Default::default()
+    };
     let p = resequence(&g, &e, &s).unwrap();
     assert_eq!(p.frames, vec![2, 3, 4, 5, 6, 7, 8, 7, 6, 5]);
     assert_eq!(p.waypoints, vec![2, 8, 5]);
@@ -125,6 +131,7 @@ fn via_waypoints_are_visited_in_order() {
         end: 4,
         min_frames: None,
         via: vec![2, 4],
+        playback: Playback::Paper,
         ..Default::default()
     };
     assert_eq!(resequence(&g, &e, &s).unwrap().frames, vec![2, 3, 4]);
@@ -139,6 +146,7 @@ fn min_frames_adds_farthest_keyframes_before_the_end() {
         end: 8,
         min_frames: Some(4),
         via: vec![],
+        playback: Playback::Paper,
         ..Default::default()
     };
     assert_eq!(resequence(&g, &e, &s).unwrap().frames, vec![5, 6, 7, 8]);
@@ -170,6 +178,7 @@ fn an_unreachable_length_is_an_error() {
         end: 3,
         min_frames: Some(100),
         via: vec![],
+        playback: Playback::Paper,
         ..Default::default()
     };
     let err = resequence(&g, &e, &s).unwrap_err();
@@ -202,8 +211,14 @@ fn frames_outside_the_graph_are_errors() {
     let err = resequence(&g, &e, &settings(0, 9)).unwrap_err();
     assert!(matches!(err, SequenceError::OutOfRange { what: "end", frame: 9, last: 7 }));
     assert!(err.to_string().contains("0 to 7"), "{err}");
-    let s =
-        SequenceSettings { start: 0, end: 6, min_frames: None, via: vec![4], ..Default::default() };
+    let s = SequenceSettings {
+        start: 0,
+        end: 6,
+        min_frames: None,
+        via: vec![4],
+        playback: Playback::Paper,
+        ..Default::default()
+    };
     let err = resequence(&g, &e, &s).unwrap_err();
     assert!(err.to_string().starts_with("via frame 4 is not in the kept component"), "{err}");
 }
@@ -243,6 +258,7 @@ fn header_records_every_setting() {
         end: 200,
         min_frames: Some(240),
         via: vec![50, 70],
+        playback: Playback::Paper,
         ..Default::default()
     };
     let h = header(&s);

@@ -4,7 +4,8 @@
 
 use serde::Serialize;
 
-/// The figures of one run that the table reports (a subset of `reseq_quality::Quality`).
+/// The figures of one run that the table reports (a subset of `reseq_quality::Quality`, and
+/// the outcome of `reseq_quality::verdict` against the source).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Figures {
     pub frames: usize,
@@ -15,10 +16,26 @@ pub struct Figures {
     pub root_sliding: f64,
     /// None when the quality crate could not score foot skate on this run.
     pub foot_skate: Option<f64>,
+    /// Mean copied segment, seconds (None: source frames unknown).
+    pub segment_mean_seconds: Option<f64>,
+    /// 10th percentile copied segment, seconds.
+    pub segment_p10_seconds: Option<f64>,
+    pub coverage: f64,
+    pub heading_drift_degrees: f64,
+    pub backward_root_fraction: f64,
+    pub tempo: f64,
+    pub root_teleports: usize,
+    /// The verdict's checks that pass, and those decided (pass or fail; a check whose rule
+    /// does not apply, or whose value is missing, is neither).
+    pub checks_passed: usize,
+    pub checks_decided: usize,
+    /// The figures of the checks that fail, in the verdict's order.
+    pub checks_failed: Vec<&'static str>,
 }
 
 /// The means over the successful runs of one combination. Every mean is None when no run
-/// succeeded; `foot_skate` is the mean over the runs that have it.
+/// succeeded; the optional figures (foot skate, segments) are means over the runs that have
+/// them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Aggregate {
     pub ok: usize,
@@ -36,6 +53,19 @@ pub struct Aggregate {
     pub foot_skate: Option<f64>,
     /// How many runs have a foot-skate figure.
     pub foot_skate_runs: usize,
+    pub segment_mean_seconds: Option<f64>,
+    pub segment_p10_seconds: Option<f64>,
+    pub coverage: Option<f64>,
+    pub heading_drift_degrees: Option<f64>,
+    pub backward_root_fraction: Option<f64>,
+    pub tempo: Option<f64>,
+    pub root_teleports: Option<f64>,
+    /// The verdict's checks over the successful runs: passed, of decided.
+    pub checks_passed: usize,
+    pub checks_decided: usize,
+    /// Each failing check's figure with the number of runs it fails in, in the verdict's
+    /// order (first appearance).
+    pub checks_failed: Vec<(&'static str, usize)>,
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
@@ -47,7 +77,15 @@ fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
 pub fn aggregate<E>(runs: &[Result<Figures, E>]) -> Aggregate {
     let ok: Vec<&Figures> = runs.iter().filter_map(|r| r.as_ref().ok()).collect();
     let m = |f: fn(&Figures) -> f64| mean(ok.iter().map(|r| f(r)));
+    let some = |f: fn(&Figures) -> Option<f64>| mean(ok.iter().filter_map(|r| f(r)));
     let skate: Vec<f64> = ok.iter().filter_map(|r| r.foot_skate).collect();
+    let mut checks_failed: Vec<(&'static str, usize)> = Vec::new();
+    for name in ok.iter().flat_map(|r| r.checks_failed.iter()) {
+        match checks_failed.iter_mut().find(|(n, _)| n == name) {
+            Some((_, count)) => *count += 1,
+            None => checks_failed.push((name, 1)),
+        }
+    }
     Aggregate {
         ok: ok.len(),
         failed: runs.len() - ok.len(),
@@ -60,6 +98,16 @@ pub fn aggregate<E>(runs: &[Result<Figures, E>]) -> Aggregate {
         root_sliding: m(|r| r.root_sliding),
         foot_skate: mean(skate.iter().copied()),
         foot_skate_runs: skate.len(),
+        segment_mean_seconds: some(|r| r.segment_mean_seconds),
+        segment_p10_seconds: some(|r| r.segment_p10_seconds),
+        coverage: m(|r| r.coverage),
+        heading_drift_degrees: m(|r| r.heading_drift_degrees),
+        backward_root_fraction: m(|r| r.backward_root_fraction),
+        tempo: m(|r| r.tempo),
+        root_teleports: m(|r| r.root_teleports as f64),
+        checks_passed: ok.iter().map(|r| r.checks_passed).sum(),
+        checks_decided: ok.iter().map(|r| r.checks_decided).sum(),
+        checks_failed,
     }
 }
 
@@ -88,6 +136,16 @@ mod tests {
             discontinuity_max: dx,
             root_sliding: slide,
             foot_skate: skate,
+            segment_mean_seconds: (jumps > 0).then(|| 1.0 / jumps as f64),
+            segment_p10_seconds: None,
+            coverage: 0.5,
+            heading_drift_degrees: dm,
+            backward_root_fraction: 0.0,
+            tempo: 1.0,
+            root_teleports: back,
+            checks_passed: 10 - back,
+            checks_decided: 10,
+            checks_failed: ["backward steps", "root teleports"][..back.min(2)].to_vec(),
         }
     }
 
@@ -111,6 +169,13 @@ mod tests {
         // Foot skate over the two runs that have it, not divided by three.
         assert_eq!(a.foot_skate, Some(1.0));
         assert_eq!(a.foot_skate_runs, 2);
+        // Segments over the runs that have them; the verdict's checks summed, the failing
+        // ones counted per figure in first-appearance order.
+        assert_eq!(a.segment_mean_seconds, Some((0.5 + 0.25 + 1.0 / 6.0) / 3.0));
+        assert_eq!(a.segment_p10_seconds, None);
+        assert_eq!(a.root_teleports, Some(1.0));
+        assert_eq!((a.checks_passed, a.checks_decided), (27, 30));
+        assert_eq!(a.checks_failed, vec![("backward steps", 2), ("root teleports", 1)]);
     }
 
     #[test]
@@ -122,6 +187,9 @@ mod tests {
         assert_eq!(a.discontinuity_worst, None);
         assert_eq!(a.foot_skate, None);
         assert_eq!(a.foot_skate_runs, 0);
+        assert_eq!(a.tempo, None);
+        assert_eq!((a.checks_passed, a.checks_decided), (0, 0));
+        assert!(a.checks_failed.is_empty());
     }
 
     #[test]

@@ -4,6 +4,8 @@
 //! The expensive stages (tangent, distances, graph, geodesics, embedding) run once per
 //! (clip, method, metric, global); the cheap ones (sequence, post-processing, BVH text,
 //! re-parse, quality) run for every playback x post-processing x start/end pair on top.
+//! The CLI's default combination (and paper mode with the same method, metric and global)
+//! also runs at [`LONG_FACTOR`] times the clip's length.
 
 use super::aggregate::Figures;
 use anyhow::{Context, Result};
@@ -65,9 +67,31 @@ pub const FRAMES_DEN: usize = 2;
 pub const METHODS: [Method; 2] = [Method::Isomap, Method::StIsomap];
 pub const METRICS: [Metric; 2] = [Metric::L2, Metric::Lee];
 pub const GLOBALS: [GlobalDof; 2] = [GlobalDof::Include, GlobalDof::Exclude];
-pub const PLAYBACKS: [Playback; 2] = [Playback::Paper, Playback::Forward];
+pub const PLAYBACKS: [Playback; 3] = [Playback::Paper, Playback::Forward, Playback::MotionGraph];
 /// false: no post-processing; true: reintegrate + inertialize.
 pub const POSTS: [bool; 2] = [false, true];
+
+/// The post-processing settings run with `playback`: both, except motion-graph playback, which
+/// runs only with post-processing (its default). Its planning is most of the harness's time,
+/// and without post-processing it would be `--root source --blend none`, an option nobody
+/// needs to choose between.
+pub fn posts_of(playback: Playback) -> &'static [bool] {
+    match playback {
+        Playback::MotionGraph => &[true],
+        _ => &POSTS,
+    }
+}
+
+/// The method, metric and global DOF of `reseq run` without options (crates/cli/src/args.rs).
+pub const DEFAULT_METHOD: Method = Method::Isomap;
+pub const DEFAULT_METRIC: Metric = Metric::L2;
+pub const DEFAULT_GLOBAL: GlobalDof = GlobalDof::Exclude;
+/// The default command (motion-graph playback with post-processing) and `--paper` (paper
+/// playback, none), as (playback, post).
+pub const VERSUS: [(Playback, bool); 2] = [(Playback::MotionGraph, true), (Playback::Paper, false)];
+/// The long runs of [`VERSUS`] ask for this many times the clip's frame count (lengthening
+/// is what the default is for).
+pub const LONG_FACTOR: usize = 5;
 
 pub fn method_name(m: Method) -> &'static str {
     match m {
@@ -98,8 +122,17 @@ pub fn post_name(post: bool) -> &'static str {
     }
 }
 
+/// `reseq run`'s default post-processing (crates/cli/src/stages.rs `post_settings` without
+/// --paper): re-integrated root, inertialized jumps, and `Default`'s 0.2 s window, heading
+/// matching and foot locking.
 pub fn post_settings() -> PostSettings {
     PostSettings { root: RootMode::Reintegrate, blend: Blend::Inertialize, ..Default::default() }
+}
+
+/// The CLI's post-processing for a playback: foot locking is off for paper paths (see
+/// crates/cli/src/stages.rs `post_settings`).
+pub fn post_settings_for(playback: Playback) -> PostSettings {
+    PostSettings { foot_lock: playback != Playback::Paper, ..post_settings() }
 }
 
 /// The start, end and requested length of pair `p` on a clip of `n` frames (n >= 2).
@@ -112,6 +145,9 @@ pub fn pair_frames(n: usize, p: (f64, f64)) -> (usize, usize, usize) {
 pub struct LoadedClip {
     pub spec: &'static ClipSpec,
     pub motion: Motion,
+    /// The source scored against itself with source frames `0..n` (`source_quality` of
+    /// report.json), the verdict's baseline.
+    pub source: reseq_quality::Quality,
 }
 
 pub fn load(bvh_dir: &Path) -> Result<Vec<LoadedClip>> {
@@ -133,7 +169,11 @@ pub fn load(bvh_dir: &Path) -> Result<Vec<LoadedClip>> {
                 reseq_mocap::concat(motions)
                     .with_context(|| format!("joining {} into a library", spec.files.join(" + ")))?
             };
-            Ok(LoadedClip { spec, motion })
+            let every_frame: Vec<usize> = (0..motion.frames).collect();
+            let source =
+                reseq_quality::quality(&motion, Some(&every_frame), &motion, &Default::default())
+                    .with_context(|| format!("quality of the source {}", spec.label))?;
+            Ok(LoadedClip { spec, motion, source })
         })
         .collect()
 }
@@ -181,7 +221,8 @@ impl Record {
     }
 }
 
-/// The source clip scored against itself, as `reseq run` reports it (`source_quality`).
+/// The source clip scored against itself with source frames `0..n`, as `reseq run` reports
+/// it (`source_quality`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Baseline {
     pub clip: &'static str,
@@ -192,12 +233,18 @@ pub struct Baseline {
     pub foot_skate: Option<f64>,
     pub reference_median: f64,
     pub tvwin: usize,
+    pub segment_mean_seconds: Option<f64>,
+    pub segment_p10_seconds: Option<f64>,
+    pub coverage: f64,
+    pub heading_drift_degrees: f64,
+    pub backward_root_fraction: f64,
+    pub tempo: f64,
+    pub root_teleports: usize,
 }
 
-pub fn baseline(c: &LoadedClip) -> Result<Baseline> {
-    let q = reseq_quality::quality(&c.motion, None, &c.motion, &Default::default())
-        .with_context(|| format!("quality of the source {}", c.spec.label))?;
-    Ok(Baseline {
+pub fn baseline(c: &LoadedClip) -> Baseline {
+    let q = &c.source;
+    Baseline {
         clip: c.spec.key,
         frames: q.frames,
         discontinuity_mean: q.discontinuity_mean,
@@ -206,30 +253,48 @@ pub fn baseline(c: &LoadedClip) -> Result<Baseline> {
         foot_skate: q.foot_skate,
         reference_median: q.reference_median,
         tvwin: q.tvwin,
-    })
+        segment_mean_seconds: q.segment_mean_seconds,
+        segment_p10_seconds: q.segment_p10_seconds,
+        coverage: q.coverage,
+        heading_drift_degrees: q.heading_drift_degrees,
+        backward_root_fraction: q.backward_root_fraction,
+        tempo: q.tempo,
+        root_teleports: q.root_teleports,
+    }
 }
 
-/// Every run of every combination, in parallel over (clip, metric, global); the result is in
-/// the fixed order clip x metric x global x method x playback x post x pair, whatever the
-/// thread count.
-pub fn all_runs(clips: &[LoadedClip]) -> (Vec<Prep>, Vec<Record>) {
+/// Every run, in parallel over (clip, metric, global); the result is in the fixed order clip x
+/// metric x global x method x playback x post x pair, whatever the thread count. Returns the
+/// preparations, the runs of every combination, and the long runs ([`VERSUS`] at
+/// [`LONG_FACTOR`] times the clip's length, clip x mode x pair).
+pub fn all_runs(clips: &[LoadedClip]) -> (Vec<Prep>, Vec<Record>, Vec<Record>) {
     let jobs: Vec<(&LoadedClip, Metric, GlobalDof)> = clips
         .iter()
         .flat_map(|c| METRICS.iter().flat_map(move |&m| GLOBALS.iter().map(move |&g| (c, m, g))))
         .collect();
-    let done: Vec<Vec<(Prep, Vec<Record>)>> =
+    let done: Vec<Vec<Group>> =
         jobs.par_iter().map(|&(c, metric, global)| group(c, metric, global)).collect();
     let mut preps = Vec::new();
     let mut records = Vec::new();
-    for (p, r) in done.into_iter().flatten() {
-        preps.push(p);
-        records.extend(r);
+    let mut long = Vec::new();
+    for g in done.into_iter().flatten() {
+        preps.push(g.prep);
+        records.extend(g.records);
+        long.extend(g.long);
     }
-    (preps, records)
+    (preps, records, long)
+}
+
+/// The runs on one (clip, method, metric, global).
+struct Group {
+    prep: Prep,
+    records: Vec<Record>,
+    /// Empty unless this is the default (method, metric, global).
+    long: Vec<Record>,
 }
 
 /// Both methods on one distance matrix.
-fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<(Prep, Vec<Record>)> {
+fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<Group> {
     let distances = (|| -> Result<_> {
         let tangent =
             reseq_tangent::linearise(&c.motion, &reseq_tangent::TangentSettings { global })?;
@@ -276,65 +341,103 @@ fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<(Prep, Vec<Re
                 }
                 Err(e) => prep.error = Some(format!("{e:#}")),
             }
+            let built = built.as_ref().map_err(|e| format!("{e:#}"));
             let mut records = Vec::new();
             for playback in PLAYBACKS {
-                for post in POSTS {
+                for &post in posts_of(playback) {
                     for (pair, &p) in PAIRS.iter().enumerate() {
                         let (start, end, min_frames) = pair_frames(c.motion.frames, p);
-                        let mut r = Record {
-                            clip: c.spec.key,
-                            method: prep.method,
-                            metric: prep.metric,
-                            global: prep.global,
-                            playback: playback.name(),
-                            post: post_name(post),
-                            pair,
-                            start,
-                            end,
-                            min_frames,
-                            path_digest: None,
-                            figures: None,
-                            error: None,
-                        };
-                        let seq = SequenceSettings {
-                            start,
-                            end,
-                            min_frames: Some(min_frames),
-                            via: vec![],
-                            playback,
-                            jump_cost: 0.0,
-                        };
-                        match &built {
-                            Err(e) => r.error = Some(format!("{e:#}")),
-                            Ok((g, e)) => match one_run(&c.motion, g, e, &seq, post) {
-                                Ok((digest, f)) => {
-                                    r.path_digest = Some(digest);
-                                    r.figures = Some(f);
-                                }
-                                Err(e) => r.error = Some(format!("{e:#}")),
-                            },
-                        }
-                        records.push(r);
+                        let run = Run { playback, post, pair, start, end, min_frames };
+                        records.push(record(c, &prep, &built, &run));
                     }
                 }
             }
-            (prep, records)
+            let mut long = Vec::new();
+            if (method, metric, global) == (DEFAULT_METHOD, DEFAULT_METRIC, DEFAULT_GLOBAL) {
+                for (playback, post) in VERSUS {
+                    for (pair, &p) in PAIRS.iter().enumerate() {
+                        let (start, end, _) = pair_frames(c.motion.frames, p);
+                        let min_frames = LONG_FACTOR * c.motion.frames;
+                        let run = Run { playback, post, pair, start, end, min_frames };
+                        long.push(record(c, &prep, &built, &run));
+                    }
+                }
+            }
+            Group { prep, records, long }
         })
         .collect()
+}
+
+/// What one run asks for.
+struct Run {
+    playback: Playback,
+    post: bool,
+    pair: usize,
+    start: usize,
+    end: usize,
+    min_frames: usize,
+}
+
+/// One run on a prepared (clip, method, metric, global), its failure included.
+fn record(
+    c: &LoadedClip,
+    prep: &Prep,
+    built: &std::result::Result<&(Graph, Embedding), String>,
+    run: &Run,
+) -> Record {
+    let mut r = Record {
+        clip: c.spec.key,
+        method: prep.method,
+        metric: prep.metric,
+        global: prep.global,
+        playback: run.playback.name(),
+        post: post_name(run.post),
+        pair: run.pair,
+        start: run.start,
+        end: run.end,
+        min_frames: run.min_frames,
+        path_digest: None,
+        figures: None,
+        error: None,
+    };
+    let seq = SequenceSettings {
+        start: run.start,
+        end: run.end,
+        min_frames: Some(run.min_frames),
+        via: vec![],
+        playback: run.playback,
+        ..SequenceSettings::default()
+    };
+    match built {
+        Err(e) => r.error = Some(e.clone()),
+        Ok((g, e)) => match one_run(c, g, e, &seq, run.post) {
+            Ok((digest, f)) => {
+                r.path_digest = Some(digest);
+                r.figures = Some(f);
+            }
+            Err(e) => r.error = Some(format!("{e:#}")),
+        },
+    }
+    r
 }
 
 /// Sequence, post-process, write and re-read the BVH, and score it as `reseq run` does
 /// (crates/cli/src/stages.rs `score_output`).
 fn one_run(
-    motion: &Motion,
+    c: &LoadedClip,
     g: &Graph,
     e: &Embedding,
     seq: &SequenceSettings,
     post: bool,
 ) -> Result<(String, Figures)> {
-    let path = reseq_sequence::resequence(g, e, seq).context("sequence")?;
+    let motion = &c.motion;
+    let path = match seq.playback {
+        Playback::MotionGraph => reseq_sequence::motion_graph::plan(g, e, motion, seq),
+        _ => reseq_sequence::resequence(g, e, seq),
+    }
+    .context("sequence")?;
     let bvh = if post {
-        let out = reseq_postprocess::postprocess(motion, &path, &post_settings())
+        let out = reseq_postprocess::postprocess(motion, &path, &post_settings_for(seq.playback))
             .context("postprocess")?;
         let all: Vec<usize> = (0..out.frames).collect();
         reseq_mocap::write_bvh(&out, &all).context("write-bvh")?
@@ -349,18 +452,32 @@ fn one_run(
         .context("quality")?;
     let bytes: Vec<u8> = path.frames.iter().flat_map(|f| (*f as u64).to_le_bytes()).collect();
     let digest = blake3::hash(&bytes).to_hex()[..16].to_string();
-    Ok((
-        digest,
-        Figures {
-            frames: q.frames,
-            jumps: q.jumps.unwrap_or(0),
-            backward_steps: q.backward_steps.unwrap_or(0),
-            discontinuity_mean: q.discontinuity_mean,
-            discontinuity_max: q.discontinuity_max,
-            root_sliding: q.root_sliding,
-            foot_skate: q.foot_skate,
-        },
-    ))
+    Ok((digest, figures(&q, &c.source)))
+}
+
+/// The table's figures of a run scored as `q`, with the verdict against its source's `source`
+/// (as crates/cli/src/stages.rs: the ratio of the frame counts decides whether coverage counts).
+fn figures(q: &reseq_quality::Quality, source: &reseq_quality::Quality) -> Figures {
+    let checks = reseq_quality::verdict(q, source, q.frames as f64 / source.frames as f64);
+    Figures {
+        frames: q.frames,
+        jumps: q.jumps.unwrap_or(0),
+        backward_steps: q.backward_steps.unwrap_or(0),
+        discontinuity_mean: q.discontinuity_mean,
+        discontinuity_max: q.discontinuity_max,
+        root_sliding: q.root_sliding,
+        foot_skate: q.foot_skate,
+        segment_mean_seconds: q.segment_mean_seconds,
+        segment_p10_seconds: q.segment_p10_seconds,
+        coverage: q.coverage,
+        heading_drift_degrees: q.heading_drift_degrees,
+        backward_root_fraction: q.backward_root_fraction,
+        tempo: q.tempo,
+        root_teleports: q.root_teleports,
+        checks_passed: checks.iter().filter(|c| c.pass == Some(true)).count(),
+        checks_decided: checks.iter().filter(|c| c.pass.is_some()).count(),
+        checks_failed: checks.iter().filter(|c| c.pass == Some(false)).map(|c| c.figure).collect(),
+    }
 }
 
 #[cfg(test)]
@@ -376,5 +493,19 @@ mod tests {
         // A tiny clip stays in range.
         let (s, e, m) = pair_frames(2, (0.5, 0.99));
         assert!(s < 2 && e < 2 && m >= 1);
+    }
+
+    #[test]
+    fn the_default_and_paper_mode_are_among_the_combinations() {
+        // The default-vs-paper section reads their pair-length rows from the main runs.
+        for (playback, post) in VERSUS {
+            assert!(PLAYBACKS.contains(&playback) && posts_of(playback).contains(&post));
+        }
+        assert!(METHODS.contains(&DEFAULT_METHOD));
+        assert!(METRICS.contains(&DEFAULT_METRIC));
+        assert!(GLOBALS.contains(&DEFAULT_GLOBAL));
+        // The harness's post-processing is the CLI's default, foot locking and heading included.
+        let p = post_settings();
+        assert!(p.match_heading && p.foot_lock && !p.is_off());
     }
 }

@@ -1,0 +1,992 @@
+//! Motion-graph playback (METHOD section 7, "Transitions worth taking" and "Planning a
+//! requested length"): the default of `reseq run`.
+//!
+//! 1. **Features.** Per frame, every joint's (and End Site's) position relative to the root's floor point, in
+//!    the root's heading frame (yaw about world Y removed), over the rest height `H`; and the
+//!    same joints' velocity in that frame (the next frame's positions in this frame's heading
+//!    frame, minus this frame's), times `VELOCITY_TIME` so both halves are lengths. The pose-
+//!    and-velocity distance of two frames is the squared Euclidean distance of their features.
+//! 2. **Window distance** `D_w(i, j)`: the mean of that distance over frame pairs
+//!    `(i + t, j + t)`, `|t| <= w` (`w = WINDOW_SECONDS`), sampled every `stride` frames, where
+//!    both frames are inside their clips.
+//! 3. **Candidates** come from the manifold: each node's non-trivial graph neighbours (stage 4)
+//!    and its nearest nodes in the embedding (stage 6; up to `EMBEDDING_CANDIDATES`, for up to
+//!    `EMBEDDING_SCAN_LIMIT` nodes). From each candidate `(i, j)` the partner `j` slides to the
+//!    local minimum of `D_w(i, .)`; the pair is a transition `i -> j + 1` when `D_w` is a local
+//!    minimum in both `i` and `j`, `|i - j| > tvwin`, and `sqrt(D_w(i, j) / step)` is at most
+//!    `threshold`, `step` being the median of the clip's own `D_w(i, i + 1)`. Its cost is that
+//!    ratio plus `penalty` (units of the source's step), perturbed per seed.
+//! 4. **Dwell.** After a transition the path plays at least `dwell` seconds before the next
+//!    one: a transition's arc lands at `j + 1` and continues to the first decision frame at or
+//!    after `j + 1 + dwell` (or to the end or a `via` frame on the way).
+//! 5. **Pruning.** The decision frames (transition sources, start, end, via) and the arcs between
+//!    them form a directed graph; it is pruned to its largest strongly connected component, so
+//!    that playback never reaches a dead end. A start that cannot reach it, or an end it cannot
+//!    reach, moves to the nearest frame that can, and the path's notes say so.
+//! 6. **Planning.** Without a length, the cheapest path (ties: fewer frames). With a length `N`,
+//!    dynamic programming over (stage, decision frame, frames so far) finds the cheapest path
+//!    whose length is within 2% of `N` (ties: nearer `N`, then shorter).
+
+use crate::{SequenceError, SequenceSettings};
+use reseq_artifacts::kinematics::motion_pose;
+use reseq_artifacts::quat;
+use reseq_artifacts::{Embedding, Graph, Motion, Path};
+use std::collections::BTreeSet;
+
+/// Half-width of the window over which transitions are compared, seconds (Kovar et al. use
+/// windows of about a fifth of a second).
+pub const WINDOW_SECONDS: f64 = 0.1;
+/// Velocities are multiplied by this time so that they are lengths like the positions.
+pub const VELOCITY_TIME: f64 = 0.1;
+/// Velocities are central differences over this many seconds each side.
+const VELOCITY_SPAN: f64 = 0.025;
+/// Frames inside a window are sampled about this often (seconds).
+const SAMPLE_SECONDS: f64 = 1.0 / 60.0;
+/// A transition's partner may be shifted by up to this many frames from the local minimum
+/// (see `transitions`).
+const STRETCH: usize = 2;
+/// Up to this many frames every pair of frames is scanned for candidates (quadratic).
+const SCAN_LIMIT: usize = 20_000;
+/// Best single-frame local minima proposed per frame by that scan.
+const SCAN_CANDIDATES: usize = 8;
+/// Above `SCAN_LIMIT`, nearest nodes in the embedding proposed per node.
+const EMBEDDING_CANDIDATES: usize = 24;
+/// A requested length is met within this fraction.
+pub const LENGTH_TOLERANCE: f64 = 0.02;
+/// The dynamic programme refuses to hold more states than this.
+const MAX_STATES: u128 = 400_000_000;
+
+/// The motion-graph defaults, chosen on the clips in ../shared (walks 16_15 and 02_01, the jog
+/// 16_36, the run 09_01, the dances 05_20 and 60_01, the library 07_01 + 07_02, the 3dsMax
+/// clip 131_01_max; three start/end pairs each, no length and 2x, 5x, 20x): a threshold of 4
+/// source steps left 09_01, 02_01 and 131_01_max without a single transition and the dances
+/// with a component of a few frames; 12 (raised per clip when needed, see `MIN_SPAN`) gives
+/// every request. A penalty of 2 keeps mean segments at 0.7-7 s; 4 changed two of 84
+/// requests, one better and one worse. The figures per request are the test matrix of
+/// crates/cli/tests/default_run.rs.
+pub const DEFAULT_THRESHOLD: f64 = 12.0;
+pub const DEFAULT_PENALTY: f64 = 2.0;
+pub const DEFAULT_DWELL_SECONDS: f64 = 0.4;
+
+/// Per-frame pose-and-velocity features.
+struct Features {
+    dim: usize,
+    values: Vec<f64>,
+}
+
+impl Features {
+    fn row(&self, f: usize) -> &[f64] {
+        &self.values[f * self.dim..(f + 1) * self.dim]
+    }
+
+    fn distance(&self, a: usize, b: usize) -> f64 {
+        self.row(a).iter().zip(self.row(b)).map(|(x, y)| (x - y) * (x - y)).sum()
+    }
+}
+
+/// The heading (yaw about world Y, swing-twist) of a root rotation `[w, x, y, z]`.
+fn yaw_of(q: [f64; 4]) -> f64 {
+    if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
+        return 0.0;
+    }
+    2.0 * q[2].atan2(q[0])
+}
+
+fn clip_end(clip_starts: &[usize], total: usize, f: usize) -> usize {
+    let c = clip_starts.partition_point(|&s| s <= f);
+    clip_starts.get(c).copied().unwrap_or(total)
+}
+
+fn clip_start(clip_starts: &[usize], f: usize) -> usize {
+    let c = clip_starts.partition_point(|&s| s <= f);
+    if c == 0 {
+        0
+    } else {
+        clip_starts[c - 1]
+    }
+}
+
+fn features(motion: &Motion) -> Features {
+    let n = motion.frames;
+    let h = if motion.height > 0.0 { motion.height } else { 1.0 };
+    // Joints and End Sites: a leaf's End Site is what shows its rotation (a hand, a foot).
+    let poses: Vec<Vec<[f64; 3]>> = (0..n)
+        .map(|f| {
+            let p = motion_pose(motion, f);
+            p.joints.into_iter().chain(p.end_sites.into_iter().flatten()).collect()
+        })
+        .collect();
+    let joints = poses.first().map_or(0, Vec::len);
+    let dim = 6 * joints;
+    let mut values = vec![0.0; n * dim];
+    let h_frames = ((VELOCITY_SPAN / motion.frame_time).round() as usize).max(1);
+    for f in 0..n {
+        let yaw = yaw_of(motion.rotation(f, 0));
+        let unturn = quat::from_axis_angle([0.0, 1.0, 0.0], -yaw);
+        let root = motion.root_positions[f];
+        let local = |p: [f64; 3]| {
+            let v = quat::rotate(unturn, [p[0] - root[0], p[1], p[2] - root[2]]);
+            [v[0] / h, v[1] / h, v[2] / h]
+        };
+        let (start, end) =
+            (clip_start(&motion.clip_starts, f), clip_end(&motion.clip_starts, n, f));
+        // A central difference over +-h frames (one-sided at a clip's ends): a one-frame
+        // difference of 120 Hz capture is mostly marker jitter.
+        let (a, b) = ((f.saturating_sub(h_frames)).max(start), (f + h_frames).min(end - 1));
+        let row = &mut values[f * dim..(f + 1) * dim];
+        for k in 0..joints {
+            let p = local(poses[f][k]);
+            let v0 = local(poses[a][k]);
+            let v1 = local(poses[b][k]);
+            let scale =
+                if b > a { VELOCITY_TIME / ((b - a) as f64 * motion.frame_time) } else { 0.0 };
+            for c in 0..3 {
+                row[6 * k + c] = p[c];
+                row[6 * k + 3 + c] = (v1[c] - v0[c]) * scale;
+            }
+        }
+    }
+    Features { dim, values }
+}
+
+/// Window distances of frame pairs.
+struct Windows<'a> {
+    features: &'a Features,
+    clip_starts: &'a [usize],
+    total: usize,
+    half: usize,
+    stride: usize,
+}
+
+impl Windows<'_> {
+    /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
+    /// (infinite when fewer than half of them are).
+    fn distance(&self, i: usize, j: usize) -> f64 {
+        let (si, ei) = (clip_start(self.clip_starts, i), clip_end(self.clip_starts, self.total, i));
+        let (sj, ej) = (clip_start(self.clip_starts, j), clip_end(self.clip_starts, self.total, j));
+        let (mut sum, mut count, mut slots) = (0.0, 0usize, 0usize);
+        let half = self.half as isize;
+        let mut t = -half;
+        while t <= half {
+            let (a, b) = (i as isize + t, j as isize + t);
+            if a >= si as isize && a < ei as isize && b >= sj as isize && b < ej as isize {
+                sum += self.features.distance(a as usize, b as usize);
+                count += 1;
+            }
+            slots += 1;
+            t += self.stride as isize;
+        }
+        // At least half the window inside both clips: a window cut to a frame or two near a
+        // clip's end says nothing about how the motion goes on.
+        if 2 * count <= slots {
+            f64::INFINITY
+        } else {
+            sum / count as f64
+        }
+    }
+}
+
+/// One transition `from -> to` (`to = j + 1`) with its cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Transition {
+    from: usize,
+    to: usize,
+    /// `sqrt(D_w / step)`: the window distance in source steps.
+    ratio: f64,
+    cost: f64,
+}
+
+/// A deterministic number in [0, 1) for a seed and a transition (splitmix64).
+fn jitter(seed: u64, from: usize, to: usize) -> f64 {
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add((from as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9))
+        .wrapping_add((to as u64).wrapping_mul(0x94D0_49BB_1331_11EB));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// Candidate partners of each frame (sorted, unique), from the manifold and the poses:
+/// every graph node's non-trivial graph neighbours; and, for up to `SCAN_LIMIT` frames, the
+/// `SCAN_CANDIDATES` best local minima over `j` of the single-frame pose distance (positions
+/// only, in single precision: it only proposes), or above that many frames the
+/// `EMBEDDING_CANDIDATES` nearest nodes in the embedding.
+fn candidates(
+    g: &Graph,
+    e: &Embedding,
+    feats: &Features,
+    n: usize,
+    tvwin: usize,
+) -> Vec<Vec<usize>> {
+    use rayon::prelude::*;
+    let mut out: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for a in 0..g.nodes() {
+        let fa = g.frames[a];
+        out[fa].extend(g.edges(a).map(|(b, _)| g.frames[b]).filter(|&fb| fb.abs_diff(fa) > tvwin));
+    }
+    let extra: Vec<Vec<usize>> = if n <= SCAN_LIMIT {
+        let joints = feats.dim / 6;
+        let pos: Vec<f32> = (0..n)
+            .flat_map(|f| {
+                let r = feats.row(f);
+                (0..joints).flat_map(move |k| (0..3).map(move |c| r[6 * k + c] as f32))
+            })
+            .collect();
+        let d3 = 3 * joints;
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let pi = &pos[i * d3..(i + 1) * d3];
+                let d: Vec<f32> = (0..n)
+                    .map(|j| {
+                        pos[j * d3..(j + 1) * d3]
+                            .iter()
+                            .zip(pi)
+                            .map(|(x, y)| (x - y) * (x - y))
+                            .sum()
+                    })
+                    .collect();
+                let mut minima: Vec<(f32, usize)> = (0..n)
+                    .filter(|&j| j.abs_diff(i) > tvwin)
+                    .filter(|&j| (j == 0 || d[j] <= d[j - 1]) && (j + 1 == n || d[j] <= d[j + 1]))
+                    .map(|j| (d[j], j))
+                    .collect();
+                minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect()
+            })
+            .collect()
+    } else {
+        (0..g.nodes())
+            .into_par_iter()
+            .map(|a| {
+                let fa = g.frames[a];
+                let pa = e.point(a);
+                let mut near: Vec<(f64, usize)> = (0..g.nodes())
+                    .filter(|&b| g.frames[b].abs_diff(fa) > tvwin)
+                    .map(|b| {
+                        let d: f64 =
+                            pa.iter().zip(e.point(b)).map(|(x, y)| (x - y) * (x - y)).sum();
+                        (d, g.frames[b])
+                    })
+                    .collect();
+                near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                near.into_iter().take(EMBEDDING_CANDIDATES).map(|(_, f)| f).collect()
+            })
+            .collect()
+    };
+    if n <= SCAN_LIMIT {
+        for (i, js) in extra.into_iter().enumerate() {
+            out[i].extend(js);
+        }
+    } else {
+        for (a, js) in extra.into_iter().enumerate() {
+            out[g.frames[a]].extend(js);
+        }
+    }
+    out.into_iter().map(|s| s.into_iter().collect()).collect()
+}
+
+/// The transitions of the clip (step 3 of the module docs), sorted by (from, to).
+fn transitions(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+    tvwin: usize,
+    cap: f64,
+) -> Vec<Transition> {
+    let n = motion.frames;
+    let feats = features(motion);
+    let half = ((WINDOW_SECONDS / motion.frame_time) + 1e-9).floor().max(1.0) as usize;
+    let stride = ((SAMPLE_SECONDS / motion.frame_time).round() as usize).max(1);
+    let w = Windows { features: &feats, clip_starts: &motion.clip_starts, total: n, half, stride };
+    let steps: Vec<f64> = (0..n.saturating_sub(1))
+        .filter(|&f| clip_end(&motion.clip_starts, n, f) > f + 1)
+        .map(|f| w.distance(f, f + 1))
+        .filter(|d| d.is_finite())
+        .collect();
+    let step = median(steps).max(1e-12);
+    let limit = cap * cap * step;
+    let in_clip = |a: usize, b: usize| {
+        clip_start(&motion.clip_starts, a) == clip_start(&motion.clip_starts, b)
+    };
+
+    let mut found: BTreeSet<(usize, usize)> = BTreeSet::new();
+    let mut dbg_counts = [0usize; 2];
+    for (i, partners) in candidates(g, e, &feats, n, tvwin).into_iter().enumerate() {
+        for j0 in partners {
+            // Slide j to the local minimum of D_w(i, .) inside its clip.
+            let mut j = j0;
+            let mut dj = w.distance(i, j);
+            loop {
+                let mut moved = false;
+                for cand in [j.wrapping_sub(1), j + 1] {
+                    if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
+                        let dc = w.distance(i, cand);
+                        if dc < dj {
+                            j = cand;
+                            dj = dc;
+                            moved = true;
+                            break;
+                        }
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+            dbg_counts[0] += 1;
+            if dj > limit || found.contains(&(i, j)) {
+                continue;
+            }
+            dbg_counts[1] += 1;
+            // A local minimum in i too.
+            let local_min_i = [i.wrapping_sub(1), i + 1]
+                .iter()
+                .filter(|&&c| c < n && in_clip(c, i))
+                .all(|&c| w.distance(c, j) >= dj);
+            if local_min_i {
+                found.insert((i, j));
+            }
+        }
+    }
+
+    if std::env::var_os("RESEQ_DEBUG").is_some() {
+        eprintln!(
+            "local minima below the threshold: {} {dbg_counts:?} limit {limit} step {step} thr {}",
+            found.len(),
+            s.threshold
+        );
+    }
+    // Each local minimum, and the same pair with the partner shifted by up to `STRETCH`
+    // frames: a cyclic clip's loops all last about one cycle, so without these some lengths
+    // could only be met with many short segments; a shifted landing skips or repeats a few
+    // hundredths of a second, is costed by its own window distance, and is taken only when
+    // the length needs it.
+    let shifted: BTreeSet<(usize, usize)> = found
+        .iter()
+        .flat_map(|&(i, j)| {
+            (-(STRETCH as isize)..=STRETCH as isize)
+                .filter_map(move |d| j.checked_add_signed(d))
+                .filter(move |&j2| j2 < n && in_clip(j2, j))
+                .map(move |j2| (i, j2))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, j) in shifted {
+        let minimum = found.contains(&(i, j));
+        let to = j + 1;
+        // The landing stays inside j's clip.
+        if to >= clip_end(&motion.clip_starts, n, j) {
+            continue;
+        }
+        if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
+            continue;
+        }
+        let ratio = (w.distance(i, j) / step).sqrt();
+        if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
+            continue;
+        }
+        let mut cost = ratio + s.penalty;
+        if s.seed != 0 {
+            cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
+        }
+        out.push(Transition { from: i, to, ratio, cost });
+    }
+    out
+}
+
+/// An arc between decision frames.
+#[derive(Debug, Clone, Copy)]
+struct Arc {
+    from: usize,
+    to: usize,
+    /// Frames the arc adds (the frames after `from` up to and including `to`'s frame).
+    len: usize,
+    cost: f64,
+    /// The landing frame of a transition (None: plain playback).
+    landing: Option<usize>,
+}
+
+/// The decision graph: events (frames where a choice is made or a request is anchored) and
+/// arcs between them. With a request, the last event is a virtual copy of the start frame
+/// from which the path begins: its arcs play at least the dwell before the first transition.
+struct Decisions {
+    frames: Vec<usize>,
+    /// Events that are frames of the clip (sorted); a virtual start follows them.
+    real: usize,
+    arcs: Vec<Arc>,
+    out: Vec<Vec<usize>>,
+}
+
+/// The anchors of a request.
+struct Request<'a> {
+    start: usize,
+    end: usize,
+    via: &'a [usize],
+}
+
+fn decisions(
+    motion: &Motion,
+    trans: &[Transition],
+    req: Option<&Request>,
+    dwell: usize,
+    short_last: bool,
+) -> Decisions {
+    let n = motion.frames;
+    let mut set: BTreeSet<usize> = trans.iter().map(|t| t.from).collect();
+    let mut vias: BTreeSet<usize> = BTreeSet::new();
+    if let Some(r) = req {
+        set.insert(r.start);
+        set.insert(r.end);
+        set.extend(r.via.iter().copied());
+        vias.extend(r.via.iter().copied());
+    }
+    let mut frames: Vec<usize> = set.into_iter().collect();
+    let real = frames.len();
+    let index = |frames: &[usize], f: usize| frames[..real].binary_search(&f).ok();
+    let same_clip = |a: usize, b: usize| {
+        clip_start(&motion.clip_starts, a) == clip_start(&motion.clip_starts, b)
+    };
+    let mut arcs = Vec::new();
+    // Playback to the next event of the same clip.
+    for x in 0..real.saturating_sub(1) {
+        let (f, next) = (frames[x], frames[x + 1]);
+        if same_clip(f, next) {
+            arcs.push(Arc { from: x, to: x + 1, len: next - f, cost: 0.0, landing: None });
+        }
+    }
+    // The events an arc that reaches frame `b` may stop at while playing on from it: via
+    // frames (and with `end_early`, the end) before `b + dwell`, then the first event at or
+    // after `b + dwell`, all inside b's clip.
+    let stops = |frames: &[usize], b: usize, end_early: bool| -> Vec<usize> {
+        let end = clip_end(&motion.clip_starts, n, b);
+        let limit = (b + dwell).min(end);
+        let mut out: Vec<usize> = frames[..real]
+            .iter()
+            .enumerate()
+            .filter(|&(_, &f)| {
+                f >= b
+                    && f < limit
+                    && (vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f)))
+            })
+            .map(|(y, _)| y)
+            .collect();
+        let first = frames[..real].partition_point(|&f| f < b + dwell);
+        if first < real && frames[first] < end {
+            out.push(first);
+        }
+        out
+    };
+    // Transitions: land, dwell, then stop at the next event. The last copied segment is a
+    // dwell long too (the end is no stop inside the dwell after a landing) unless
+    // `short_last`.
+    for t in trans {
+        let Some(x) = index(&frames, t.from) else { continue };
+        for y in stops(&frames, t.to, short_last) {
+            let len = 1 + frames[y] - t.to;
+            arcs.push(Arc { from: x, to: y, len, cost: t.cost, landing: Some(t.to) });
+        }
+    }
+    // The virtual start: the first segment plays a dwell before any transition (or stops at
+    // the end on the way: a request that needs no transition).
+    if let Some(r) = req {
+        let v = frames.len();
+        frames.push(r.start);
+        for y in stops(&frames, r.start, true) {
+            if frames[y] == r.start {
+                continue;
+            }
+            arcs.push(Arc { from: v, to: y, len: frames[y] - r.start, cost: 0.0, landing: None });
+        }
+    }
+    let mut out = vec![Vec::new(); frames.len()];
+    for (a, arc) in arcs.iter().enumerate() {
+        out[arc.from].push(a);
+    }
+    Decisions { frames, real, arcs, out }
+}
+
+/// The largest strongly connected component of the decision graph (ties: the one holding the
+/// lowest frame), as a membership mask.
+fn largest_scc(d: &Decisions) -> Vec<bool> {
+    let mut pg = petgraph::graph::DiGraph::<(), ()>::with_capacity(d.frames.len(), d.arcs.len());
+    for _ in 0..d.frames.len() {
+        pg.add_node(());
+    }
+    for arc in &d.arcs {
+        pg.add_edge((arc.from as u32).into(), (arc.to as u32).into(), ());
+    }
+    let mut best: Option<Vec<usize>> = None;
+    for mut comp in petgraph::algo::tarjan_scc(&pg)
+        .into_iter()
+        .map(|c| c.into_iter().map(|v| v.index()).collect::<Vec<_>>())
+    {
+        comp.sort_unstable();
+        let better = match &best {
+            None => true,
+            Some(b) => comp.len() > b.len() || (comp.len() == b.len() && comp[0] < b[0]),
+        };
+        if better {
+            best = Some(comp);
+        }
+    }
+    let mut mask = vec![false; d.frames.len()];
+    for v in best.unwrap_or_default() {
+        mask[v] = true;
+    }
+    mask
+}
+
+/// Per clip, the playable range of frames given the component: frames from the earliest
+/// component event or landing (reachable from it) and up to the latest component event (that
+/// reach it).
+fn playable(
+    motion: &Motion,
+    d: &Decisions,
+    scc: &[bool],
+    f: usize,
+    as_start: bool,
+    dwell: usize,
+) -> bool {
+    let (cs, ce) =
+        (clip_start(&motion.clip_starts, f), clip_end(&motion.clip_starts, motion.frames, f));
+    if as_start {
+        // Playing forward from f for at least the dwell reaches a component event in its clip.
+        d.frames.iter().enumerate().any(|(x, &g)| scc[x] && g >= f + dwell && g < ce)
+    } else {
+        // f is reached by playing forward from a component event or landing in its clip.
+        d.frames.iter().enumerate().any(|(x, &g)| scc[x] && g <= f && g >= cs)
+            || d.arcs.iter().any(|a| scc[a.from] && a.landing.is_some_and(|l| l <= f && l >= cs))
+    }
+}
+
+/// The nearest playable frame to `f` (ties: the lower).
+fn nearest_playable(
+    motion: &Motion,
+    d: &Decisions,
+    scc: &[bool],
+    f: usize,
+    as_start: bool,
+    dwell: usize,
+) -> Option<usize> {
+    let n = motion.frames;
+    (0..n.max(1)).find_map(|delta| {
+        [f.checked_sub(delta), f.checked_add(delta).filter(|&x| x < n)]
+            .into_iter()
+            .flatten()
+            .find(|&x| playable(motion, d, scc, x, as_start, dwell))
+    })
+}
+
+/// How far the threshold may be raised (a factor of the setting) so that the playable
+/// component spans `MIN_SPAN` of the frames.
+const MAX_RAISE: f64 = 2.5;
+/// How far the threshold may be raised while a request cannot be met otherwise.
+const MAX_RAISE_FOR_REQUEST: f64 = 5.0;
+/// The threshold is raised in steps of this factor.
+const RAISE_STEP: f64 = 1.25;
+/// The fraction of the frames the playable component should span (a dance that never
+/// repeats a pose exactly needs a looser threshold than a walk).
+const MIN_SPAN: f64 = 0.7;
+
+/// Frames of the clip that the component's playback passes through: per clip, from its
+/// earliest event or landing to its latest event.
+fn span(motion: &Motion, d: &Decisions, scc: &[bool]) -> usize {
+    let mut lo: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+    let mut add = |f: usize, is_event: bool| {
+        let c = clip_start(&motion.clip_starts, f);
+        let e = lo.entry(c).or_insert((usize::MAX, 0));
+        e.0 = e.0.min(f);
+        if is_event {
+            e.1 = e.1.max(f);
+        }
+    };
+    for (&f, _) in d.frames[..d.real].iter().zip(scc).filter(|(_, &alive)| alive) {
+        add(f, true);
+    }
+    for arc in &d.arcs {
+        if let (true, Some(l)) = (scc[arc.from] && scc[arc.to], arc.landing) {
+            add(l, false);
+        }
+    }
+    lo.values().map(|&(a, b)| if b >= a { b - a + 1 } else { 0 }).sum()
+}
+
+/// The motion-graph path (module docs). `s.min_frames` is the requested length.
+pub fn plan(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+) -> Result<Path, SequenceError> {
+    crate::check_inputs(g, e)?;
+    if motion.frames != g.total_frames {
+        return Err(SequenceError::MotionFrames { motion: motion.frames, graph: g.total_frames });
+    }
+    for (what, v) in [("threshold", s.threshold), ("penalty", s.penalty), ("dwell", s.dwell)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(SequenceError::BadSetting { what, value: v });
+        }
+    }
+    let n = motion.frames;
+    // The request's frames must be frames of the embedded graph (with --keep-largest, of
+    // the kept component), as in the other modes.
+    crate::node_of(g, "start", s.start)?;
+    crate::node_of(g, "end", s.end)?;
+    for &v in &s.via {
+        crate::node_of(g, "via", v)?;
+    }
+    if s.min_frames.is_none() && s.via.is_empty() && s.start == s.end {
+        return Ok(Path {
+            frames: vec![s.start],
+            waypoints: vec![s.start, s.end],
+            cost: 0.0,
+            jumps: 0,
+            total_frames: n,
+            notes: Vec::new(),
+        });
+    }
+    let tvwin = crate::forward_tvwin(g);
+    let dwell_frames = (s.dwell / motion.frame_time).round() as usize;
+    let all = transitions(g, e, motion, s, tvwin, s.threshold * MAX_RAISE_FOR_REQUEST);
+    let mut notes = Vec::new();
+
+    // The threshold: the setting, raised step by step until the largest strongly connected
+    // component spans MIN_SPAN of the frames (up to MAX_RAISE times the setting). The
+    // component is found without the request's anchors, so that it does not depend on it.
+    let component_of = |threshold: f64, dwell: usize| {
+        let trans: Vec<Transition> = all.iter().copied().filter(|t| t.ratio <= threshold).collect();
+        let base = decisions(motion, &trans, None, dwell, false);
+        let scc = largest_scc(&base);
+        (trans, base, scc)
+    };
+    let mut span_threshold = s.threshold;
+    while span_threshold * RAISE_STEP <= s.threshold * MAX_RAISE + 1e-9 {
+        let (_, base, scc) = component_of(span_threshold, dwell_frames);
+        if span(motion, &base, &scc) as f64 >= MIN_SPAN * n as f64 {
+            break;
+        }
+        span_threshold *= RAISE_STEP;
+    }
+    // One attempt at a threshold and a dwell: the request as asked first; only when it cannot
+    // be met are its frames moved into the component (a frame there can always be left and
+    // reached again).
+    let attempt = |threshold: f64, dwell: usize, short_last: bool| -> Result<_, SequenceError> {
+        let (trans, base, scc) = component_of(threshold, dwell);
+        if std::env::var_os("RESEQ_DEBUG").is_some() {
+            eprintln!(
+                "motion graph: threshold {threshold:.2}, dwell {dwell}, {} transitions, {} \
+                 events, {} in the component, span {}",
+                trans.len(),
+                base.frames.len(),
+                scc.iter().filter(|&&x| x).count(),
+                span(motion, &base, &scc)
+            );
+        }
+        // Without any cycle of transitions the request can still be plain playback.
+        let no_cycle = !scc.iter().any(|&x| x);
+        let keep: BTreeSet<usize> =
+            (0..base.real).filter(|&x| scc[x]).map(|x| base.frames[x]).collect();
+        let trans: Vec<Transition> = trans.into_iter().filter(|t| keep.contains(&t.from)).collect();
+        let route_for = |start: usize, end: usize, via: &[usize]| {
+            let req = Request { start, end, via };
+            let d = decisions(motion, &trans, Some(&req), dwell, short_last);
+            Ok::<_, SequenceError>(route(&d, &req, s.min_frames)?.map(|arcs| (d, arcs)))
+        };
+        if let Some((d, arcs)) = route_for(s.start, s.end, &s.via)? {
+            return Ok(Some((d, arcs, s.start, s.end, s.via.clone(), Vec::new(), base, scc)));
+        }
+        if no_cycle {
+            return Ok(None);
+        }
+        let mut moves = Vec::new();
+        let mut place = |what: &'static str, f: usize, as_start: bool| -> Option<usize> {
+            if playable(motion, &base, &scc, f, as_start, dwell) {
+                return Some(f);
+            }
+            let moved = nearest_playable(motion, &base, &scc, f, as_start, dwell)?;
+            moves.push(format!(
+                "{what} frame {f} is outside the playable component (playback from it never \
+                 returns, or never reaches it); moved to frame {moved}"
+            ));
+            Some(moved)
+        };
+        let (Some(start), Some(end)) = (place("start", s.start, true), place("end", s.end, false))
+        else {
+            return Ok(None);
+        };
+        let mut via = Vec::new();
+        for &v in &s.via {
+            // A via frame is both reached and left.
+            match place("via", v, false).and_then(|a| place("via", a, true)) {
+                Some(a) => via.push(a),
+                None => return Ok(None),
+            }
+        }
+        if moves.is_empty() {
+            return Ok(None);
+        }
+        Ok(route_for(start, end, &via)?
+            .map(|(d, arcs)| (d, arcs, start, end, via, moves, base, scc)))
+    };
+    // The dwell: the setting; then the last segment may be shorter (an end close to a clip's
+    // start); then halved, down to none. At each dwell the threshold is raised (up to
+    // MAX_RAISE_FOR_REQUEST times the setting) before the dwell is shortened: a looser
+    // transition is less visible than a cut every few frames.
+    let mut levels = vec![(dwell_frames, false), (dwell_frames, true)];
+    let mut dw = dwell_frames;
+    while dw > 0 {
+        dw /= 2;
+        levels.push((dw, true));
+    }
+    let mut result = None;
+    'levels: for (dwell, short_last) in levels {
+        let mut threshold = span_threshold;
+        loop {
+            if let Some(found) = attempt(threshold, dwell, short_last)? {
+                result = Some((found, threshold, dwell));
+                break 'levels;
+            }
+            if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9 {
+                break;
+            }
+            threshold *= RAISE_STEP;
+        }
+    }
+    let Some(((d, arcs_of_path, start, end, via, moves, base, scc), threshold, dwell)) = result
+    else {
+        let threshold = s.threshold * MAX_RAISE_FOR_REQUEST;
+        let (_, _, scc) = component_of(threshold, 0);
+        return Err(if !scc.iter().any(|&x| x) {
+            SequenceError::NoTransitions { threshold }
+        } else {
+            match s.min_frames {
+                None => SequenceError::ForwardUnreachable { from: s.start, to: s.end },
+                Some(wanted) => {
+                    SequenceError::LengthUnreachable { wanted, from: s.start, to: s.end }
+                }
+            }
+        });
+    };
+    notes.extend(moves);
+    let component = span(motion, &base, &scc);
+    if threshold > s.threshold {
+        notes.push(format!(
+            "threshold raised from {} to {threshold:.3} source steps (the playable component \
+             spans {:.0}% of the frames)",
+            s.threshold,
+            100.0 * component as f64 / n as f64
+        ));
+    }
+    if dwell < dwell_frames {
+        notes.push(format!(
+            "dwell between transitions shortened from {dwell_frames} to {dwell} frames to meet \
+             the request"
+        ));
+    }
+    let mut frames = vec![start];
+    let mut cost = 0.0;
+    for &a in &arcs_of_path {
+        let arc = d.arcs[a];
+        let from_f = d.frames[arc.from];
+        let to_f = d.frames[arc.to];
+        match arc.landing {
+            None => frames.extend(from_f + 1..=to_f),
+            Some(l) => frames.extend(l..=to_f),
+        }
+        cost += arc.cost;
+    }
+    let mut waypoints = vec![start];
+    waypoints.extend(&via);
+    waypoints.push(end);
+    Ok(Path {
+        jumps: crate::count_jumps(&frames, &motion.clip_starts),
+        frames,
+        waypoints,
+        cost,
+        total_frames: n,
+        notes,
+    })
+}
+
+/// The arcs of the best path for the request over `d` (None: no such path).
+fn route(
+    d: &Decisions,
+    req: &Request,
+    wanted: Option<usize>,
+) -> Result<Option<Vec<usize>>, SequenceError> {
+    let index = |f: usize| d.frames[..d.real].binary_search(&f).ok();
+    let (Some(x_end), true) = (index(req.end), d.frames.len() > d.real) else {
+        return Err(SequenceError::BadGraph("a request anchor is not a decision frame".into()));
+    };
+    let x0 = d.frames.len() - 1;
+    let via_x: Vec<usize> = req.via.iter().filter_map(|&f| index(f)).collect();
+    let stages = via_x.len() + 1;
+    // The stage after arriving at event x in stage k.
+    let advance = |k: usize, x: usize| if k < via_x.len() && via_x[k] == x { k + 1 } else { k };
+    let target = (stages - 1, x_end);
+    match wanted {
+        None if req.start == req.end && via_x.is_empty() => Ok(Some(Vec::new())),
+        None => Ok(cheapest(d, stages, (0, x0), target, &advance)),
+        Some(wanted) => {
+            let lo = ((wanted as f64) * (1.0 - LENGTH_TOLERANCE)).ceil().max(1.0) as usize;
+            let hi = (((wanted as f64) * (1.0 + LENGTH_TOLERANCE)).floor() as usize).max(lo);
+            let states = stages as u128 * d.frames.len() as u128 * (hi as u128 + 1);
+            if states > MAX_STATES {
+                return Err(SequenceError::TooManyStates { wanted, events: d.frames.len() });
+            }
+            Ok(exact_length(d, stages, (0, x0), target, &advance, wanted, lo, hi))
+        }
+    }
+}
+
+/// Cheapest path (ties: fewer frames, then lower event) by Dijkstra over (stage, event).
+fn cheapest(
+    d: &Decisions,
+    stages: usize,
+    from: (usize, usize),
+    to: (usize, usize),
+    advance: &dyn Fn(usize, usize) -> usize,
+) -> Option<Vec<usize>> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let m = d.frames.len();
+    let id = |k: usize, x: usize| k * m + x;
+    let mut best = vec![(f64::INFINITY, usize::MAX); stages * m];
+    // Per state the arc that reached it and the state it came from.
+    let mut pred = vec![(usize::MAX, usize::MAX); stages * m];
+    let mut heap = BinaryHeap::new();
+    #[derive(PartialEq)]
+    struct Key(f64, usize, usize);
+    impl Eq for Key {}
+    impl PartialOrd for Key {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Key {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&o.0).then(self.1.cmp(&o.1)).then(self.2.cmp(&o.2))
+        }
+    }
+    best[id(from.0, from.1)] = (0.0, 1);
+    heap.push(Reverse(Key(0.0, 1, id(from.0, from.1))));
+    while let Some(Reverse(Key(c, len, u))) = heap.pop() {
+        if (c, len) != best[u] {
+            continue;
+        }
+        if u == id(to.0, to.1) {
+            break;
+        }
+        let (k, x) = (u / m, u % m);
+        for &a in &d.out[x] {
+            let arc = d.arcs[a];
+            let v = id(advance(k, arc.to), arc.to);
+            let cand = (c + arc.cost, len + arc.len);
+            if cand.0 < best[v].0 || (cand.0 == best[v].0 && cand.1 < best[v].1) {
+                best[v] = cand;
+                pred[v] = (a, u);
+                heap.push(Reverse(Key(cand.0, cand.1, v)));
+            }
+        }
+    }
+    let goal = id(to.0, to.1);
+    if best[goal].0.is_infinite() {
+        return None;
+    }
+    let mut arcs = Vec::new();
+    let mut at = goal;
+    while at != id(from.0, from.1) {
+        let (a, prev) = pred[at];
+        arcs.push(a);
+        at = prev;
+    }
+    arcs.reverse();
+    Some(arcs)
+}
+
+/// Cheapest path of `lo..=hi` frames (ties: nearer `wanted`, then shorter), by dynamic
+/// programming over the number of frames.
+#[allow(clippy::too_many_arguments)]
+fn exact_length(
+    d: &Decisions,
+    stages: usize,
+    from: (usize, usize),
+    to: (usize, usize),
+    advance: &dyn Fn(usize, usize) -> usize,
+    wanted: usize,
+    lo: usize,
+    hi: usize,
+) -> Option<Vec<usize>> {
+    let m = d.frames.len();
+    let layer = stages * m;
+    let id = |len: usize, k: usize, x: usize| len * layer + k * m + x;
+    let mut cost = vec![f32::INFINITY; (hi + 1) * layer];
+    // Per state the arc that reached it (low 32 bits) and the stage it came from.
+    let mut pred = vec![u64::MAX; (hi + 1) * layer];
+    cost[id(1, from.0, from.1)] = 0.0;
+    for len in 1..=hi {
+        for k in 0..stages {
+            for x in 0..m {
+                let c = cost[id(len, k, x)];
+                if !c.is_finite() {
+                    continue;
+                }
+                for &a in &d.out[x] {
+                    let arc = d.arcs[a];
+                    let l2 = len + arc.len;
+                    if l2 > hi {
+                        continue;
+                    }
+                    let v = id(l2, advance(k, arc.to), arc.to);
+                    let c2 = c + arc.cost as f32;
+                    if c2 < cost[v] {
+                        cost[v] = c2;
+                        pred[v] = a as u64 | (k as u64) << 32;
+                    }
+                }
+            }
+        }
+    }
+    let mut best: Option<(f32, usize, usize)> = None;
+    for len in lo..=hi {
+        let c = cost[id(len, to.0, to.1)];
+        if !c.is_finite() {
+            continue;
+        }
+        let key = (c, len.abs_diff(wanted), len);
+        if best.is_none_or(|b| key.0 < b.0 || (key.0 == b.0 && (key.1, key.2) < (b.1, b.2))) {
+            best = Some(key);
+        }
+    }
+    let (_, _, mut len) = best?;
+    let (mut k, mut x) = to;
+    let mut arcs = Vec::new();
+    while (len, k, x) != (1, from.0, from.1) {
+        let p = pred[id(len, k, x)];
+        let a = (p & u64::from(u32::MAX)) as usize;
+        let arc = d.arcs[a];
+        arcs.push(a);
+        len -= arc.len;
+        k = (p >> 32) as usize;
+        x = arc.from;
+    }
+    arcs.reverse();
+    Some(arcs)
+}
+
+#[cfg(test)]
+#[path = "motion_graph_tests.rs"]
+mod tests;

@@ -1,0 +1,234 @@
+#![allow(clippy::unwrap_used)]
+
+use super::*;
+use crate::Playback;
+use reseq_artifacts::euler::joint_rotation;
+use reseq_artifacts::{Channel, Joint, Method, Skeleton};
+
+use Channel::{Xposition, Xrotation, Yposition, Yrotation, Zposition, Zrotation};
+
+/// Frames of one gait cycle of the synthetic clip (1 s at 30 Hz).
+const PERIOD: usize = 30;
+/// Four cycles, then a tail that never repeats (the leg raised far past its swing).
+const CYCLES: usize = 4;
+const TAIL: usize = 30;
+
+fn skeleton() -> Skeleton {
+    Skeleton {
+        joints: vec![
+            Joint {
+                name: "hips".into(),
+                parent: None,
+                offset: [0.0; 3],
+                channels: vec![Xposition, Yposition, Zposition, Yrotation, Xrotation, Zrotation],
+                end_site: None,
+            },
+            Joint {
+                name: "leg".into(),
+                parent: Some(0),
+                offset: [0.0, -10.0, 0.0],
+                channels: vec![Zrotation, Xrotation, Yrotation],
+                end_site: Some([0.0, -10.0, 0.0]),
+            },
+        ],
+    }
+}
+
+/// A walk-like clip: the leg swings with a period of `PERIOD` frames while the root moves
+/// forward; after `CYCLES` cycles the leg rises steadily (poses seen nowhere else).
+fn clip() -> Motion {
+    let n = PERIOD * CYCLES + TAIL;
+    let skeleton = skeleton();
+    let rows: Vec<[f64; 9]> = (0..n)
+        .map(|f| {
+            let t = f as f64;
+            let leg = if f < PERIOD * CYCLES {
+                40.0 * (std::f64::consts::TAU * t / PERIOD as f64).sin()
+            } else {
+                150.0 + 3.0 * (f - PERIOD * CYCLES) as f64
+            };
+            [0.0, 20.0, 0.5 * t, 0.0, 0.0, 0.0, 0.0, leg, 0.0]
+        })
+        .collect();
+    let offsets = skeleton.channel_offsets();
+    let mut rotations = Vec::new();
+    for row in &rows {
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            let at = offsets[j];
+            rotations.push(joint_rotation(&joint.channels, &row[at..at + joint.channels.len()]));
+        }
+    }
+    Motion {
+        sources: vec!["synthetic".into()],
+        skeleton,
+        frame_time: 1.0 / 30.0,
+        frames: n,
+        channels: rows.iter().flatten().copied().collect(),
+        rotations,
+        root_positions: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(),
+        height: 20.0,
+        clip_starts: vec![0],
+        source_frames: (0..n).collect(),
+        lead_in_dropped: vec![0],
+        every: 1,
+    }
+}
+
+/// The time chain over every frame, with the 1-D embedding x = frame (candidates then come
+/// from the pose scan, not from the manifold).
+fn chain(n: usize) -> (Graph, Embedding) {
+    let mut row_offsets = vec![0];
+    let (mut neighbours, mut weights) = (Vec::new(), Vec::new());
+    for a in 0..n {
+        for b in [a.wrapping_sub(1), a + 1] {
+            if b < n {
+                neighbours.push(b as u32);
+                weights.push(1.0);
+            }
+        }
+        row_offsets.push(neighbours.len());
+    }
+    let g = Graph {
+        frames: (0..n).collect(),
+        row_offsets,
+        neighbours,
+        weights,
+        method: Method::Isomap,
+        variant: None,
+        k: 1,
+        min_k: 1,
+        components: 1,
+        total_frames: n,
+        tvwin: 0,
+        frame_time: 1.0 / 30.0,
+        clip_starts: vec![0],
+    };
+    let e = Embedding {
+        frames: (0..n).collect(),
+        dims: 1,
+        coords: (0..n).map(|a| a as f64).collect(),
+        eigenvalues: vec![1.0],
+        residual_variance: vec![0.0],
+        elbow: 1,
+    };
+    (g, e)
+}
+
+fn settings(start: usize, end: usize, min_frames: Option<usize>) -> SequenceSettings {
+    SequenceSettings {
+        start,
+        end,
+        min_frames,
+        playback: Playback::MotionGraph,
+        ..Default::default()
+    }
+}
+
+/// The runs of consecutive frames of a path, as (first output index, length).
+fn segments(frames: &[usize]) -> Vec<usize> {
+    let mut out = vec![1];
+    for w in frames.windows(2) {
+        if w[1] == w[0] + 1 {
+            *out.last_mut().unwrap() += 1;
+        } else {
+            out.push(1);
+        }
+    }
+    out
+}
+
+#[test]
+fn a_lengthened_cyclic_clip_plays_forward_through_same_phase_transitions() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let p = plan(&g, &e, &m, &settings(10, 100, Some(600))).unwrap();
+    assert_eq!((p.frames[0], *p.frames.last().unwrap()), (10, 100));
+    assert!(p.frames.len().abs_diff(600) <= 12, "{} frames", p.frames.len());
+    assert!(p.jumps >= 1, "a 5x output needs transitions");
+    let tvwin = crate::forward_tvwin(&g);
+    for w in p.frames.windows(2).filter(|w| w[1] != w[0] + 1) {
+        // Never a backward step, and the landing is the frame after a partner of nearly the
+        // same phase (within 2 of the cycle's 30 frames: near the swing's turning points two
+        // frames apart hold nearly the same pose).
+        assert!(!(w[1] < w[0] && w[1] + tvwin >= w[0]), "backward step {w:?}");
+        let phase = (w[0] + PERIOD - (w[1] - 1) % PERIOD) % PERIOD;
+        assert!(phase <= 2 || phase >= PERIOD - 2, "transition {w:?} changes phase by {phase}");
+        assert!(w[1] < PERIOD * CYCLES + 1, "the tail never repeats: {w:?}");
+    }
+    // Every copied segment lasts at least the dwell (0.4 s = 12 frames).
+    let dwell = (DEFAULT_DWELL_SECONDS * 30.0).round() as usize;
+    assert!(segments(&p.frames).iter().all(|&l| l >= dwell), "{:?}", segments(&p.frames));
+    assert!(p.notes.is_empty(), "{:?}", p.notes);
+    // Deterministic.
+    assert_eq!(plan(&g, &e, &m, &settings(10, 100, Some(600))).unwrap(), p);
+}
+
+#[test]
+fn an_end_before_the_start_is_reached_playing_forward() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let p = plan(&g, &e, &m, &settings(100, 20, None)).unwrap();
+    assert_eq!((p.frames[0], *p.frames.last().unwrap()), (100, 20));
+    assert!(p.jumps >= 1);
+    assert!(p.frames.windows(2).all(|w| w[1] == w[0] + 1 || w[1].abs_diff(w[0]) > 4));
+    // Any length, in either direction, within 2%.
+    for wanted in [150, 300, 1500, 3000] {
+        let p = plan(&g, &e, &m, &settings(100, 20, Some(wanted))).unwrap();
+        let tolerance = (wanted as f64 * LENGTH_TOLERANCE).floor() as usize;
+        assert!(p.frames.len().abs_diff(wanted) <= tolerance, "{wanted}: {}", p.frames.len());
+    }
+}
+
+#[test]
+fn seeds_give_variations_deterministically() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let base = plan(&g, &e, &m, &settings(10, 100, Some(1200))).unwrap();
+    let seeded =
+        |seed| plan(&g, &e, &m, &SequenceSettings { seed, ..settings(10, 100, Some(1200)) });
+    let a = seeded(7).unwrap();
+    assert_eq!(a, seeded(7).unwrap());
+    assert!([a.clone(), seeded(8).unwrap(), seeded(9).unwrap()]
+        .iter()
+        .any(|p| p.frames != base.frames));
+}
+
+#[test]
+fn a_start_that_never_returns_is_moved_into_the_component_and_said() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    // From the tail, playback only reaches the end of the clip: with a strict threshold no
+    // transition leaves it (its poses are over 100 degrees from any in the cycles).
+    let start = PERIOD * CYCLES + 10;
+    let strict = SequenceSettings { threshold: 2.0, ..settings(start, 40, None) };
+    let p = plan(&g, &e, &m, &strict).unwrap();
+    assert_ne!(p.frames[0], start, "{:?} {:?}", p.frames, p.notes);
+    assert!(p.notes.iter().any(|n| n.contains(&format!("start frame {start}"))), "{:?}", p.notes);
+    assert_eq!(*p.frames.last().unwrap(), 40);
+}
+
+#[test]
+fn bad_settings_and_frames_are_errors() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let s = SequenceSettings { threshold: f64::NAN, ..settings(0, 10, None) };
+    assert!(matches!(
+        plan(&g, &e, &m, &s),
+        Err(SequenceError::BadSetting { what: "threshold", .. })
+    ));
+    assert!(matches!(
+        plan(&g, &e, &m, &settings(0, 999, None)),
+        Err(SequenceError::OutOfRange { what: "end", .. })
+    ));
+    let mut short = m.clone();
+    short.frames -= 1;
+    assert!(matches!(
+        plan(&g, &e, &short, &settings(0, 10, None)),
+        Err(SequenceError::MotionFrames { .. })
+    ));
+    // The library entry point refuses motion-graph playback without the motion.
+    assert!(matches!(
+        crate::resequence(&g, &e, &settings(0, 10, None)),
+        Err(SequenceError::NeedsMotion)
+    ));
+}
