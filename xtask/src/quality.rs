@@ -177,7 +177,11 @@ pub fn run(root: &Path) -> Result<()> {
                 global_name(DEFAULT_GLOBAL)
             ),
             jump_cost: 0.0,
-            post: format!("{} = {:?}", post_name(true), compute::post_settings()),
+            post: format!(
+                "{} = {:?}, with foot_lock: false for paper playback (as `reseq run --paper`)",
+                post_name(true),
+                compute::post_settings()
+            ),
             blend_window_seconds: compute::post_settings().blend_window,
             quality: "reseq_quality defaults, on the written BVH re-read (LeadIn::Keep), \
                       against the source clip",
@@ -430,7 +434,7 @@ fn done_claim(comparison: String, pairs: &[(aggregate::Figures, aggregate::Figur
             .map(|&n| (n, getter(n)(&l), getter(n)(&r)))
             .collect();
     let verdict = if pairs.is_empty() {
-        "no forward run"
+        "no forward run succeeds"
     } else if f[0].2 == Some(0.0)
         && lower(&f, "root sliding") == Some(true)
         && lower(&f, "discontinuity mean") == Some(true)
@@ -508,7 +512,9 @@ fn render(
          and what the numbers show). Each row is the mean over {} start/end pairs of the \
          figures of the written BVH, re-read and scored against its source clip as \
          `reseq run` scores it. k auto, dims auto, ST-Isomap `jenkins`, requested length \
-         ceil(1.5 x |end - start|) frames, jump cost 0, blend window {} s. Discontinuity is \
+         ceil(1.5 x |end - start|) frames, jump cost 0, blend window {} s; \
+         `reintegrate+inertialize` is `reseq run`'s post-processing, with foot locking on \
+         forward and motion-graph paths and off on paper paths, as in the CLI. Discontinuity is \
          in units of the source's median frame-to-frame Lee distance; root sliding and foot \
          skate in body heights per second; `seg. mean` the mean copied segment in seconds; \
          `coverage` the fraction of the source's 0.25 s windows the output plays; `heading \
@@ -710,7 +716,7 @@ fn render_versus(
          count (`{}x clip`: what the default is for) or for the pairs' own length (`1.5x \
          distance`, as in the rest of the table). `checks`: the verdict's checks that pass, \
          summed over the runs, of those decided (coverage is decided only for outputs at least \
-         5x as long as the source, so a 5x request met a little short leaves it out); \
+         {}x as long as the source: 5x, less the 2% by which a requested length may be met); \
          `failing`: each failing check with the number of runs it fails in. Segments in \
          seconds; `back. root`: fraction of frames whose root moves against the facing.\n",
         method_name(DEFAULT_METHOD),
@@ -718,7 +724,8 @@ fn render_versus(
         global_name(DEFAULT_GLOBAL),
         PAIRS.len(),
         LONG_FACTOR,
-        LONG_FACTOR
+        LONG_FACTOR,
+        reseq_quality::COVERAGE_MIN_LENGTH_RATIO
     );
     let _ = writeln!(
         w,
@@ -939,7 +946,7 @@ mod tests {
         // Higher discontinuity fails it.
         let rough = [(f(5, 1.0, 0.2), f(0, 3.0, 0.0))];
         assert_eq!(done_claim("x".into(), &rough).verdict, "fails");
-        assert_eq!(done_claim("x".into(), &[]).verdict, "no forward run");
+        assert_eq!(done_claim("x".into(), &[]).verdict, "no forward run succeeds");
     }
 
     #[test]

@@ -28,6 +28,8 @@
 //!    whose length is within 2% of `N` (ties: nearer `N`, then shorter).
 
 use crate::{SequenceError, SequenceSettings};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, Par};
 use reseq_artifacts::kinematics::motion_pose;
 use reseq_artifacts::quat;
 use reseq_artifacts::{Embedding, Graph, Motion, Path};
@@ -47,6 +49,8 @@ const SAMPLE_SECONDS: f64 = 1.0 / 60.0;
 const STRETCH: usize = 2;
 /// Up to this many frames every pair of frames is scanned for candidates (quadratic).
 const SCAN_LIMIT: usize = 20_000;
+/// Rows of the scan's Gram products per block.
+const SCAN_BLOCK: usize = 64;
 /// Best single-frame local minima proposed per frame by that scan.
 const SCAN_CANDIDATES: usize = 8;
 /// Above `SCAN_LIMIT`, nearest nodes in the embedding proposed per node.
@@ -54,7 +58,7 @@ const EMBEDDING_CANDIDATES: usize = 24;
 /// A requested length is met within this fraction.
 pub const LENGTH_TOLERANCE: f64 = 0.02;
 /// The dynamic programme refuses to hold more states than this.
-const MAX_STATES: u128 = 400_000_000;
+const MAX_STATES: u128 = 100_000_000;
 
 /// The motion-graph defaults, chosen on the clips in ../shared (walks 16_15 and 02_01, the jog
 /// 16_36, the run 09_01, the dances 05_20 and 60_01, the library 07_01 + 07_02, the 3dsMax
@@ -244,26 +248,46 @@ fn candidates(
             })
             .collect();
         let d3 = 3 * joints;
-        (0..n)
+        // Centred per coordinate (distances unchanged, the single-precision Gram products
+        // then lose less), |x|^2 per frame, and the products by faer's GEMM in row blocks.
+        let mut centred = pos.clone();
+        for k in 0..d3 {
+            let m = (0..n).map(|f| f64::from(pos[f * d3 + k])).sum::<f64>() / n as f64;
+            for f in 0..n {
+                centred[f * d3 + k] = (f64::from(pos[f * d3 + k]) - m) as f32;
+            }
+        }
+        let sq: Vec<f32> =
+            (0..n).map(|f| centred[f * d3..(f + 1) * d3].iter().map(|x| x * x).sum()).collect();
+        let c = Mat::from_fn(n, d3, |f, k| centred[f * d3 + k]);
+        (0..n.div_ceil(SCAN_BLOCK))
             .into_par_iter()
-            .map(|i| {
-                let pi = &pos[i * d3..(i + 1) * d3];
-                let d: Vec<f32> = (0..n)
-                    .map(|j| {
-                        pos[j * d3..(j + 1) * d3]
-                            .iter()
-                            .zip(pi)
-                            .map(|(x, y)| (x - y) * (x - y))
-                            .sum()
-                    })
-                    .collect();
-                let mut minima: Vec<(f32, usize)> = (0..n)
-                    .filter(|&j| j.abs_diff(i) > tvwin)
-                    .filter(|&j| (j == 0 || d[j] <= d[j - 1]) && (j + 1 == n || d[j] <= d[j + 1]))
-                    .map(|j| (d[j], j))
-                    .collect();
-                minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect()
+            .flat_map_iter(|block| {
+                let first = block * SCAN_BLOCK;
+                let len = SCAN_BLOCK.min(n - first);
+                let mut gram = Mat::<f32>::zeros(len, n);
+                matmul(
+                    gram.as_mut(),
+                    Accum::Replace,
+                    c.as_ref().subrows(first, len),
+                    c.as_ref().transpose(),
+                    1.0f32,
+                    Par::Seq,
+                );
+                let (sq, tvwin) = (&sq, tvwin);
+                (0..len).map(move |r| {
+                    let i = first + r;
+                    let d = |j: usize| sq[i] + sq[j] - 2.0 * gram[(r, j)];
+                    let mut minima: Vec<(f32, usize)> = (0..n)
+                        .filter(|&j| j.abs_diff(i) > tvwin)
+                        .filter(|&j| {
+                            (j == 0 || d(j) <= d(j - 1)) && (j + 1 == n || d(j) <= d(j + 1))
+                        })
+                        .map(|j| (d(j), j))
+                        .collect();
+                    minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect::<Vec<_>>()
+                })
             })
             .collect()
     } else {
@@ -322,53 +346,49 @@ fn transitions(
         clip_start(&motion.clip_starts, a) == clip_start(&motion.clip_starts, b)
     };
 
-    let mut found: BTreeSet<(usize, usize)> = BTreeSet::new();
-    let mut dbg_counts = [0usize; 2];
-    for (i, partners) in candidates(g, e, &feats, n, tvwin).into_iter().enumerate() {
-        for j0 in partners {
-            // Slide j to the local minimum of D_w(i, .) inside its clip.
-            let mut j = j0;
-            let mut dj = w.distance(i, j);
-            loop {
-                let mut moved = false;
-                for cand in [j.wrapping_sub(1), j + 1] {
-                    if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
-                        let dc = w.distance(i, cand);
-                        if dc < dj {
-                            j = cand;
-                            dj = dc;
-                            moved = true;
-                            break;
+    use rayon::prelude::*;
+    let per_frame: Vec<Vec<(usize, usize)>> = candidates(g, e, &feats, n, tvwin)
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, partners)| {
+            let mut mine: Vec<(usize, usize)> = Vec::new();
+            for j0 in partners {
+                // Slide j to the local minimum of D_w(i, .) inside its clip.
+                let mut j = j0;
+                let mut dj = w.distance(i, j);
+                loop {
+                    let mut moved = false;
+                    for cand in [j.wrapping_sub(1), j + 1] {
+                        if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
+                            let dc = w.distance(i, cand);
+                            if dc < dj {
+                                j = cand;
+                                dj = dc;
+                                moved = true;
+                                break;
+                            }
                         }
                     }
+                    if !moved {
+                        break;
+                    }
                 }
-                if !moved {
-                    break;
+                if dj > limit || mine.contains(&(i, j)) {
+                    continue;
+                }
+                // A local minimum in i too.
+                let local_min_i = [i.wrapping_sub(1), i + 1]
+                    .iter()
+                    .filter(|&&c| c < n && in_clip(c, i))
+                    .all(|&c| w.distance(c, j) >= dj);
+                if local_min_i {
+                    mine.push((i, j));
                 }
             }
-            dbg_counts[0] += 1;
-            if dj > limit || found.contains(&(i, j)) {
-                continue;
-            }
-            dbg_counts[1] += 1;
-            // A local minimum in i too.
-            let local_min_i = [i.wrapping_sub(1), i + 1]
-                .iter()
-                .filter(|&&c| c < n && in_clip(c, i))
-                .all(|&c| w.distance(c, j) >= dj);
-            if local_min_i {
-                found.insert((i, j));
-            }
-        }
-    }
-
-    if std::env::var_os("RESEQ_DEBUG").is_some() {
-        eprintln!(
-            "local minima below the threshold: {} {dbg_counts:?} limit {limit} step {step} thr {}",
-            found.len(),
-            s.threshold
-        );
-    }
+            mine
+        })
+        .collect();
+    let found: BTreeSet<(usize, usize)> = per_frame.into_iter().flatten().collect();
     // Each local minimum, and the same pair with the partner shifted by up to `STRETCH`
     // frames: a cyclic clip's loops all last about one cycle, so without these some lengths
     // could only be met with many short segments; a shifted landing skips or repeats a few
@@ -383,28 +403,30 @@ fn transitions(
                 .map(move |j2| (i, j2))
         })
         .collect();
-    let mut out = Vec::new();
-    for (i, j) in shifted {
-        let minimum = found.contains(&(i, j));
-        let to = j + 1;
-        // The landing stays inside j's clip.
-        if to >= clip_end(&motion.clip_starts, n, j) {
-            continue;
-        }
-        if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
-            continue;
-        }
-        let ratio = (w.distance(i, j) / step).sqrt();
-        if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
-            continue;
-        }
-        let mut cost = ratio + s.penalty;
-        if s.seed != 0 {
-            cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
-        }
-        out.push(Transition { from: i, to, ratio, cost });
-    }
-    out
+    let shifted: Vec<(usize, usize)> = shifted.into_iter().collect();
+    shifted
+        .into_par_iter()
+        .filter_map(|(i, j)| {
+            let minimum = found.contains(&(i, j));
+            let to = j + 1;
+            // The landing stays inside j's clip.
+            if to >= clip_end(&motion.clip_starts, n, j) {
+                return None;
+            }
+            if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
+                return None;
+            }
+            let ratio = (w.distance(i, j) / step).sqrt();
+            if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
+                return None;
+            }
+            let mut cost = ratio + s.penalty;
+            if s.seed != 0 {
+                cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
+            }
+            Some(Transition { from: i, to, ratio, cost })
+        })
+        .collect()
 }
 
 /// An arc between decision frames.
@@ -473,15 +495,15 @@ fn decisions(
     let stops = |frames: &[usize], b: usize, end_early: bool| -> Vec<usize> {
         let end = clip_end(&motion.clip_starts, n, b);
         let limit = (b + dwell).min(end);
-        let mut out: Vec<usize> = frames[..real]
-            .iter()
-            .enumerate()
-            .filter(|&(_, &f)| {
-                f >= b
-                    && f < limit
-                    && (vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f)))
+        let (lo, hi) = (
+            frames[..real].partition_point(|&f| f < b),
+            frames[..real].partition_point(|&f| f < limit),
+        );
+        let mut out: Vec<usize> = (lo..hi)
+            .filter(|&y| {
+                let f = frames[y];
+                vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f))
             })
-            .map(|(y, _)| y)
             .collect();
         let first = frames[..real].partition_point(|&f| f < b + dwell);
         if first < real && frames[first] < end {
@@ -660,7 +682,11 @@ pub fn plan(
     }
     let tvwin = crate::forward_tvwin(g);
     let dwell_frames = (s.dwell / motion.frame_time).round() as usize;
+    let t0 = std::time::Instant::now();
     let all = transitions(g, e, motion, s, tvwin, s.threshold * MAX_RAISE_FOR_REQUEST);
+    if std::env::var_os("RESEQ_DEBUG").is_some() {
+        eprintln!("motion graph: {} transitions in {:.2} s", all.len(), t0.elapsed().as_secs_f64());
+    }
     let mut notes = Vec::new();
 
     // The threshold: the setting, raised step by step until the largest strongly connected

@@ -507,5 +507,11 @@ mod tests {
         // The harness's post-processing is the CLI's default, foot locking and heading included.
         let p = post_settings();
         assert!(p.match_heading && p.foot_lock && !p.is_off());
+        // As `reseq run`, foot locking is off on paper paths only.
+        for playback in PLAYBACKS {
+            let q = post_settings_for(playback);
+            assert_eq!(q.foot_lock, playback != Playback::Paper);
+            assert_eq!(PostSettings { foot_lock: true, ..q }, p);
+        }
     }
 }
