@@ -90,6 +90,16 @@ pub fn from_axis_angle(axis: [f64; 3], angle: f64) -> Quat {
 }
 
 /// Rotates vector `v` by the unit quaternion `q`.
+/// The yaw (radians about world Y, BVH's up) of a rotation: the angle of the twist of its
+/// swing-twist decomposition about Y, `2 atan2(y, w)`. A half turn about a horizontal axis has
+/// no defined twist; it is called no yaw.
+pub fn yaw(q: Quat) -> f64 {
+    if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
+        return 0.0;
+    }
+    2.0 * q[2].atan2(q[0])
+}
+
 pub fn rotate(q: Quat, v: [f64; 3]) -> [f64; 3] {
     let p = mul(mul(q, [0.0, v[0], v[1], v[2]]), conj(q));
     [p[1], p[2], p[3]]
@@ -105,6 +115,16 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn yaw_is_the_twist_about_y() {
+        assert!(close(yaw(from_axis_angle([0.0, 1.0, 0.0], 0.7)), 0.7));
+        // A pitch after the yaw does not change it; a half turn about X has none.
+        let pitched =
+            mul(from_axis_angle([0.0, 1.0, 0.0], -1.1), from_axis_angle([1.0, 0.0, 0.0], 0.4));
+        assert!(close(yaw(pitched), -1.1));
+        assert_eq!(yaw(from_axis_angle([1.0, 0.0, 0.0], std::f64::consts::PI)), 0.0);
     }
 
     #[test]

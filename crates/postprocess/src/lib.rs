@@ -195,15 +195,6 @@ fn yaw_quat(theta: f64) -> Quat {
     quat::from_axis_angle(Y_AXIS, theta)
 }
 
-/// The yaw (about world Y) of a rotation, from its swing-twist decomposition (crate docs).
-fn yaw_of(q: Quat) -> f64 {
-    if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
-        // A half turn about a horizontal axis: the twist is undefined; call it no yaw.
-        return 0.0;
-    }
-    2.0 * q[2].atan2(q[0])
-}
-
 /// An angle moved into (-pi, pi].
 fn wrap(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
@@ -390,7 +381,7 @@ impl Source<'_> {
     }
 
     fn yaw(&self, f: usize) -> f64 {
-        yaw_of(self.m.rotation(f, 0))
+        quat::yaw(self.m.rotation(f, 0))
     }
 
     /// The yaw change of frame `f`, differenced like [`Source::displacement`].
@@ -626,7 +617,7 @@ fn straighten(
         return;
     }
     let poses: Vec<Pose> = (0..n).map(|t| shown[t].clone().unwrap_or_else(|| raw(t))).collect();
-    let out_yaw: Vec<f64> = poses.iter().map(|p| yaw_of(p.rot[0])).collect();
+    let out_yaw: Vec<f64> = poses.iter().map(|p| quat::yaw(p.rot[0])).collect();
     let src = Source { m: source, joints: source.joint_count() };
     let mut turns = Vec::new();
     let mut start = 0;

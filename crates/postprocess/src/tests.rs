@@ -202,7 +202,7 @@ fn a_straight_walk_stays_straight_and_keeps_its_speed_when_reordered() {
         assert!(on_line(&out), "{blend:?}: the reintegrated walk leaves its line");
         for (t, &f) in frames.iter().enumerate() {
             // Heading as in the source.
-            assert!((yaw_of(out.rotation(t, 0)) - psi.to_radians()).abs() < 1e-9);
+            assert!((quat::yaw(out.rotation(t, 0)) - psi.to_radians()).abs() < 1e-9);
             if blend == Blend::None {
                 // Height from the source frame (a blend also smooths the height).
                 assert!((out.root_positions[t][1] - src.root_positions[f][1]).abs() < 1e-9);
@@ -229,7 +229,7 @@ fn a_turning_walk_keeps_its_speed_and_turn_rate_when_reordered() {
         let step = planar_step(&out, t);
         assert!((step[0].hypot(step[1]) - v).abs() < 1e-9, "speed at {t}");
         // The step leaving output frame t-1 points along the output heading there.
-        let heading = yaw_of(out.rotation(t - 1, 0)).to_degrees();
+        let heading = quat::yaw(out.rotation(t - 1, 0)).to_degrees();
         assert!((wrap((angle(step) - heading).to_radians())).abs() < 1e-9, "direction at {t}");
         if t >= 2 {
             let turned = angle(step) - angle(planar_step(&out, t - 1));
@@ -239,7 +239,7 @@ fn a_turning_walk_keeps_its_speed_and_turn_rate_when_reordered() {
     // The heading keeps turning through the jumps: 10 + 3t degrees at output frame t.
     for t in 0..out.frames {
         let expect = (10.0 + turn * t as f64).to_radians();
-        assert!(wrap(yaw_of(out.rotation(t, 0)) - expect).abs() < 1e-9, "heading at {t}");
+        assert!(wrap(quat::yaw(out.rotation(t, 0)) - expect).abs() < 1e-9, "heading at {t}");
     }
 }
 
@@ -365,7 +365,7 @@ fn yaw_is_the_twist_about_world_y() {
     for psi in [-170.0_f64, -30.0, 0.0, 45.0, 120.0] {
         for swing in [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8]] {
             let q = quat::mul(yaw_quat(psi.to_radians()), quat::from_axis_angle(swing, 0.4));
-            assert!(wrap(yaw_of(q) - psi.to_radians()).abs() < 1e-12, "{psi} {swing:?}");
+            assert!(wrap(quat::yaw(q) - psi.to_radians()).abs() < 1e-12, "{psi} {swing:?}");
         }
     }
     assert_eq!(wrap(3.0 * std::f64::consts::PI), std::f64::consts::PI);

@@ -88,14 +88,6 @@ impl Features {
     }
 }
 
-/// The heading (yaw about world Y, swing-twist) of a root rotation `[w, x, y, z]`.
-fn yaw_of(q: [f64; 4]) -> f64 {
-    if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
-        return 0.0;
-    }
-    2.0 * q[2].atan2(q[0])
-}
-
 fn clip_end(clip_starts: &[usize], total: usize, f: usize) -> usize {
     let c = clip_starts.partition_point(|&s| s <= f);
     clip_starts.get(c).copied().unwrap_or(total)
@@ -125,7 +117,7 @@ fn features(motion: &Motion) -> Features {
     let mut values = vec![0.0; n * dim];
     let h_frames = ((VELOCITY_SPAN / motion.frame_time).round() as usize).max(1);
     for f in 0..n {
-        let yaw = yaw_of(motion.rotation(f, 0));
+        let yaw = quat::yaw(motion.rotation(f, 0));
         let unturn = quat::from_axis_angle([0.0, 1.0, 0.0], -yaw);
         let root = motion.root_positions[f];
         let local = |p: [f64; 3]| {
@@ -571,9 +563,9 @@ fn largest_scc(d: &Decisions) -> Vec<bool> {
     mask
 }
 
-/// Per clip, the playable range of frames given the component: frames from the earliest
-/// component event or landing (reachable from it) and up to the latest component event (that
-/// reach it).
+/// Whether frame `f` can start a path into the component (`as_start`: playing forward from it
+/// for at least the dwell reaches a component event of its clip), or end one (a component
+/// event or landing of its clip comes at or before it).
 fn playable(
     motion: &Motion,
     d: &Decisions,
@@ -682,11 +674,7 @@ pub fn plan(
     }
     let tvwin = crate::forward_tvwin(g);
     let dwell_frames = (s.dwell / motion.frame_time).round() as usize;
-    let t0 = std::time::Instant::now();
     let all = transitions(g, e, motion, s, tvwin, s.threshold * MAX_RAISE_FOR_REQUEST);
-    if std::env::var_os("RESEQ_DEBUG").is_some() {
-        eprintln!("motion graph: {} transitions in {:.2} s", all.len(), t0.elapsed().as_secs_f64());
-    }
     let mut notes = Vec::new();
 
     // The threshold: the setting, raised step by step until the largest strongly connected
@@ -711,16 +699,6 @@ pub fn plan(
     // reached again).
     let attempt = |threshold: f64, dwell: usize, short_last: bool| -> Result<_, SequenceError> {
         let (trans, base, scc) = component_of(threshold, dwell);
-        if std::env::var_os("RESEQ_DEBUG").is_some() {
-            eprintln!(
-                "motion graph: threshold {threshold:.2}, dwell {dwell}, {} transitions, {} \
-                 events, {} in the component, span {}",
-                trans.len(),
-                base.frames.len(),
-                scc.iter().filter(|&&x| x).count(),
-                span(motion, &base, &scc)
-            );
-        }
         // Without any cycle of transitions the request can still be plain playback.
         let no_cycle = !scc.iter().any(|&x| x);
         let keep: BTreeSet<usize> =
