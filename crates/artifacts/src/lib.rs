@@ -11,6 +11,7 @@
 //! trailing blake3 hash covers every byte before it. That hash is the artifact's digest,
 //! recorded by the stages that read it (see [`InputRef`]).
 
+pub mod clips;
 mod envelope;
 pub mod euler;
 pub mod kinematics;

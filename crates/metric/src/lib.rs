@@ -614,14 +614,9 @@ fn l2(values: &[f64], n: usize, dim: usize) -> Vec<f64> {
     out
 }
 
-/// `[start, end)` of each clip; `clip_starts` is validated by `Motion::validate`.
+/// `[start, end)` of each clip (`clip_starts` is validated by `Motion::validate`).
 fn clip_ranges(clip_starts: &[usize], n: usize) -> Vec<(usize, usize)> {
-    let mut starts: Vec<usize> = clip_starts.to_vec();
-    if starts.first() != Some(&0) {
-        starts.insert(0, 0);
-    }
-    let ends = starts.iter().skip(1).copied().chain(std::iter::once(n));
-    starts.iter().copied().zip(ends).collect()
+    reseq_artifacts::clips::ranges(clip_starts, n)
 }
 
 /// The neighbour a frame's finite difference is taken against, inside its clip: `(from, to)`

@@ -325,12 +325,7 @@ fn contacts(source: &Motion, frames: &[usize], legs: &[Leg; 2]) -> Vec<[bool; 2]
     let lowest = feet.iter().flatten().map(|p| p[1]).fold(f64::INFINITY, f64::min);
     let low = lowest + CONTACT_HEIGHT * source.height;
     let fast = CONTACT_SPEED * source.height;
-    let starts = &source.clip_starts;
-    let clip = |f: usize| {
-        let k = starts.partition_point(|&s| s <= f);
-        let start = if k == 0 { 0 } else { starts[k - 1] };
-        (start, starts.get(k).copied().unwrap_or(source.frames))
-    };
+    let clip = |f: usize| reseq_artifacts::clips::bounds(&source.clip_starts, source.frames, f);
     let in_contact = |f: usize, i: usize| {
         let (start, end) = clip(f);
         let (a, b) = (f.saturating_sub(1).max(start), (f + 1).min(end - 1));

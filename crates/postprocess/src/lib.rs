@@ -307,18 +307,12 @@ struct Source<'a> {
 
 impl Source<'_> {
     fn clip_start(&self, f: usize) -> usize {
-        let k = self.m.clip_starts.partition_point(|&s| s <= f);
-        if k == 0 {
-            0
-        } else {
-            self.m.clip_starts[k - 1]
-        }
+        reseq_artifacts::clips::bounds(&self.m.clip_starts, self.m.frames, f).0
     }
 
     /// One past the last frame of `f`'s clip.
     fn clip_end(&self, f: usize) -> usize {
-        let k = self.m.clip_starts.partition_point(|&s| s <= f);
-        self.m.clip_starts.get(k).copied().unwrap_or(self.m.frames)
+        reseq_artifacts::clips::bounds(&self.m.clip_starts, self.m.frames, f).1
     }
 
     fn is_playback(&self, a: usize, b: usize) -> bool {

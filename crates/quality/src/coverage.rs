@@ -64,17 +64,10 @@ const LANES: usize = 8;
 /// The window length and stride, in frames, of coverage against `reference`.
 pub(crate) fn window(reference: &Motion, output_frames: usize) -> (usize, usize) {
     let dt = reference.frame_time;
-    let longest = clip_ranges(reference).iter().map(|&(s, e)| e - s).max().unwrap_or(0);
+    let longest = crate::clip_ranges(reference).iter().map(|&(s, e)| e - s).max().unwrap_or(0);
     let w = ((COVERAGE_WINDOW_SECONDS / dt).round() as usize).min(longest.min(output_frames));
     let s = ((STRIDE_SECONDS / dt).round() as usize).max(1);
     (w.max(1), s)
-}
-
-fn clip_ranges(motion: &Motion) -> Vec<(usize, usize)> {
-    let n = motion.frames;
-    let starts = &motion.clip_starts;
-    let ends = starts.iter().skip(1).copied().chain(std::iter::once(n));
-    starts.iter().copied().zip(ends).collect()
 }
 
 /// Each frame's rotations of `joints`, in groups of [`LANES`] joints laid out as
@@ -136,7 +129,7 @@ pub(crate) fn coverage(output: &Motion, reference: &Motion, joints: &[usize]) ->
     let n_r = reference.frames;
     let n_o = output.frames;
     let mut valid = vec![false; n_r];
-    for (start, end) in clip_ranges(reference) {
+    for (start, end) in crate::clip_ranges(reference) {
         if end - start >= w {
             valid[start..=end - w].iter_mut().for_each(|v| *v = true);
         }

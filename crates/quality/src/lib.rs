@@ -269,11 +269,8 @@ fn step_distances(motion: &Motion, joints: &[(usize, f64)], ranges: &[(usize, us
     out
 }
 
-fn clip_ranges(motion: &Motion) -> Vec<(usize, usize)> {
-    let n = motion.frames;
-    let starts = &motion.clip_starts;
-    let ends = starts.iter().skip(1).copied().chain(std::iter::once(n));
-    starts.iter().copied().zip(ends).collect()
+pub(crate) fn clip_ranges(motion: &Motion) -> Vec<(usize, usize)> {
+    reseq_artifacts::clips::ranges(&motion.clip_starts, motion.frames)
 }
 
 fn median(mut values: Vec<f64>) -> f64 {

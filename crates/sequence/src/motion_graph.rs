@@ -31,7 +31,7 @@ use crate::{SequenceError, SequenceSettings};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use reseq_artifacts::kinematics::motion_pose;
-use reseq_artifacts::quat;
+use reseq_artifacts::{clips, quat};
 use reseq_artifacts::{Embedding, Graph, Motion, Path};
 use std::collections::BTreeSet;
 
@@ -88,18 +88,12 @@ impl Features {
     }
 }
 
-fn clip_end(clip_starts: &[usize], total: usize, f: usize) -> usize {
-    let c = clip_starts.partition_point(|&s| s <= f);
-    clip_starts.get(c).copied().unwrap_or(total)
+fn clip_start(clip_starts: &[usize], f: usize) -> usize {
+    clips::bounds(clip_starts, usize::MAX, f).0
 }
 
-fn clip_start(clip_starts: &[usize], f: usize) -> usize {
-    let c = clip_starts.partition_point(|&s| s <= f);
-    if c == 0 {
-        0
-    } else {
-        clip_starts[c - 1]
-    }
+fn clip_end(clip_starts: &[usize], total: usize, f: usize) -> usize {
+    clips::bounds(clip_starts, total, f).1
 }
 
 fn features(motion: &Motion) -> Features {

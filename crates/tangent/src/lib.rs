@@ -95,15 +95,9 @@ pub fn linearise(motion: &Motion, settings: &TangentSettings) -> Result<Tangent,
     Ok(Tangent { frames: n, dim, values, global: settings.global })
 }
 
-/// `[start, end)` frame ranges of the clips. `clip_starts` is validated (increasing, from 0,
-/// inside the motion) by `Motion::validate`.
+/// `[start, end)` of each clip (`clip_starts` is validated by `Motion::validate`).
 fn clip_ranges(clip_starts: &[usize], n: usize) -> Vec<(usize, usize)> {
-    let mut starts: Vec<usize> = clip_starts.to_vec();
-    if starts.first() != Some(&0) {
-        starts.insert(0, 0);
-    }
-    let ends = starts.iter().skip(1).copied().chain(std::iter::once(n));
-    starts.iter().copied().zip(ends).collect()
+    reseq_artifacts::clips::ranges(clip_starts, n)
 }
 
 #[cfg(test)]
