@@ -607,7 +607,13 @@ pub fn quality(
         reference_median: unit,
         segment_mean_seconds,
         segment_p10_seconds,
-        coverage: coverage::coverage(output, reference, &rotating),
+        // A clip scored against itself (a source's own baseline) covers every window of
+        // itself at distance 0: the all-windows search would only confirm it.
+        coverage: if std::ptr::eq(output, reference) {
+            1.0
+        } else {
+            coverage::coverage(output, reference, &rotating)
+        },
         coverage_threshold: COVERAGE_THRESHOLD,
         heading_drift_degrees: heading_drift(output),
         backward_root_fraction: backward_root_fraction(output),

@@ -571,6 +571,10 @@ fn coverage_of_a_clip_against_itself_is_one() {
         let q = score(&m);
         assert_eq!(q.coverage, 1.0);
         assert_eq!(q.coverage_threshold, COVERAGE_THRESHOLD);
+        // The same clip as a separate copy goes through the window search, and finds it all.
+        let copy = m.clone();
+        let q = quality(&copy, None, &m, &QualitySettings::default()).unwrap();
+        assert_eq!(q.coverage, 1.0);
     }
 }
 
