@@ -99,24 +99,18 @@ fn figures() -> Option<Vec<(&'static Case, &'static Value, &'static Value)>> {
     )
 }
 
-/// The cases known to break a rule today, by figure, measured and left open (see the
-/// closing note of the issue that added this file): a request with no length that copies a
-/// livelier stretch of the dance than the clip's average, the 09_01 run (1.2 s) doubled,
-/// whose blends dip a swinging foot into the contact band, and the 3dsMax start-walk-stop
-/// clip lengthened five times, which loops its walk and covers 59% of the source. A case that
+/// The cases known to break a rule today, by figure, measured and left open. A case that
 /// starts to pass fails the test too, so that this list only shrinks.
-const KNOWN: [(&str, &str); 4] = [
-    ("coverage", "3dsmax 298 -> 596 xSome(5)"),
-    ("discontinuity", "dance 545 -> 109 xNone"),
-    ("foot skate", "run 43 -> 86 xSome(2)"),
-    ("foot skate", "dance 545 -> 109 xNone"),
-];
-
+const KNOWN: [(&str, &str); 0] = [];
 /// Checks that the cases breaking a rule are exactly the known ones for `figure`, listing
 /// every case in the failure.
 fn check(figure: &str, bad: Vec<String>) {
+    check_against(figure, bad, &KNOWN)
+}
+
+fn check_against(figure: &str, bad: Vec<String>, known_cases: &[(&str, &str)]) {
     let names: Vec<&str> = bad.iter().map(|b| b.split(':').next().unwrap_or("")).collect();
-    let known: Vec<&str> = KNOWN.iter().filter(|k| k.0 == figure).map(|k| k.1).collect();
+    let known: Vec<&str> = known_cases.iter().filter(|k| k.0 == figure).map(|k| k.1).collect();
     let unexpected: Vec<&String> =
         bad.iter().zip(&names).filter(|(_, n)| !known.contains(n)).map(|(b, _)| b).collect();
     let fixed: Vec<&&str> = known.iter().filter(|k| !names.contains(k)).collect();
@@ -177,13 +171,20 @@ fn copied_segments_last_a_quarter_second_on_average() {
     check("segments", bad);
 }
 
+/// The source's own figure `key` where the output plays it (report.json's
+/// `quality.played_source`, see reseq_quality::PlayedSource), the baseline of the per-frame
+/// means.
+fn played(q: &Value, key: &str) -> f64 {
+    num(&q["played_source"], key)
+}
+
 #[test]
 fn discontinuity_stays_near_the_source() {
     let Some(all) = figures() else { return };
     let mut bad = Vec::new();
     for (c, q, s) in all {
         let (mean, max) = (num(q, "discontinuity_mean"), num(q, "discontinuity_max"));
-        let (smean, smax) = (num(s, "discontinuity_mean"), num(s, "discontinuity_max"));
+        let (smean, smax) = (played(q, "discontinuity_mean"), num(s, "discontinuity_max"));
         if mean > 1.3 * smean || max > 1.5 * smax {
             bad.push(format!("{}: mean {mean:.3} [{smean:.3}] max {max:.3} [{smax:.3}]", c.name));
         }
@@ -195,13 +196,61 @@ fn discontinuity_stays_near_the_source() {
 fn foot_skate_at_most_1_2_times_the_source() {
     let Some(all) = figures() else { return };
     let mut bad = Vec::new();
-    for (c, q, s) in all {
-        let (out, src) = (num(q, "foot_skate"), num(s, "foot_skate"));
+    for (c, q, _) in all {
+        let (out, src) = (num(q, "foot_skate"), played(q, "foot_skate"));
         if out > 1.2 * src {
             bad.push(format!("{}: {out:.4} [{src:.4}] H/s", c.name));
         }
     }
     check("foot skate", bad);
+}
+
+#[test]
+fn root_moves_backward_no_more_than_in_the_source() {
+    let Some(all) = figures() else { return };
+    let mut bad = Vec::new();
+    for (c, q, _) in all {
+        let (out, src) = (num(q, "backward_root_fraction"), played(q, "backward_root_fraction"));
+        if out > src + 0.05 {
+            bad.push(format!("{}: {out:.3} [{src:.3}]", c.name));
+        }
+    }
+    check("backward root", bad);
+}
+
+/// Against the whole clip's figure instead of the played part's, the requests that play a
+/// livelier part of their clip than its average break the per-frame rules: measured, the
+/// dance's 545 -> 109 with no length plays its second half (the source's own discontinuity mean
+/// there is 5.92 against the clip's 3.63; the output's 6.05), and the 1.2 s run 09_01 doubled
+/// plays its strides with the feet low (source skate there 1.130 H/s against the clip's
+/// 1.008; the output's 1.257). Exactly these; a new one fails the test.
+const KNOWN_WHOLE_CLIP: [(&str, &str); 3] = [
+    ("discontinuity", "dance 545 -> 109 xNone"),
+    ("foot skate", "dance 545 -> 109 xNone"),
+    ("foot skate", "run 43 -> 86 xSome(2)"),
+];
+
+#[test]
+fn against_the_whole_clip_only_livelier_parts_break_the_per_frame_rules() {
+    let Some(all) = figures() else { return };
+    for (figure, key, ratio) in
+        [("discontinuity", "discontinuity_mean", 1.3), ("foot skate", "foot_skate", 1.2)]
+    {
+        let bad = all
+            .iter()
+            .filter(|(_, q, s)| num(q, key) > ratio * num(s, key))
+            .map(|(c, q, s)| {
+                format!(
+                    "{}: {:.3} [{:.3}, played {:.3}]",
+                    c.name,
+                    num(q, key),
+                    num(s, key),
+                    played(q, key)
+                )
+            })
+            .collect();
+        check_against(figure, bad, &KNOWN_WHOLE_CLIP);
+    }
 }
 
 #[test]

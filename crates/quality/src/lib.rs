@@ -123,6 +123,27 @@ pub struct Quality {
     /// Output steps whose root moves (3-D distance) more than twice the reference's largest
     /// within-clip root step and more than 0.01 H: visible jumps of the whole body.
     pub root_teleports: usize,
+    /// The reference's own figures at the frames the output plays (None: source frames
+    /// unknown, the output scored against itself, or no step copied).
+    pub played_source: Option<PlayedSource>,
+}
+
+/// The source's own per-frame figures where a re-sequence plays it: each copied output step
+/// `i -> i+1` contributes the source's step `i -> i+1`, each output frame the source's frame,
+/// as often as it is played; jumps contribute nothing. A figure of the output over this
+/// baseline is what the re-sequencing added (its jumps, blends and corrections), whichever
+/// part of the clip was chosen: a request with no length that plays the livelier half of a
+/// dance is compared with that half, not with the whole clip. For a lengthened output that
+/// plays its source evenly it tends to the whole clip's figure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlayedSource {
+    /// Mean of the source's normalised steps over the copied steps.
+    pub discontinuity_mean: f64,
+    /// Mean contact-foot speed of the source over the copied steps, H per second (None: no
+    /// foot joints, or no foot in contact over a copied step).
+    pub foot_skate: Option<f64>,
+    /// Fraction of the played source frames whose root moves against the facing.
+    pub backward_root_fraction: f64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -233,13 +254,23 @@ fn sq3(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// between frames `t` and `t+1` of every step inside the ranges `[start, end)`, in order.
 /// Velocities are forward differences inside the range, the backward one at its last frame.
 fn step_distances(motion: &Motion, joints: &[(usize, f64)], ranges: &[(usize, usize)]) -> Vec<f64> {
+    frame_steps(motion, joints, ranges).into_iter().flatten().collect()
+}
+
+/// [`step_distances`] indexed by frame: entry `t` is the step `t -> t+1` when both frames lie
+/// in one range of at least 2 frames, None otherwise.
+fn frame_steps(
+    motion: &Motion,
+    joints: &[(usize, f64)],
+    ranges: &[(usize, usize)],
+) -> Vec<Option<f64>> {
     let h = motion.height;
     let r = |f: usize| {
         let p = motion.root_positions[f];
         [p[0] / h, p[1] / h, p[2] / h]
     };
     let q = |f: usize, k: usize| -> Quat { motion.rotation(f, k) };
-    let mut out = Vec::new();
+    let mut out = vec![None; motion.frames];
     for &(s, e) in ranges {
         if e < s + 2 {
             continue;
@@ -254,7 +285,7 @@ fn step_distances(motion: &Motion, joints: &[(usize, f64)], ranges: &[(usize, us
             let (a, b) = pair(i);
             quat::log(quat::fold(quat::relative(q(a, k), q(b, k))))
         };
-        for t in s..e - 1 {
+        for (t, slot) in out.iter_mut().enumerate().take(e - 1).skip(s) {
             let mut pose = sq3(r(t), r(t + 1));
             let mut vel = sq3(root_vel(t), root_vel(t + 1));
             for &(k, w) in joints {
@@ -263,7 +294,7 @@ fn step_distances(motion: &Motion, joints: &[(usize, f64)], ranges: &[(usize, us
                 pose += w * angle * angle;
                 vel += w * sq3(ang_vel(t, k), ang_vel(t + 1, k));
             }
-            out.push(pose + vel);
+            *slot = Some(pose + vel);
         }
     }
     out
@@ -309,6 +340,14 @@ fn root_sliding(motion: &Motion) -> f64 {
 /// Mean horizontal speed of the feet in contact, in H per second; None when no foot is ever
 /// in contact over a whole step.
 fn foot_skate(motion: &Motion, feet: [usize; 2], threshold: f64) -> Option<f64> {
+    let speeds: Vec<f64> =
+        contact_speeds(motion, feet, threshold).into_iter().flatten().flatten().collect();
+    (!speeds.is_empty()).then(|| mean(&speeds) / motion.height)
+}
+
+/// Per step `t -> t+1` (entry `t`, `frames - 1` of them) and per foot, the foot's horizontal
+/// speed in file units per second when it is in contact at both frames, None otherwise.
+fn contact_speeds(motion: &Motion, feet: [usize; 2], threshold: f64) -> Vec<[Option<f64>; 2]> {
     let positions: Vec<[[f64; 3]; 2]> = (0..motion.frames)
         .map(|f| {
             let p = motion_pose(motion, f);
@@ -317,15 +356,16 @@ fn foot_skate(motion: &Motion, feet: [usize; 2], threshold: f64) -> Option<f64> 
         .collect();
     let lowest = positions.iter().flatten().map(|p| p[1]).fold(f64::INFINITY, f64::min);
     let contact = |p: [f64; 3]| p[1] <= lowest + threshold;
-    let mut speeds = Vec::new();
-    for w in positions.windows(2) {
-        for (&a, &b) in w[0].iter().zip(&w[1]) {
-            if contact(a) && contact(b) {
-                speeds.push((b[0] - a[0]).hypot(b[2] - a[2]) / motion.frame_time);
-            }
-        }
-    }
-    (!speeds.is_empty()).then(|| mean(&speeds) / motion.height)
+    positions
+        .windows(2)
+        .map(|w| {
+            [0, 1].map(|k| {
+                let (a, b) = (w[0][k], w[1][k]);
+                (contact(a) && contact(b))
+                    .then(|| (b[0] - a[0]).hypot(b[2] - a[2]) / motion.frame_time)
+            })
+        })
+        .collect()
 }
 
 /// The joints whose rotation counts as pose, for coverage and tempo: every joint with a
@@ -436,20 +476,26 @@ fn heading_drift(motion: &Motion) -> f64 {
 
 /// Backward root fraction (see [`Quality::backward_root_fraction`]).
 fn backward_root_fraction(motion: &Motion) -> f64 {
+    let backward = backward_root_frames(motion).into_iter().filter(|&b| b).count();
+    backward as f64 / motion.frames as f64
+}
+
+/// Per frame, whether its root moves against the facing (see
+/// [`Quality::backward_root_fraction`]).
+fn backward_root_frames(motion: &Motion) -> Vec<bool> {
     let n = motion.frames;
     let dt = motion.frame_time;
     let k = ((SMOOTHING_SECONDS / dt).round() as usize).max(1);
     let min_speed = MOVING_FRACTION_OF_H * motion.height;
-    let backward = (0..n)
-        .filter(|&t| {
+    (0..n)
+        .map(|t| {
             let (lo, hi) = (t.saturating_sub(k), (t + k).min(n - 1));
             let d = sub3(motion.root_positions[hi], motion.root_positions[lo]);
             let time = (hi - lo) as f64 * dt;
             let speed = d[0].hypot(d[2]) / time;
             speed > min_speed && facing(motion, t).is_some_and(|f| d[0] * f[0] + d[2] * f[1] < 0.0)
         })
-        .count();
-    backward as f64 / n as f64
+        .collect()
 }
 
 /// Mean pose change per step over the steps inside `ranges`.
@@ -536,7 +582,8 @@ pub fn quality(
         None => (None, None),
     };
 
-    let reference_steps = step_distances(reference, &joints, &clip_ranges(reference));
+    let reference_frame_steps = frame_steps(reference, &joints, &clip_ranges(reference));
+    let reference_steps: Vec<f64> = reference_frame_steps.iter().flatten().copied().collect();
     if reference_steps.is_empty() {
         return Err(QualityError::TooShort { what: "reference", frames: reference.frames });
     }
@@ -588,6 +635,16 @@ pub fn quality(
             .map(|l| l as f64 * output.frame_time)
             .collect::<Vec<f64>>()
     });
+    let played_source = match source_frames {
+        Some(s) if !std::ptr::eq(output, reference) && s.iter().all(|&f| f < reference.frames) => {
+            let steps: Vec<f64> = reference_frame_steps.iter().map(|d| d.unwrap_or(0.0)).collect();
+            let copied = |t: usize| {
+                reference_frame_steps[s[t]].is_some() && s[t].checked_add(1) == Some(s[t + 1])
+            };
+            played_source(reference, s, &steps, copied, unit, feet_found, foot_height)
+        }
+        _ => None,
+    };
     let segment_mean_seconds = lengths.as_deref().map(mean);
     let segment_p10_seconds = lengths.and_then(|l| nearest_rank(l, SEGMENT_PERCENTILE));
 
@@ -619,6 +676,37 @@ pub fn quality(
         backward_root_fraction: backward_root_fraction(output),
         tempo,
         root_teleports: root_teleports(output, reference),
+        played_source,
+    })
+}
+
+/// [`PlayedSource`] of the output steps for which `copied(t)` holds (`t -> t+1` plays the
+/// source's step `s[t] -> s[t] + 1`); `steps[f]` is the reference's step `f -> f+1` before
+/// normalisation by `unit`. None when no step is copied.
+fn played_source(
+    reference: &Motion,
+    s: &[usize],
+    steps: &[f64],
+    copied: impl Fn(usize) -> bool,
+    unit: f64,
+    feet: Option<[usize; 2]>,
+    foot_height: f64,
+) -> Option<PlayedSource> {
+    let played: Vec<usize> = (0..s.len() - 1).filter(|&t| copied(t)).map(|t| s[t]).collect();
+    if played.is_empty() {
+        return None;
+    }
+    let disc: Vec<f64> = played.iter().map(|&f| steps[f] / unit).collect();
+    let foot_skate = feet.and_then(|feet| {
+        let speeds = contact_speeds(reference, feet, foot_height);
+        let v: Vec<f64> = played.iter().flat_map(|&f| speeds[f]).flatten().collect();
+        (!v.is_empty()).then(|| mean(&v) / reference.height)
+    });
+    let backward = backward_root_frames(reference);
+    Some(PlayedSource {
+        discontinuity_mean: mean(&disc),
+        foot_skate,
+        backward_root_fraction: s.iter().filter(|&&f| backward[f]).count() as f64 / s.len() as f64,
     })
 }
 

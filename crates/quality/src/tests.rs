@@ -942,3 +942,64 @@ fn verdict_applies_each_limit() {
     assert_eq!(json[4]["figure"], "discontinuity mean");
     assert_eq!(json[4]["pass"], false);
 }
+
+// ---------- the source at the played frames ----------
+
+#[test]
+fn the_source_at_the_played_frames_counts_copied_steps_only_as_often_as_played() {
+    let m = two_halves();
+    let (_, joints) = lee_joints(&m.skeleton).unwrap();
+    let steps = frame_steps(&m, &joints, &clip_ranges(&m));
+    let unit = median(steps.iter().flatten().copied().collect());
+    // Frames 0..50, a jump to 150..200, then 180..200 again: copied steps 0..49, 150..199
+    // and 180..199; the jumps 49 -> 150 and 199 -> 180 count nothing.
+    let frames: Vec<usize> = (0..50).chain(150..200).chain(180..200).collect();
+    let out = replay(&m, &frames);
+    let q = quality(&out, Some(&frames), &m, &QualitySettings::default()).unwrap();
+    let played: Vec<f64> =
+        (0..49).chain(150..199).chain(180..199).map(|f| steps[f].unwrap() / unit).collect();
+    let p = q.played_source.clone().unwrap();
+    assert!((p.discontinuity_mean - mean(&played)).abs() < 1e-12, "{p:?}");
+    // The flip at 119 -> 120 is not played: the baseline is the calm steps' (near 1), while
+    // the clip's own mean includes the flip.
+    let whole = score(&m);
+    assert!(p.discontinuity_mean < whole.discontinuity_mean, "{p:?} {whole:?}");
+    let backward = backward_root_frames(&m);
+    let expect = frames.iter().filter(|&&f| backward[f]).count() as f64 / frames.len() as f64;
+    assert_eq!(p.backward_root_fraction, expect);
+
+    // Playing the flip makes the baseline the flip's: the verdict then judges the output by
+    // what it added, and says which baseline it used.
+    let through: Vec<usize> = (100..140).collect();
+    let out = replay(&m, &through);
+    let q = quality(&out, Some(&through), &m, &QualitySettings::default()).unwrap();
+    let p = q.played_source.clone().unwrap();
+    let expect: Vec<f64> = (100..139).map(|f| steps[f].unwrap() / unit).collect();
+    assert!((p.discontinuity_mean - mean(&expect)).abs() < 1e-12);
+    assert!(p.discontinuity_mean > whole.discontinuity_mean);
+    let v = verdict(&q, &whole, 1.0);
+    let disc = v.iter().find(|c| c.figure == "discontinuity mean").unwrap();
+    assert_eq!(disc.source, Some(p.discontinuity_mean));
+    assert!(disc.limit.ends_with("source at the played frames"), "{}", disc.limit);
+    let max = v.iter().find(|c| c.figure == "discontinuity max").unwrap();
+    assert_eq!(max.source, Some(whole.discontinuity_max));
+}
+
+#[test]
+fn no_played_baseline_without_copied_steps_or_for_the_source_itself() {
+    let m = two_halves();
+    assert_eq!(score(&m).played_source, None);
+    let all = (0..m.frames).collect::<Vec<_>>();
+    assert_eq!(
+        quality(&m, Some(&all), &m, &QualitySettings::default()).unwrap().played_source,
+        None
+    );
+    // Every step a jump.
+    let frames: Vec<usize> = (0..20).map(|i| (i * 7) % m.frames).collect();
+    let out = replay(&m, &frames);
+    let q = quality(&out, Some(&frames), &m, &QualitySettings::default()).unwrap();
+    assert_eq!(q.played_source, None);
+    let v = verdict(&q, &score(&m), 1.0);
+    let disc = v.iter().find(|c| c.figure == "discontinuity mean").unwrap();
+    assert!(disc.limit.ends_with("x source"), "{}", disc.limit);
+}

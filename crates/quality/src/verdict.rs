@@ -67,7 +67,19 @@ fn check(
 /// [`crate::quality`], the source with source frames `0..n`), `output_over_source_length` the
 /// ratio of their frame counts. In a fixed order; `pass` is None when a value is missing or
 /// the rule does not apply.
+///
+/// The per-frame means (discontinuity mean, foot skate, backward root fraction) are held
+/// against the source at the frames the output plays ([`Quality::played_source`]) when the
+/// output knows them, so that they judge what the re-sequencing added rather than which part
+/// of the clip was chosen; the limit's text says which baseline was used. The largest
+/// discontinuity stays against the whole clip's largest step: the biggest step the source
+/// itself ever takes.
 pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f64) -> Vec<Check> {
+    let played = output.played_source.as_ref();
+    let baseline = if played.is_some() { "source at the played frames" } else { "source" };
+    let disc_mean = played.map_or(source.discontinuity_mean, |p| p.discontinuity_mean);
+    let skate = played.map_or(source.foot_skate, |p| p.foot_skate);
+    let backward = played.map_or(source.backward_root_fraction, |p| p.backward_root_fraction);
     let at_most = |limit: f64| move |v: f64, _: Option<f64>| Some(v <= limit);
     let at_least = |limit: f64| move |v: f64, _: Option<f64>| Some(v >= limit);
     let times = |ratio: f64| move |v: f64, s: Option<f64>| s.map(|s| v <= ratio * s);
@@ -105,8 +117,8 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
         check(
             "discontinuity mean",
             Some(output.discontinuity_mean),
-            Some(source.discontinuity_mean),
-            format!("<= {MAX_DISCONTINUITY_MEAN_RATIO} x source"),
+            Some(disc_mean),
+            format!("<= {MAX_DISCONTINUITY_MEAN_RATIO} x {baseline}"),
             times(MAX_DISCONTINUITY_MEAN_RATIO),
         ),
         check(
@@ -119,8 +131,8 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
         check(
             "foot skate (H/s)",
             output.foot_skate,
-            source.foot_skate,
-            format!("<= {MAX_FOOT_SKATE_RATIO} x source"),
+            skate,
+            format!("<= {MAX_FOOT_SKATE_RATIO} x {baseline}"),
             times(MAX_FOOT_SKATE_RATIO),
         ),
         check(
@@ -133,8 +145,8 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
         check(
             "backward root fraction",
             Some(output.backward_root_fraction),
-            Some(source.backward_root_fraction),
-            format!("<= source + {MAX_EXTRA_BACKWARD_ROOT_FRACTION}"),
+            Some(backward),
+            format!("<= {baseline} + {MAX_EXTRA_BACKWARD_ROOT_FRACTION}"),
             plus(MAX_EXTRA_BACKWARD_ROOT_FRACTION),
         ),
         check(

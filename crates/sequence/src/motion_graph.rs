@@ -26,6 +26,13 @@
 //! 6. **Planning.** Without a length, the cheapest path (ties: fewer frames). With a length `N`,
 //!    dynamic programming over (stage, decision frame, frames so far) finds the cheapest path
 //!    whose length is within 2% of `N` (ties: nearer `N`, then shorter).
+//! 7. **Variety.** The cheapest path of a long request repeats the cheapest loop. From
+//!    `COVER_FROM` times the clip's length, the frame of the component farthest from every
+//!    played frame (in frames, within its clip; a clip not played at all first) becomes a `via`
+//!    frame and the request is planned again, while that frame is at least
+//!    `COVER_GAP_SECONDS` from the played ones and the new path costs at most `COVER_BUDGET`
+//!    times the path's mean transition more, up to `MAX_COVER_VIAS` frames. The path's notes
+//!    name them.
 
 use crate::{SequenceError, SequenceSettings};
 use faer::linalg::matmul::matmul;
@@ -605,6 +612,16 @@ const MAX_RAISE: f64 = 2.5;
 const MAX_RAISE_FOR_REQUEST: f64 = 5.0;
 /// The threshold is raised in steps of this factor.
 const RAISE_STEP: f64 = 1.25;
+/// Requests at least this many times the clip's length visit the component's unplayed parts
+/// (module docs, step 7).
+const COVER_FROM: f64 = 2.0;
+/// An unplayed stretch is visited when a frame of it is this far from every played frame,
+/// seconds (the coverage figure's window).
+const COVER_GAP_SECONDS: f64 = 0.25;
+/// A visit may cost at most this many of the path's mean transition more.
+const COVER_BUDGET: f64 = 1.0;
+/// At most this many frames are visited for variety.
+const MAX_COVER_VIAS: usize = 3;
 /// The fraction of the frames the playable component should span (a dance that never
 /// repeats a pose exactly needs a looser threshold than a walk).
 const MIN_SPAN: f64 = 0.7;
@@ -612,6 +629,12 @@ const MIN_SPAN: f64 = 0.7;
 /// Frames of the clip that the component's playback passes through: per clip, from its
 /// earliest event or landing to its latest event.
 fn span(motion: &Motion, d: &Decisions, scc: &[bool]) -> usize {
+    component_ranges(motion, d, scc).iter().map(|&(a, b)| b + 1 - a).sum()
+}
+
+/// Per clip (in clip order) the frames `[first, last]` the component's playback passes
+/// through: from its earliest event or landing to its latest event.
+fn component_ranges(motion: &Motion, d: &Decisions, scc: &[bool]) -> Vec<(usize, usize)> {
     let mut lo: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
     let mut add = |f: usize, is_event: bool| {
         let c = clip_start(&motion.clip_starts, f);
@@ -629,7 +652,38 @@ fn span(motion: &Motion, d: &Decisions, scc: &[bool]) -> usize {
             add(l, false);
         }
     }
-    lo.values().map(|&(a, b)| if b >= a { b - a + 1 } else { 0 }).sum()
+    lo.values().filter(|&&(a, b)| b >= a).copied().collect()
+}
+
+/// The component frame farthest from every played frame, with that distance in frames
+/// (`usize::MAX` for a clip not played at all): per clip, frames `[first, last - dwell]` of
+/// its component range, so that the frame can be both reached and left.
+fn farthest_unplayed(
+    motion: &Motion,
+    ranges: &[(usize, usize)],
+    played: &BTreeSet<usize>,
+    dwell: usize,
+) -> Option<(usize, usize)> {
+    let mut best: Option<(usize, usize)> = None;
+    for &(first, last) in ranges {
+        let Some(last) = last.checked_sub(dwell).filter(|&l| l >= first) else { continue };
+        let (cs, ce) = (
+            clip_start(&motion.clip_starts, first),
+            clip_end(&motion.clip_starts, motion.frames, first),
+        );
+        for f in first..=last {
+            let before = played.range(cs..=f).next_back().map(|&p| f - p);
+            let after = played.range(f..ce).next().map(|&p| p - f);
+            let gap = match (before, after) {
+                (None, None) => usize::MAX,
+                (b, a) => b.unwrap_or(usize::MAX).min(a.unwrap_or(usize::MAX)),
+            };
+            if best.is_none_or(|(_, g)| gap > g) {
+                best = Some((f, gap));
+            }
+        }
+    }
+    best
 }
 
 /// The motion-graph path (module docs). `s.min_frames` is the requested length.
@@ -691,7 +745,12 @@ pub fn plan(
     // One attempt at a threshold and a dwell: the request as asked first; only when it cannot
     // be met are its frames moved into the component (a frame there can always be left and
     // reached again).
-    let attempt = |threshold: f64, dwell: usize, short_last: bool| -> Result<_, SequenceError> {
+    // `extra` are variety frames (step 7), already playable, visited after the request's own.
+    let attempt = |threshold: f64,
+                   dwell: usize,
+                   short_last: bool,
+                   extra: &[usize]|
+     -> Result<_, SequenceError> {
         let (trans, base, scc) = component_of(threshold, dwell);
         // Without any cycle of transitions the request can still be plain playback.
         let no_cycle = !scc.iter().any(|&x| x);
@@ -703,8 +762,9 @@ pub fn plan(
             let d = decisions(motion, &trans, Some(&req), dwell, short_last);
             Ok::<_, SequenceError>(route(&d, &req, s.min_frames)?.map(|arcs| (d, arcs)))
         };
-        if let Some((d, arcs)) = route_for(s.start, s.end, &s.via)? {
-            return Ok(Some((d, arcs, s.start, s.end, s.via.clone(), Vec::new(), base, scc)));
+        let asked: Vec<usize> = s.via.iter().chain(extra).copied().collect();
+        if let Some((d, arcs)) = route_for(s.start, s.end, &asked)? {
+            return Ok(Some((d, arcs, s.start, s.end, asked, Vec::new(), base, scc)));
         }
         if no_cycle {
             return Ok(None);
@@ -733,6 +793,7 @@ pub fn plan(
                 None => return Ok(None),
             }
         }
+        via.extend(extra);
         if moves.is_empty() {
             return Ok(None);
         }
@@ -753,8 +814,8 @@ pub fn plan(
     'levels: for (dwell, short_last) in levels {
         let mut threshold = span_threshold;
         loop {
-            if let Some(found) = attempt(threshold, dwell, short_last)? {
-                result = Some((found, threshold, dwell));
+            if let Some(found) = attempt(threshold, dwell, short_last, &[])? {
+                result = Some((found, threshold, dwell, short_last));
                 break 'levels;
             }
             if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9 {
@@ -763,8 +824,7 @@ pub fn plan(
             threshold *= RAISE_STEP;
         }
     }
-    let Some(((d, arcs_of_path, start, end, via, moves, base, scc), threshold, dwell)) = result
-    else {
+    let Some((mut found, threshold, dwell, short_last)) = result else {
         let threshold = s.threshold * MAX_RAISE_FOR_REQUEST;
         let (_, _, scc) = component_of(threshold, 0);
         return Err(if !scc.iter().any(|&x| x) {
@@ -778,7 +838,50 @@ pub fn plan(
             }
         });
     };
+    // Variety (step 7): visit the component's farthest unplayed frame while it is worth it.
+    let cover = s.min_frames.is_some_and(|w| w as f64 >= COVER_FROM * n as f64);
+    let gap_frames = (COVER_GAP_SECONDS / motion.frame_time).round() as usize;
+    // What a visit may add: COVER_BUDGET of the path's own mean transition, so that a path of
+    // near-perfect transitions is not traded for one bad one.
+    let budget = |d: &Decisions, arcs: &[usize]| {
+        let costs: Vec<f64> = arcs
+            .iter()
+            .map(|&a| d.arcs[a])
+            .filter(|a| a.landing.is_some())
+            .map(|a| a.cost)
+            .collect();
+        COVER_BUDGET * costs.iter().sum::<f64>() / costs.len().max(1) as f64
+    };
+    let mut extra = Vec::new();
+    while cover && extra.len() < MAX_COVER_VIAS {
+        let (d, arcs, start, .., base, scc) = &found;
+        let (frames, cost) = path_frames(d, arcs, *start);
+        let played: BTreeSet<usize> = frames.into_iter().collect();
+        let ranges = component_ranges(motion, base, scc);
+        let Some((f, gap)) = farthest_unplayed(motion, &ranges, &played, dwell) else { break };
+        if gap < gap_frames.max(1) {
+            break;
+        }
+        extra.push(f);
+        // A visit that cannot be planned (or would exceed the state limit) is skipped.
+        match attempt(threshold, dwell, short_last, &extra) {
+            Ok(Some(next)) if path_frames(&next.0, &next.1, next.2).1 <= cost + budget(d, arcs) => {
+                found = next;
+            }
+            _ => {
+                extra.pop();
+                break;
+            }
+        }
+    }
+    let (d, arcs_of_path, start, end, via, moves, base, scc) = found;
     notes.extend(moves);
+    if !extra.is_empty() {
+        notes.push(format!(
+            "the path also visits frame(s) {} so that a long output plays more of the source",
+            extra.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+        ));
+    }
     let component = span(motion, &base, &scc);
     if threshold > s.threshold {
         notes.push(format!(
@@ -794,18 +897,7 @@ pub fn plan(
              the request"
         ));
     }
-    let mut frames = vec![start];
-    let mut cost = 0.0;
-    for &a in &arcs_of_path {
-        let arc = d.arcs[a];
-        let from_f = d.frames[arc.from];
-        let to_f = d.frames[arc.to];
-        match arc.landing {
-            None => frames.extend(from_f + 1..=to_f),
-            Some(l) => frames.extend(l..=to_f),
-        }
-        cost += arc.cost;
-    }
+    let (frames, cost) = path_frames(&d, &arcs_of_path, start);
     let mut waypoints = vec![start];
     waypoints.extend(&via);
     waypoints.push(end);
@@ -817,6 +909,23 @@ pub fn plan(
         total_frames: n,
         notes,
     })
+}
+
+/// The frames a path of `arcs` over `d` plays from `start`, and its cost.
+fn path_frames(d: &Decisions, arcs: &[usize], start: usize) -> (Vec<usize>, f64) {
+    let mut frames = vec![start];
+    let mut cost = 0.0;
+    for &a in arcs {
+        let arc = d.arcs[a];
+        let from_f = d.frames[arc.from];
+        let to_f = d.frames[arc.to];
+        match arc.landing {
+            None => frames.extend(from_f + 1..=to_f),
+            Some(l) => frames.extend(l..=to_f),
+        }
+        cost += arc.cost;
+    }
+    (frames, cost)
 }
 
 /// The arcs of the best path for the request over `d` (None: no such path).
