@@ -126,10 +126,28 @@ pub fn plot(a: &PlotArgs) -> Result<()> {
     ];
     for (name, f) in figures {
         let svg = dir.join(format!("{name}.svg"));
-        write(&svg, f.svg.as_bytes())?;
         let png = dir.join(format!("{name}.png"));
         write(&png, &f.png)?;
-        println!("wrote {} and {}", svg.display(), png.display());
+        match &f.svg {
+            Some(text) => {
+                write(&svg, text.as_bytes())?;
+                println!("wrote {} and {}", svg.display(), png.display());
+            }
+            None => {
+                // An SVG left from an earlier plot into this folder would show another run.
+                if std::fs::symlink_metadata(&svg).is_ok_and(|m| m.is_file()) {
+                    std::fs::remove_file(&svg).map_err(|e| {
+                        OutputError(format!("cannot remove the stale {}: {e}", svg.display()))
+                    })?;
+                }
+                println!(
+                    "wrote {} ({} drawn elements: SVG only up to {})",
+                    png.display(),
+                    f.elements,
+                    render::SVG_MAX_ELEMENTS
+                );
+            }
+        }
     }
     Ok(())
 }

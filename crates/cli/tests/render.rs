@@ -111,7 +111,7 @@ fn run_folder_renders_compares_plots_and_reports() {
     // report.html: self-contained, every section, deterministic.
     let html = reseq_render::report_html(&dir).unwrap();
     assert_eq!(html, reseq_render::report_html(&dir).unwrap());
-    for section in ["Summary", "Settings", "Preview", "Figures", "Numbers", "source_quality"] {
+    for section in ["Summary", "Settings", "Preview", "Figures", "Numbers", "Motion quality"] {
         assert!(html.contains(section), "report.html lacks {section}");
     }
     // Wall times stay in report.json so that the page is deterministic.

@@ -14,7 +14,7 @@ mod testutil;
 mod text;
 
 pub use check::{gif_info, png_size, GifInfo};
-pub use plots::{embedding_plot, residual_variance_plot, Figure};
+pub use plots::{embedding_plot, residual_variance_plot, Figure, SVG_MAX_ELEMENTS};
 pub use preview::{contact_sheet_png, preview_gif, PreviewOptions, Sequence, SheetOptions};
 pub use report::{report_html, write_report_html, REPORT_FILE};
 pub use run::RunDir;

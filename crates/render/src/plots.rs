@@ -10,12 +10,20 @@ use std::sync::OnceLock;
 
 const FONT: &str = "sans-serif";
 
-/// One figure in both formats.
+/// One figure as PNG, and as SVG when it draws few enough elements for SVG to stay small.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
-    pub svg: String,
+    /// None when the figure draws more than [`SVG_MAX_ELEMENTS`] elements.
+    pub svg: Option<String>,
     pub png: Vec<u8>,
+    /// What the figure draws (points, lines and markers), the measure of its SVG's size.
+    pub elements: usize,
 }
+
+/// Above this many drawn elements a figure is PNG only: each element is about 100-200 bytes
+/// of SVG, and a 6000-frame embedding with its graph drew 23.5 MB for what the PNG shows in
+/// a few hundred kB.
+pub const SVG_MAX_ELEMENTS: usize = 20_000;
 
 fn register_font() -> Result<(), RenderError> {
     static DONE: OnceLock<bool> = OnceLock::new();
@@ -55,6 +63,8 @@ struct EmbeddingData {
     edges: Vec<(usize, usize)>,
     /// The path as embedding nodes (frames outside the embedding are left out).
     path: Vec<usize>,
+    /// The nodes the path lands on after a jump (its frame is not the previous one's + 1).
+    jumps: Vec<usize>,
 }
 
 impl EmbeddingData {
@@ -111,14 +121,26 @@ pub fn embedding_plot(
         frames: embedding.frames.clone(),
         edges,
         path: path.frames.iter().filter_map(|&f| node_of.get(f).copied().flatten()).collect(),
+        jumps: path
+            .frames
+            .windows(2)
+            .filter(|w| Some(w[1]) != w[0].checked_add(1))
+            .filter_map(|w| node_of.get(w[1]).copied().flatten())
+            .collect(),
     };
     let size = if data.panels.len() == 1 { (1100, 900) } else { (1950, 720) };
     register_font()?;
-    let mut svg = String::new();
-    draw_embedding(SVGBackend::with_string(&mut svg, size).into_drawing_area(), &data)?;
+    let elements = data.panels.len() * (data.points.len() + data.edges.len() + data.path.len() + 2);
+    let svg = if elements <= SVG_MAX_ELEMENTS {
+        let mut svg = String::new();
+        draw_embedding(SVGBackend::with_string(&mut svg, size).into_drawing_area(), &data)?;
+        Some(svg)
+    } else {
+        None
+    };
     let mut rgb = vec![255u8; size.0 as usize * size.1 as usize * 3];
     draw_embedding(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), &data)?;
-    Ok(Figure { svg, png: png_of_rgb(&rgb, size)? })
+    Ok(Figure { svg, png: png_of_rgb(&rgb, size)?, elements })
 }
 
 /// A range holding `lo..hi` with a 6 % margin on each side.
@@ -158,7 +180,7 @@ where
     let y = 24i32;
     let mut x = 40i32;
     let gap = |label: &str, x: &mut i32| {
-        *x += 44 + crate::text::width(label, 18.0) as i32 + 36;
+        *x += 44 + crate::text::width(label, 18.0) as i32 + 22;
     };
     let label_at =
         |label: &str, x: i32| Text::new(label.to_owned(), (x + 44, y - 10), font.clone());
@@ -169,10 +191,14 @@ where
     strip.draw(&Circle::new((x + 17, y), 3, NODE.filled())).map_err(err)?;
     strip.draw(&label_at("frame", x)).map_err(err)?;
     gap("frame", &mut x);
-    let path_label = format!("re-sequenced path ({} frames)", d.path.len());
+    let path_label = format!("path ({} frames)", d.path.len());
     strip.draw(&PathElement::new(vec![(x, y), (x + 34, y)], PATH.stroke_width(4))).map_err(err)?;
     strip.draw(&label_at(&path_label, x)).map_err(err)?;
     gap(&path_label, &mut x);
+    let jump_label = format!("jump landing ({})", d.jumps.len());
+    strip.draw(&Cross::new((x + 17, y), 7, JUMP.stroke_width(3))).map_err(err)?;
+    strip.draw(&label_at(&jump_label, x)).map_err(err)?;
+    gap(&jump_label, &mut x);
     if let (Some(&s), Some(&e)) = (d.path.first(), d.path.last()) {
         let start = format!("start (frame {})", d.frames[s]);
         strip.draw(&Circle::new((x + 17, y), 8, START.filled())).map_err(err)?;
@@ -190,6 +216,7 @@ const NODE: RGBColor = RGBColor(60, 60, 90);
 const PATH: RGBColor = RGBColor(230, 90, 0);
 const START: RGBColor = RGBColor(0, 150, 60);
 const END: RGBColor = RGBColor(200, 0, 40);
+const JUMP: RGBColor = RGBColor(120, 0, 160);
 
 fn draw_embedding<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -246,6 +273,15 @@ where
             .map_err(err)?;
         let node = NODE.mix(0.8).filled();
         chart.draw_series((0..n).map(|a| Circle::new(at(a), 2, node))).map_err(err)?;
+        // Start and end markers go under the path, lightly filled, and their outlines over
+        // it: in a library the path starts and ends inside dense clusters of frames, and
+        // solid markers on top hid its first and last steps.
+        let ends = d.path.first().zip(d.path.last());
+        if let Some((&s, &e)) = ends {
+            let (start, end) = (START.mix(0.35).filled(), END.mix(0.35).filled());
+            chart.draw_series(std::iter::once(Circle::new(at(s), 9, start))).map_err(err)?;
+            chart.draw_series(std::iter::once(TriangleMarker::new(at(e), 12, end))).map_err(err)?;
+        }
         let path = PATH.stroke_width(4);
         chart
             .draw_series(std::iter::once(PathElement::new(
@@ -253,10 +289,11 @@ where
                 path,
             )))
             .map_err(err)?;
-        if let (Some(&s), Some(&e)) = (d.path.first(), d.path.last()) {
-            let start = START.filled();
+        let jump = JUMP.stroke_width(3);
+        chart.draw_series(d.jumps.iter().map(|&a| Cross::new(at(a), 7, jump))).map_err(err)?;
+        if let Some((&s, &e)) = ends {
+            let (start, end) = (START.stroke_width(3), END.stroke_width(3));
             chart.draw_series(std::iter::once(Circle::new(at(s), 9, start))).map_err(err)?;
-            let end = END.filled();
             chart.draw_series(std::iter::once(TriangleMarker::new(at(e), 12, end))).map_err(err)?;
         }
     }
@@ -275,7 +312,9 @@ pub fn residual_variance_plot(embedding: &Embedding) -> Result<Figure, RenderErr
     draw_rv(SVGBackend::with_string(&mut svg, size).into_drawing_area(), embedding)?;
     let mut rgb = vec![255u8; size.0 as usize * size.1 as usize * 3];
     draw_rv(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), embedding)?;
-    Ok(Figure { svg, png: png_of_rgb(&rgb, size)? })
+    // A curve of at most a few dozen points: always small enough for SVG.
+    let elements = embedding.residual_variance.len() + 2;
+    Ok(Figure { svg: Some(svg), png: png_of_rgb(&rgb, size)?, elements })
 }
 
 fn draw_rv<DB: DrawingBackend>(
@@ -349,4 +388,92 @@ where
         .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use reseq_artifacts::Method;
+
+    /// A chain graph over `n` frames (each frame joined to the next) embedded on a circle.
+    fn chain(n: usize) -> (Graph, Embedding) {
+        let mut row_offsets = vec![0];
+        let mut neighbours = Vec::new();
+        for a in 0..n {
+            if a > 0 {
+                neighbours.push(a as u32 - 1);
+            }
+            if a + 1 < n {
+                neighbours.push(a as u32 + 1);
+            }
+            row_offsets.push(neighbours.len());
+        }
+        let weights = vec![1.0; neighbours.len()];
+        let graph = Graph {
+            frames: (0..n).collect(),
+            row_offsets,
+            neighbours,
+            weights,
+            method: Method::Isomap,
+            variant: None,
+            k: 2,
+            min_k: 1,
+            components: 1,
+            total_frames: n,
+            tvwin: 1,
+            frame_time: 1.0 / 30.0,
+            clip_starts: vec![0],
+        };
+        let angle = |a: usize| a as f64 / n as f64 * std::f64::consts::TAU;
+        let embedding = Embedding {
+            frames: (0..n).collect(),
+            dims: 2,
+            coords: (0..n).flat_map(|a| [angle(a).cos(), angle(a).sin()]).collect(),
+            eigenvalues: vec![2.0, 1.0],
+            residual_variance: vec![0.5, 0.1],
+            elbow: 2,
+        };
+        (graph, embedding)
+    }
+
+    fn path(frames: Vec<usize>, total: usize) -> ReseqPath {
+        ReseqPath {
+            waypoints: vec![frames[0], frames[frames.len() - 1]],
+            jumps: 0,
+            cost: 0.0,
+            total_frames: total,
+            notes: Vec::new(),
+            frames,
+        }
+    }
+
+    #[test]
+    fn jumps_are_marked_and_small_figures_have_an_svg() {
+        let (g, e) = chain(40);
+        let f = embedding_plot(&g, &e, &path((0..10).chain(20..30).collect(), 40)).unwrap();
+        let svg = f.svg.unwrap();
+        assert!(svg.contains("jump landing (1)"), "one jump, 9 -> 20, in the legend");
+        assert!(png_size_ok(&f.png));
+        // Without a jump the legend says 0.
+        let f = embedding_plot(&g, &e, &path((0..10).collect(), 40)).unwrap();
+        assert!(f.svg.unwrap().contains("jump landing (0)"));
+    }
+
+    #[test]
+    fn large_figures_are_png_only() {
+        // 12000 points and 11999 edges in one 2-D panel: over the SVG limit.
+        let (g, e) = chain(12_000);
+        let f = embedding_plot(&g, &e, &path((0..100).collect(), 12_000)).unwrap();
+        assert!(f.elements > SVG_MAX_ELEMENTS, "{}", f.elements);
+        assert_eq!(f.svg, None);
+        assert!(png_size_ok(&f.png));
+        let (g, e) = chain(3000);
+        let f = embedding_plot(&g, &e, &path((0..100).collect(), 3000)).unwrap();
+        assert!(f.elements <= SVG_MAX_ELEMENTS && f.svg.is_some(), "{}", f.elements);
+    }
+
+    fn png_size_ok(png: &[u8]) -> bool {
+        crate::png_size(png).is_ok_and(|(w, h)| w >= 1000 && h >= 700)
+    }
 }

@@ -26,6 +26,85 @@ fn is_verdict(key: &str, v: &Value) -> bool {
     key == VERDICT && (v.is_array() || v.is_null())
 }
 
+/// report.json's figures of the result and of its source, shown side by side.
+const QUALITY: &str = "quality";
+const SOURCE_QUALITY: &str = "source_quality";
+/// Inside `quality`: the source's own figures at the frames the result plays.
+const PLAYED_SOURCE: &str = "played_source";
+
+/// The quality figures in reading order, with a label and a unit (METHOD section 9); keys
+/// not listed here follow in report.json's order, under their own names.
+const FIGURES: [(&str, &str, &str); 20] = [
+    ("frames", "frames", "frames"),
+    ("jumps", "jumps", "steps"),
+    ("backward_steps", "backward steps", "steps"),
+    ("segment_mean_seconds", "copied segment, mean", "s"),
+    ("segment_p10_seconds", "copied segment, 10th percentile", "s"),
+    ("discontinuity_mean", "discontinuity, mean", "x the source's median step"),
+    ("discontinuity_max", "discontinuity, max", "x the source's median step"),
+    ("root_sliding", "root sliding", "body heights / s"),
+    ("foot_skate", "foot skate", "body heights / s"),
+    ("root_teleports", "root teleports", "steps"),
+    ("heading_drift_degrees", "heading drift", "degrees"),
+    ("backward_root_fraction", "backward root", "fraction of frames"),
+    ("tempo", "tempo", "x the source's pose change per frame"),
+    ("coverage", "coverage of the source", "fraction of 0.25 s windows"),
+    ("coverage_threshold", "coverage threshold", "rad (mean joint rotation)"),
+    ("tvwin", "backward-step window", "frames"),
+    ("foot_height", "contact height", "file units above the lowest foot"),
+    ("feet", "feet", ""),
+    ("profile", "naming profile", ""),
+    ("reference_median", "source's median step", "Lee distance"),
+];
+
+/// One table of the result's figures beside the source's (whole clip) and, where report.json
+/// has them, the source's at the frames the result plays (the verdict's baseline for the
+/// per-frame means).
+fn quality_table(quality: Option<&Value>, source: Option<&Value>) -> String {
+    let played = quality.and_then(|q| q.get(PLAYED_SOURCE)).filter(|p| p.is_object());
+    let mut keys: Vec<(String, String, String)> =
+        FIGURES.iter().map(|&(k, l, u)| (k.into(), l.into(), u.into())).collect();
+    for v in [quality, source].into_iter().flatten() {
+        if let Value::Object(map) = v {
+            for k in map.keys() {
+                if k != PLAYED_SOURCE && !keys.iter().any(|(known, ..)| known == k) {
+                    keys.push((k.clone(), k.clone(), String::new()));
+                }
+            }
+        }
+    }
+    let mut t = String::from(
+        "<table class=\"quality\"><tr><th>figure</th><th>unit</th><th>result</th>\
+         <th>source (whole clip)</th>",
+    );
+    if played.is_some() {
+        t.push_str("<th>source at the played frames</th>");
+    }
+    t.push_str("</tr>");
+    let cell = |v: Option<&Value>, k: &str| v.and_then(|v| v.get(k)).map(value_html);
+    for (k, label, unit) in keys {
+        let (q, s) = (cell(quality, &k), cell(source, &k));
+        if q.is_none() && s.is_none() {
+            continue;
+        }
+        let dash = || value_html(&Value::Null);
+        let _ = write!(
+            t,
+            "<tr><th>{}</th><td>{}</td><td>{}</td><td>{}</td>",
+            esc(&label),
+            esc(&unit),
+            q.unwrap_or_else(dash),
+            s.unwrap_or_else(dash)
+        );
+        if played.is_some() {
+            let _ = write!(t, "<td>{}</td>", cell(played, &k).unwrap_or_default());
+        }
+        t.push_str("</tr>");
+    }
+    t.push_str("</table>\n");
+    t
+}
+
 /// Long number lists (the path) are cut to this many entries in tables.
 const LIST_LIMIT: usize = 60;
 
@@ -240,7 +319,7 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
     h.push_str(
         "<a href=\"#summary\">Summary</a><a href=\"#settings\">Settings</a>\
          <a href=\"#preview\">Preview</a><a href=\"#figures\">Figures</a>\
-         <a href=\"#numbers\">Numbers</a></nav>\n",
+         <a href=\"#numbers\">Numbers</a><a href=\"#quality\">Motion quality</a></nav>\n",
     );
     if let Some(checks) = verdict {
         h.push_str("<h2 id=\"verdict\">Verdict</h2>\n");
@@ -337,10 +416,21 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
         h.push_str("</table>\n");
     }
     if let Some(map) = obj {
+        let (quality, source) = (map.get(QUALITY), map.get(SOURCE_QUALITY));
+        if quality.is_some() || source.is_some() {
+            h.push_str("<h3 id=\"quality\">Motion quality</h3>\n");
+            h.push_str(&quality_table(quality, source));
+        }
         for (k, v) in map {
             // Wall times stay in report.json: without them this page is the same bytes for
             // the same input and settings, like every other output.
-            if k == "settings" || k == "stage_seconds" || is_verdict(k, v) || scalar(v).is_some() {
+            if k == "settings"
+                || k == "stage_seconds"
+                || k == QUALITY
+                || k == SOURCE_QUALITY
+                || is_verdict(k, v)
+                || scalar(v).is_some()
+            {
                 continue;
             }
             let _ = writeln!(h, "<h3>{}</h3>\n{}", esc(k), value_html(v));
@@ -463,27 +553,50 @@ mod tests {
     }
 
     #[test]
-    fn report_lists_every_quality_figure() {
+    fn report_lists_every_quality_figure_beside_the_sources() {
         let html = report_of(&report_json(None));
-        for section in ["<h3>quality</h3>", "<h3>source_quality</h3>"] {
-            let at = html.find(section).unwrap();
-            let table = &html[at..at + html[at..].find("</table>").unwrap()];
-            for field in [
-                "discontinuity_max",
-                "segment_mean_seconds",
-                "segment_p10_seconds",
-                "coverage",
-                "coverage_threshold",
-                "heading_drift_degrees",
-                "backward_root_fraction",
-                "tempo",
-                "root_teleports",
-            ] {
-                assert!(table.contains(&format!("<tr><th>{field}</th><td>")), "{section} {field}");
-            }
+        assert!(!html.contains("<h3>quality</h3>") && !html.contains("<h3>source_quality</h3>"));
+        let at = html.find("<h3 id=\"quality\">Motion quality</h3>").unwrap();
+        let table = &html[at..at + html[at..].find("</table>").unwrap()];
+        assert!(table.contains(
+            "<tr><th>figure</th><th>unit</th><th>result</th><th>source (whole clip)</th></tr>"
+        ));
+        for (label, unit, result, source) in [
+            ("discontinuity, max", "x the source&#39;s median step", "1.21", "2.42"),
+            ("copied segment, mean", "s", "0.8", "1.6"),
+            ("copied segment, 10th percentile", "s", "0.25", "0.5"),
+            ("coverage of the source", "fraction of 0.25 s windows", "0.625", "1.25"),
+            ("coverage threshold", "rad (mean joint rotation)", "0.5", "0.5"),
+            ("heading drift", "degrees", "3.5", "7"),
+            ("backward root", "fraction of frames", "0", "0"),
+            ("tempo", "x the source&#39;s pose change per frame", "1.02", "2.04"),
+            ("root teleports", "steps", "0", "0"),
+        ] {
+            let row = format!(
+                "<tr><th>{label}</th><td>{unit}</td><td>{result}</td><td>{source}</td></tr>"
+            );
+            assert!(table.contains(&row), "missing {row} in {table}");
         }
-        assert!(html.contains("<tr><th>segment_mean_seconds</th><td>0.8</td></tr>"));
-        assert!(html.contains("<tr><th>root_teleports</th><td>0</td></tr>"));
+    }
+
+    #[test]
+    fn the_played_baseline_is_a_third_column() {
+        let mut report: Value = serde_json::from_str(&report_json(None)).unwrap();
+        report["quality"]["discontinuity_mean"] = 1.1.into();
+        report["source_quality"]["discontinuity_mean"] = 1.0.into();
+        report["quality"]["played_source"] =
+            serde_json::json!({"discontinuity_mean": 1.05, "backward_root_fraction": 0.0});
+        let html = report_of(&report.to_string());
+        let at = html.find("<table class=\"quality\">").unwrap();
+        let table = &html[at..at + html[at..].find("</table>").unwrap()];
+        assert!(table.contains("<th>source at the played frames</th></tr>"), "{table}");
+        assert!(table.contains(
+            "<tr><th>discontinuity, mean</th><td>x the source&#39;s median step</td>\
+             <td>1.1</td><td>1</td><td>1.05</td></tr>"
+        ));
+        // A figure without a played value leaves that cell empty; played_source is no row.
+        assert!(table.contains("<td>1.02</td><td>2.04</td><td></td></tr>"), "{table}");
+        assert!(!table.contains("played_source"));
     }
 
     #[test]
