@@ -14,6 +14,9 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Largest artifact file this build will read or decode (16 GiB).
 pub const MAX_ARTIFACT_BYTES: u64 = 16 << 30;
 
+/// How the names of reseq's temporary files begin: `.reseq-<pid>-<random>.tmp`.
+pub const TEMP_PREFIX: &str = ".reseq-";
+
 const PREFIX_LEN: usize = 8 + 4 + 1 + 8;
 const DIGEST_LEN: usize = 32;
 
@@ -78,8 +81,16 @@ impl Header {
 pub enum Problem {
     #[error("{0}")]
     Io(#[from] std::io::Error),
-    #[error("file is {size} bytes, over the {limit}-byte limit for artifacts")]
-    TooLarge { size: u64, limit: u64 },
+    /// An input that could not be read, or is over the size limit (counted as it is read).
+    #[error("{}", input_message(.0))]
+    Input(crate::input::InputError),
+    #[error("the envelope announces {expected} bytes, over the {limit}-byte limit for artifacts")]
+    Announces { expected: u64, limit: u64 },
+    #[error("longer than the {expected} bytes its envelope announces")]
+    TrailingBytes { expected: u64 },
+    /// Writing the file failed (disk full, a file-size limit, permissions).
+    #[error("cannot write: {0}")]
+    Write(std::io::Error),
     #[error("not a reseq artifact (the file does not start with reseq's magic bytes)")]
     NotAnArtifact,
     #[error("written in artifact format version {found}, newer than the version {supported} this reseq reads; re-run the stage with this reseq or upgrade it")]
@@ -102,6 +113,13 @@ pub enum Problem {
     Invalid { kind: ArtifactKind, message: String },
     #[error("cannot encode: {0}")]
     Encode(String),
+}
+
+fn input_message(e: &crate::input::InputError) -> String {
+    match e {
+        crate::input::InputError::TooLarge { .. } => format!("{e} for artifacts"),
+        e => e.to_string(),
+    }
 }
 
 /// An artifact error with the file it concerns.
@@ -205,6 +223,9 @@ fn check_prefix(bytes: &[u8]) -> Result<(ArtifactKind, usize), Problem> {
     len.copy_from_slice(&bytes[13..21]);
     let body_len = u64::from_le_bytes(len);
     let expected = (PREFIX_LEN as u64).saturating_add(body_len).saturating_add(DIGEST_LEN as u64);
+    if bytes.len() as u64 > expected {
+        return Err(Problem::TrailingBytes { expected });
+    }
     if bytes.len() as u64 != expected {
         return Err(Problem::Truncated { found: bytes.len() as u64, expected });
     }
@@ -254,14 +275,32 @@ pub fn decode<P: Payload>(bytes: &[u8]) -> Result<(Header, P, Digest), Problem> 
     Ok((header, payload, digest))
 }
 
-/// Reads a whole file, refusing files over `MAX_ARTIFACT_BYTES` before allocating.
+/// Reads a whole artifact file through the bounded reader (at most `MAX_ARTIFACT_BYTES`,
+/// counted from the stream): the prefix first, so that a file that is not an artifact, or
+/// announces more than the limit, is refused from its first 21 bytes (a FIFO or /dev/zero
+/// is not read on), then at most one byte more than the envelope announces.
 pub fn read_bytes(path: &FsPath) -> Result<Vec<u8>, ArtifactError> {
     let name = path.display().to_string();
-    let size = std::fs::metadata(path).map_err(|e| err(&name, e.into()))?.len();
-    if size > MAX_ARTIFACT_BYTES {
-        return Err(err(&name, Problem::TooLarge { size, limit: MAX_ARTIFACT_BYTES }));
+    let input = |e| err(&name, Problem::Input(e));
+    let mut file = crate::input::BoundedFile::open(path, MAX_ARTIFACT_BYTES).map_err(input)?;
+    let mut bytes = Vec::new();
+    file.read_into(&mut bytes, PREFIX_LEN as u64).map_err(input)?;
+    if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
+        return Err(err(&name, Problem::NotAnArtifact));
     }
-    std::fs::read(path).map_err(|e| err(&name, e.into()))
+    if bytes.len() < PREFIX_LEN {
+        return Ok(bytes); // `check_prefix` reports the truncation
+    }
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&bytes[13..21]);
+    let expected = (PREFIX_LEN as u64)
+        .saturating_add(u64::from_le_bytes(len))
+        .saturating_add(DIGEST_LEN as u64);
+    if expected > MAX_ARTIFACT_BYTES {
+        return Err(err(&name, Problem::Announces { expected, limit: MAX_ARTIFACT_BYTES }));
+    }
+    file.read_into(&mut bytes, expected.saturating_add(1)).map_err(input)?;
+    Ok(bytes)
 }
 
 /// Reads an artifact file that must hold a `P`.
@@ -319,33 +358,38 @@ fn stream<P: Payload, W: Write>(
     if header.kind != P::KIND {
         return Err(Problem::KindMismatch { header: header.kind, envelope: P::KIND });
     }
-    let encode_err = |e: bincode::error::EncodeError| Problem::Encode(e.to_string());
+    // An I/O error inside bincode (disk full, a file-size limit) is a write error, reported
+    // as the operating system's sentence, not as bincode's debug form.
+    let encode_err = |e: bincode::error::EncodeError| match e {
+        bincode::error::EncodeError::Io { inner, .. } => Problem::Write(inner),
+        e => Problem::Encode(e.to_string()),
+    };
     let mut counter = Counting(0);
     let body_len = {
         let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut counter);
         bincode::serde::encode_into_std_write((header, payload), &mut w, config())
             .map_err(encode_err)?;
-        w.flush()?;
+        w.flush().map_err(Problem::Write)?;
         drop(w);
         counter.0
     };
     let mut hashing = Hashing { inner: out, hasher: blake3::Hasher::new(), len: 0 };
     {
         let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut hashing);
-        w.write_all(&MAGIC)?;
-        w.write_all(&FORMAT_VERSION.to_le_bytes())?;
-        w.write_all(&[P::KIND as u8])?;
-        w.write_all(&body_len.to_le_bytes())?;
+        w.write_all(&MAGIC).map_err(Problem::Write)?;
+        w.write_all(&FORMAT_VERSION.to_le_bytes()).map_err(Problem::Write)?;
+        w.write_all(&[P::KIND as u8]).map_err(Problem::Write)?;
+        w.write_all(&body_len.to_le_bytes()).map_err(Problem::Write)?;
         bincode::serde::encode_into_std_write((header, payload), &mut w, config())
             .map_err(encode_err)?;
-        w.flush()?;
+        w.flush().map_err(Problem::Write)?;
     }
     if hashing.len != PREFIX_LEN as u64 + body_len {
         return Err(Problem::Encode("the payload encoded to a different length twice".into()));
     }
     let digest = Digest(*hashing.hasher.finalize().as_bytes());
     let mut out = hashing.inner;
-    out.write_all(&digest.0)?;
+    out.write_all(&digest.0).map_err(Problem::Write)?;
     Ok((digest, out))
 }
 
@@ -375,7 +419,7 @@ pub fn write<P: Payload>(
 /// Writes `bytes` to `path` so that `path` holds either its previous contents or all of
 /// `bytes`, never a part: a temporary file in the same folder, fsync, rename, fsync folder.
 pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactError> {
-    write_atomic_with(path, |file| Ok(file.write_all(bytes)?))
+    write_atomic_with(path, |file| file.write_all(bytes).map_err(Problem::Write))
 }
 
 /// [`write_atomic_bytes`] for contents that `fill` writes into the temporary file.
@@ -388,9 +432,11 @@ fn write_atomic_with(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let io = |e: std::io::Error| err(&name, e.into());
+    let io = |e: std::io::Error| err(&name, Problem::Write(e));
     let mut builder = tempfile::Builder::new();
-    builder.prefix(".reseq-").suffix(".tmp");
+    // The pid in the name lets a later run tell a dead process's leftover from a live one's.
+    let prefix = format!("{TEMP_PREFIX}{}-", std::process::id());
+    builder.prefix(&prefix).suffix(".tmp");
     // tempfile creates private (0600) files; an output file gets the usual 0644.
     #[cfg(unix)]
     {

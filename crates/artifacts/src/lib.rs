@@ -14,6 +14,7 @@
 pub mod clips;
 mod envelope;
 pub mod euler;
+pub mod input;
 pub mod kinematics;
 mod payloads;
 pub mod profiles;
@@ -23,7 +24,7 @@ mod settings;
 pub use envelope::{
     decode, digest, encode, kind_of, read, read_any_header, read_bytes, read_header, write,
     write_atomic_bytes, ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC,
-    MAX_ARTIFACT_BYTES,
+    MAX_ARTIFACT_BYTES, TEMP_PREFIX,
 };
 pub use payloads::{
     Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,

@@ -33,7 +33,6 @@ use crate::{amc, parse, MocapError, ReadOptions};
 use reseq_artifacts::euler::quat_to_euler;
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{Channel, Joint, Motion, Skeleton};
-use std::io::Read;
 use std::path::Path;
 
 /// CMU's ASF/AMC files carry no frame rate; their capture rate is 120 Hz.
@@ -55,18 +54,8 @@ pub fn read_asf_amc_files(
 
 fn read_limited(path: &Path, limit: u64) -> Result<(String, Vec<u8>), MocapError> {
     let shown = path.display().to_string();
-    let io = |error| MocapError::Io { path: shown.clone(), error };
     let name = path.file_name().map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
-    let file = std::fs::File::open(path).map_err(io)?;
-    let size = file.metadata().map_err(io)?.len();
-    if size > limit {
-        return Err(MocapError::FileTooLarge { file: name, size, limit });
-    }
-    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
-    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
-    if bytes.len() as u64 > limit {
-        return Err(MocapError::FileTooLarge { file: name, size: bytes.len() as u64, limit });
-    }
+    let bytes = crate::read_input(path, limit, &name)?;
     Ok((name, bytes))
 }
 

@@ -10,7 +10,8 @@ pub enum MocapError {
     // ----- reading the file ---------------------------------------------------------------
     #[error("{path}: cannot read: {error}")]
     Io { path: String, error: std::io::Error },
-    #[error("{file}: file is {size} bytes, over the {limit}-byte limit for input files")]
+    /// `size` is the file's size, or `limit + 1` for a stream or device (read up to there).
+    #[error("{file}: file is over the {limit}-byte limit for input files (at least {size} bytes)")]
     FileTooLarge { file: String, size: u64, limit: u64 },
     #[error("{file}: file is empty")]
     Empty { file: String },

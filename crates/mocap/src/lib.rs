@@ -21,7 +21,6 @@ pub use write::{write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton};
-use std::io::Read;
 use std::path::Path;
 
 /// How the reference-pose lead-in at the start of a clip is handled (METHOD section 1).
@@ -112,25 +111,27 @@ pub fn header(settings: &ReadOptions) -> Header {
         .setting("max_channels", settings.limits.max_channels)
 }
 
-/// Reads a BVH file. The file size is checked against `opts.limits` before it is read; the
+/// Reads an input file through the bounded reader (the limit counted from the stream, so a
+/// FIFO or device is refused as soon as it delivers more than `limit` bytes).
+pub(crate) fn read_input(path: &Path, limit: u64, name: &str) -> Result<Vec<u8>, MocapError> {
+    use reseq_artifacts::input::{read_limited, InputError};
+    read_limited(path, limit).map_err(|e| match e {
+        InputError::Io(error) => MocapError::Io { path: path.display().to_string(), error },
+        InputError::TooLarge { size, limit } => MocapError::FileTooLarge {
+            file: name.to_owned(),
+            size: size.unwrap_or(limit.saturating_add(1)),
+            limit,
+        },
+    })
+}
+
+/// Reads a BVH file. The file size is checked against `opts.limits` as it is read; the
 /// file's name (without folders) names it in messages and in `Motion::sources`.
 pub fn read_bvh_file(path: &Path, opts: &ReadOptions) -> Result<Motion, MocapError> {
     opts.validate()?;
     let shown = path.display().to_string();
-    let io = |error| MocapError::Io { path: shown.clone(), error };
     let name = path.file_name().map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
-    let file = std::fs::File::open(path).map_err(io)?;
-    let size = file.metadata().map_err(io)?.len();
-    let limit = opts.limits.max_file_bytes;
-    if size > limit {
-        return Err(MocapError::FileTooLarge { file: name, size, limit });
-    }
-    // `take` guards against a file that grows after the size check.
-    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
-    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
-    if bytes.len() as u64 > limit {
-        return Err(MocapError::FileTooLarge { file: name, size: bytes.len() as u64, limit });
-    }
+    let bytes = read_input(path, opts.limits.max_file_bytes, &name)?;
     parse_bvh(&bytes, &name, opts)
 }
 
