@@ -15,9 +15,15 @@ use std::path::PathBuf;
         bad input, 1 on any other failure. A failed command leaves no partial output file."
 )]
 pub struct Cli {
-    /// Worker threads for the parallel stages (default: one per core).
+    /// Worker threads for the parallel stages (default: one per core; more than 4 per core
+    /// is capped at 4 per core, with a note).
     #[arg(long, global = true)]
     pub threads: Option<usize>,
+    /// Write through an output (-o, --sheet) that is a symbolic link, to the file or folder
+    /// it points at (kept a link). Without it such an output is refused; a device, FIFO or
+    /// socket is always refused.
+    #[arg(long, global = true)]
+    pub follow_symlinks: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -223,13 +229,22 @@ pub struct MdsOpts {
     pub dims: String,
 }
 
+/// A frame number: a whole number, 0 or more. Negative numbers reach this parser (rather
+/// than clap's "unexpected argument" with its `-- -1` tip, which does not work for a value).
+fn frame_number(text: &str) -> Result<usize, String> {
+    text.trim().parse::<usize>().map_err(|_| match text.trim().parse::<f64>() {
+        Ok(v) if v < 0.0 => "frame numbers are 0 or more".to_owned(),
+        _ => "a frame number is a whole number, 0 or more".to_owned(),
+    })
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct SequenceOpts {
     /// Start frame (0-based, after the lead-in).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = frame_number)]
     pub start: usize,
     /// End frame (0-based, after the lead-in); it may come before the start.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = frame_number)]
     pub end: usize,
     /// Output length in frames. Motion-graph playback meets it within 2%; paper and forward
     /// playback take it as a minimum (keyframes are added as waypoints to reach it).
@@ -239,7 +254,7 @@ pub struct SequenceOpts {
     #[arg(long)]
     pub seconds: Option<f64>,
     /// Frames the path must pass through, in order (comma separated).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_parser = frame_number)]
     pub via: Vec<usize>,
     /// `motion-graph` (the default): forward playback through transitions worth taking
     /// (window-distance local minima below --threshold, at least --dwell apart), planned to

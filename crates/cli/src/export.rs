@@ -1,7 +1,6 @@
 //! `reseq export`: the matrix an artifact holds, as .npy (numpy) or .csv.
 
 use crate::args::{ExportArgs, ExportFormat};
-use crate::OutputError;
 use anyhow::{bail, Result};
 use reseq_artifacts::{self as artifacts, ArtifactKind};
 
@@ -45,7 +44,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
         ExportFormat::Npy => npy(&m),
         ExportFormat::Csv => csv(&m).into_bytes(),
     };
-    artifacts::write_atomic_bytes(&a.out, &out).map_err(|e| OutputError(e.to_string()))?;
+    crate::safe_io::write_file(&a.out, &out)?;
     println!("wrote {} ({} x {})", a.out.display(), m.rows, m.cols);
     Ok(())
 }

@@ -4,11 +4,13 @@
 //! lives in a stage crate, and every stage boundary is an artifact file.
 
 mod args;
+mod cleanup;
 mod export;
 mod inspect;
 mod quality_cmd;
 mod render_cmd;
 mod report;
+mod safe_io;
 mod stages;
 
 use anyhow::Result;
@@ -31,11 +33,16 @@ fn main() -> ExitCode {
     let cli = match args::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
+            if let Some(message) = negative_value(&e) {
+                eprintln!("error: {message}");
+                return ExitCode::from(2);
+            }
             // clap prints help/version to stdout with status 0, usage errors with status 2.
             let _ = e.print();
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    cleanup::install();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -46,9 +53,62 @@ fn main() -> ExitCode {
     }
 }
 
+/// clap reads a negative number after a flag as an unknown flag and suggests `-- -1`,
+/// which does not work for a flag's value: say what the values are instead.
+fn negative_value(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    if e.kind() != ErrorKind::UnknownArgument {
+        return None;
+    }
+    let Some(ContextValue::String(arg)) = e.get(ContextKind::InvalidArg) else { return None };
+    arg.parse::<f64>().ok().filter(|v| *v < 0.0)?;
+    Some(format!(
+        "unexpected `{arg}`: reseq's counts, sizes and frame numbers are 0 or more (see \
+         `reseq --help`)"
+    ))
+}
+
+/// The outputs a command names, each with whether it is a folder: checked before any input
+/// is read, so that a refused output costs nothing and leaves nothing.
+fn outputs(c: &args::Command) -> Vec<(&std::path::Path, bool)> {
+    use args::Command as C;
+    match c {
+        C::Run(a) => vec![(&a.out, true)],
+        C::Demo(a) => vec![(&a.out, true)],
+        C::Parse(a) => vec![(&a.out, false)],
+        C::Tangent(a) => vec![(&a.out, false)],
+        C::Metric(a) => vec![(&a.out, false)],
+        C::Graph(a) => vec![(&a.out, false)],
+        C::Geodesic(a) => vec![(&a.out, false)],
+        C::Mds(a) => vec![(&a.out, false)],
+        C::Sequence(a) => vec![(&a.out, false)],
+        C::Postprocess(a) => vec![(&a.out, false)],
+        C::WriteBvh(a) => vec![(&a.out, false)],
+        C::Export(a) => vec![(&a.out, false)],
+        C::Render(a) => a.out.iter().chain(&a.sheet).map(|p| (p, false)).collect(),
+        C::Plot(a) => a.out.iter().map(|p| (p, true)).collect(),
+        C::MinK(_) | C::Inspect(_) | C::Quality(_) => vec![],
+    }
+    .into_iter()
+    .map(|(p, folder)| (p.as_ref(), folder))
+    .collect()
+}
+
 fn run(cli: args::Cli) -> Result<()> {
     if let Some(threads) = cli.threads {
         stages::set_threads(threads)?;
+    }
+    safe_io::set_follow_symlinks(cli.follow_symlinks);
+    for (path, folder) in outputs(&cli.command) {
+        if folder {
+            safe_io::output_dir(path)?;
+        } else {
+            let target = safe_io::output_file(path)?;
+            // Temporaries a killed reseq left beside this output go now.
+            if let Some(dir) = target.parent() {
+                cleanup::sweep_stale(if dir.as_os_str().is_empty() { ".".as_ref() } else { dir });
+            }
+        }
     }
     match cli.command {
         args::Command::Run(a) => stages::run_all(&a),

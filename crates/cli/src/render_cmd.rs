@@ -49,8 +49,7 @@ pub struct PlotArgs {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
-    reseq_artifacts::write_atomic_bytes(path, bytes).map_err(|e| OutputError(e.to_string()))?;
-    Ok(())
+    crate::safe_io::write_file(path, bytes)
 }
 
 pub fn render(a: &RenderArgs) -> Result<()> {
@@ -91,8 +90,11 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         vec![Sequence::clip(name, &clip)]
     };
 
-    if let Some(out) = out {
-        let gif = render::preview_gif(&panels, &preview)?;
+    // Both images are made (and so every setting checked) before either is written: a bad
+    // sheet setting must not leave a new preview behind.
+    let gif = out.as_ref().map(|_| render::preview_gif(&panels, &preview)).transpose()?;
+    let png = a.sheet.as_ref().map(|_| render::contact_sheet_png(&panels, &sheet)).transpose()?;
+    if let (Some(out), Some(gif)) = (out, gif) {
         write(&out, &gif)?;
         let info = render::gif_info(&gif)?;
         println!(
@@ -103,8 +105,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
             info.delays.len()
         );
     }
-    if let Some(path) = &a.sheet {
-        let png = render::contact_sheet_png(&panels, &sheet)?;
+    if let (Some(path), Some(png)) = (&a.sheet, png) {
         write(path, &png)?;
         let (w, h) = render::png_size(&png)?;
         println!("wrote {} ({w}x{h})", path.display());
@@ -117,7 +118,7 @@ pub fn plot(a: &PlotArgs) -> Result<()> {
     let (Some(graph), Some(embedding)) = (&run.graph, &run.embedding) else {
         bail!("{} has no graph.art or no embedding.art to plot", a.run.display());
     };
-    let dir = a.out.clone().unwrap_or_else(|| a.run.clone());
+    let dir = crate::safe_io::output_dir(a.out.as_ref().unwrap_or(&a.run))?;
     std::fs::create_dir_all(&dir)
         .map_err(|e| OutputError(format!("cannot create {}: {e}", dir.display())))?;
     let figures = [

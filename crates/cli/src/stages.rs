@@ -46,9 +46,7 @@ impl<P: Payload> Loaded<P> {
     }
 
     fn write(&self, path: &Path) -> Result<()> {
-        artifacts::write(path, &self.header, &self.payload)
-            .map_err(|e| OutputError(e.to_string()))?;
-        Ok(())
+        crate::safe_io::write_artifact(path, &self.header, &self.payload)
     }
 }
 
@@ -56,6 +54,13 @@ pub fn set_threads(threads: usize) -> Result<()> {
     if threads == 0 {
         bail!("--threads must be at least 1");
     }
+    let cap = crate::safe_io::thread_cap();
+    let threads = if threads > cap {
+        eprintln!("note: --threads {threads} capped at {cap} (4 per core)");
+        cap
+    } else {
+        threads
+    };
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()
@@ -465,7 +470,7 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
             // line, so `05.asf 05_01.amc 05_14.amc` is a two-clip library.
             let mut skeleton: Option<(&PathBuf, Vec<u8>)> = None;
             for (i, p) in paths.iter().enumerate() {
-                let bytes = read_input(p, &read)?;
+                let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
                 header = header
                     .setting(&format!("source.{i}"), p.display())
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
@@ -474,7 +479,8 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
                     "amc" => {
                         let Some((asf, asf_bytes)) = &skeleton else {
                             bail!(
-                                "{}: an .amc motion needs its .asf skeleton before it on the                                  command line (for example `16.asf 16_15.amc`)",
+                                "{}: an .amc motion needs its .asf skeleton before it on the \
+                                 command line (for example `16.asf 16_15.amc`)",
                                 p.display()
                             );
                         };
@@ -518,19 +524,6 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
 /// The lower-case extension of a path ("" when it has none).
 fn extension(p: &Path) -> String {
     p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
-}
-
-/// Reads an input file after checking its size against the limit, before allocating.
-fn read_input(p: &Path, read: &reseq_mocap::ReadOptions) -> Result<Vec<u8>> {
-    let size = std::fs::metadata(p).with_context(|| format!("cannot read {}", p.display()))?.len();
-    if size > read.limits.max_file_bytes {
-        bail!(
-            "{}: {size} bytes is over the {}-byte limit for an input file (raise the limit              with --max-file-bytes)",
-            p.display(),
-            read.limits.max_file_bytes
-        );
-    }
-    std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))
 }
 
 fn blake3_hex(bytes: &[u8]) -> String {
@@ -709,34 +702,37 @@ fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
 }
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
-    artifacts::write_atomic_bytes(path, text.as_bytes()).map_err(|e| OutputError(e.to_string()))?;
-    Ok(())
+    crate::safe_io::write_file(path, text.as_bytes())
 }
 
 // ---------- `run` and `demo` ----------
 
 /// A folder that becomes the output folder only when every file in it is complete.
+///
+/// It holds the run lock of the target (fields drop in order: the staging folder is removed
+/// before the lock is released).
 struct Staging {
     dir: tempfile::TempDir,
     target: PathBuf,
+    _lock: crate::cleanup::RunLock,
 }
 
 impl Staging {
     fn new(target: &Path) -> Result<Staging> {
-        if target.exists() && !target.is_dir() {
-            bail!("output {} exists and is not a folder", target.display());
-        }
+        // A folder or nothing; a link only with --follow-symlinks (then its target).
+        let target = &crate::safe_io::output_dir(target)?;
         let parent = match target.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&parent)
             .map_err(|e| OutputError(format!("cannot create {}: {e}", parent.display())))?;
-        let dir =
-            tempfile::Builder::new().prefix(".reseq-run-").tempdir_in(&parent).map_err(|e| {
-                OutputError(format!("cannot create a folder in {}: {e}", parent.display()))
-            })?;
-        Ok(Staging { dir, target: target.to_path_buf() })
+        let lock = crate::cleanup::RunLock::take(&parent, target)?;
+        // With the lock held no live run writes here: what a dead one left can go.
+        crate::cleanup::sweep_stale(&parent);
+        crate::cleanup::sweep_stale(target);
+        let dir = crate::cleanup::staging_dir(&parent)?;
+        Ok(Staging { dir, target: target.to_path_buf(), _lock: lock })
     }
 
     fn path(&self, name: &str) -> PathBuf {
@@ -752,6 +748,12 @@ impl Staging {
     /// is renamed on its own, report.json removed first and moved in last: report.json is
     /// the mark of a folder whose files all come from one complete run.
     fn commit(self) -> Result<()> {
+        // A signal waits for the commit to finish rather than interrupting it.
+        crate::cleanup::writing(|| self.commit_now())
+    }
+
+    fn commit_now(self) -> Result<()> {
+        crate::cleanup::staging_done(self.dir.path());
         let out = |e: std::io::Error| OutputError(format!("{}: {e}", self.target.display()));
         let empty = match std::fs::read_dir(&self.target) {
             Ok(mut entries) => entries.next().is_none(),
@@ -776,6 +778,11 @@ impl Staging {
         }
         std::fs::create_dir_all(&self.target).map_err(out)?;
         let report = std::ffi::OsStr::new("report.json");
+        // Only regular files are replaced: a link, FIFO or folder of the same name is the
+        // user's and stops the commit before anything moves.
+        for entry in std::fs::read_dir(self.dir.path()).map_err(out)? {
+            crate::safe_io::replaceable(&self.target.join(entry.map_err(out)?.file_name()))?;
+        }
         match std::fs::remove_file(self.target.join(report)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(out(e).into()),
             _ => {}

@@ -50,15 +50,20 @@ impl RunDir {
             )));
         }
         let report = dir.join("report.json");
-        let report_json =
-            if report.is_file() {
-                Some(std::fs::read_to_string(&report).map_err(|error| RenderError::Read {
+        let report_json = if report.is_file() {
+            // Through the bounded reader, like every input, at the artifact limit.
+            let bytes = artifacts::input::read_limited(&report, artifacts::MAX_ARTIFACT_BYTES)
+                .map_err(|e| RenderError::Read {
                     path: report.display().to_string(),
-                    error,
-                })?)
-            } else {
-                None
-            };
+                    error: std::io::Error::other(e.to_string()),
+                })?;
+            Some(String::from_utf8(bytes).map_err(|_| RenderError::Read {
+                path: report.display().to_string(),
+                error: std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8"),
+            })?)
+        } else {
+            None
+        };
         Ok(RunDir {
             dir: dir.to_path_buf(),
             output: optional(dir, "output.art")?,
