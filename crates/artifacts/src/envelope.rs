@@ -500,6 +500,43 @@ mod tests {
         assert!(matches!(digest(&wrong, &t), Err(Problem::KindMismatch { .. })));
     }
 
+    /// A full disk reads as the operating system's sentence, not bincode's debug form
+    /// (`Io { inner: Os { code: 28, .. } }`), whether the error comes out of bincode's own
+    /// writes (a payload larger than the buffer) or out of the final flush (a small one).
+    #[test]
+    fn a_full_disk_is_a_sentence() {
+        struct Full;
+        impl Write for Full {
+            fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+                Err(std::io::Error::from_raw_os_error(28))
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let (h, mut t) = sample();
+        for frames in [2, 40_000] {
+            t.frames = frames;
+            t.values = vec![0.5; frames * 3];
+            let e = stream(&h, &t, Full).err().unwrap();
+            let m = e.to_string();
+            assert!(matches!(e, Problem::Write(_)), "{e:?}");
+            assert!(m.starts_with("cannot write: No space left on device"), "{m}");
+        }
+    }
+
+    /// Reading an artifact through a link to an endless device stops at its prefix.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_device_is_not_read_on_past_the_prefix() {
+        let e = read_bytes(FsPath::new("/dev/zero")).unwrap_err();
+        assert!(matches!(e.problem, Problem::NotAnArtifact), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "/dev/zero: not a reseq artifact (the file does not start with reseq's magic bytes)"
+        );
+    }
+
     #[test]
     fn wrong_kind_truncated_corrupted_newer() {
         let (h, t) = sample();
