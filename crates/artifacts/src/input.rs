@@ -44,7 +44,7 @@ impl BoundedFile {
         if meta.is_dir() {
             return Err(InputError::Io(std::io::Error::other("it is a folder, not a file")));
         }
-        let regular_size = meta.is_file().then(|| meta.len());
+        let regular_size = meta.is_file().then_some(meta.len());
         if let Some(size) = regular_size.filter(|&s| s > limit) {
             return Err(InputError::TooLarge { size: Some(size), limit });
         }
