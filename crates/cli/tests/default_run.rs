@@ -253,12 +253,21 @@ fn against_the_whole_clip_only_livelier_parts_break_the_per_frame_rules() {
     }
 }
 
+/// A lengthened output keeps the clip's own drift (+10 degrees): a straight walk stays
+/// straight. An output no longer than its source plays a section of it and is held to the
+/// drift of the frames it plays (a verbatim copy of a turning stretch turns as it does).
 #[test]
-fn heading_drift_within_the_source_plus_10_degrees_when_lengthened() {
+fn heading_drift_within_the_source_plus_10_degrees() {
     let Some(all) = figures() else { return };
     let mut bad = Vec::new();
-    for (c, q, s) in all.into_iter().filter(|(c, _, _)| c.factor.is_some()) {
-        let (out, src) = (num(q, "heading_drift_degrees"), num(s, "heading_drift_degrees"));
+    for (c, q, s) in all {
+        let section = num(q, "frames") <= num(s, "frames");
+        let out = num(q, "heading_drift_degrees");
+        let src = if section {
+            played(q, "heading_drift_degrees")
+        } else {
+            num(s, "heading_drift_degrees")
+        };
         if out > src + 10.0 {
             bad.push(format!("{}: {out:.1} [{src:.1}] degrees", c.name));
         }

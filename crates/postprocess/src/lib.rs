@@ -595,7 +595,8 @@ fn net_turn(yaw: &[f64], w: usize) -> f64 {
 
 /// Heading correction (METHOD section 8, alignment): the output's net turn (mean heading of
 /// its last `HEADING_WINDOW` seconds minus its first) is brought to the source's (the mean of
-/// its clips' net turns) by a constant extra yaw rate, at most `MAX_HEADING_RATE`. Frame `t`
+/// its clips' net turns; for an output no longer than its source, the turn of the frames it
+/// plays) by a constant extra yaw rate, at most `MAX_HEADING_RATE`. Frame `t`
 /// turns by `rate * t` about the vertical, and its floor-plane root step is turned with it
 /// (`p'_t = p'_(t-1) + Yaw(rate t) (p_t - p_(t-1))`), so that the path bends without any
 /// step getting longer: the feet move as they did, the walk goes straight.
@@ -623,8 +624,22 @@ fn straighten(
         }
         start = end;
     }
-    let target =
-        if turns.is_empty() { 0.0 } else { turns.iter().sum::<f64>() / turns.len() as f64 };
+    let target = if n <= source.frames {
+        // An output no longer than its source plays a section of it: its target is the turn
+        // of the played material (the source's yaw change over each copied step, none over a
+        // jump), so a verbatim copy of a turning stretch is left as it is.
+        let mut track = vec![src.yaw(frames[0])];
+        for t in 1..n {
+            let (a, b) = (frames[t - 1], frames[t]);
+            let turn = if src.is_playback(a, b) { wrap(src.yaw(b) - src.yaw(a)) } else { 0.0 };
+            track.push(track[t - 1] + turn);
+        }
+        net_turn(&track, w)
+    } else if turns.is_empty() {
+        0.0
+    } else {
+        turns.iter().sum::<f64>() / turns.len() as f64
+    };
     let per_frame_limit = MAX_HEADING_RATE * source.frame_time;
     let rate = (wrap(target - net_turn(&out_yaw, w)) / (n - w) as f64)
         .clamp(-per_frame_limit, per_frame_limit);

@@ -144,6 +144,10 @@ pub struct PlayedSource {
     pub foot_skate: Option<f64>,
     /// Fraction of the played source frames whose root moves against the facing.
     pub backward_root_fraction: f64,
+    /// Heading drift, degrees, of the source's facing as the output plays it: turned by the
+    /// source's own turn over each copied step and by nothing over a jump (the turning of the
+    /// played material alone; a verbatim copy of a section has that section's drift).
+    pub heading_drift_degrees: f64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -454,15 +458,21 @@ fn nearest_rank(mut values: Vec<f64>, p: f64) -> Option<f64> {
 
 /// Heading drift, degrees in [0, 180] (see [`Quality::heading_drift_degrees`]).
 fn heading_drift(motion: &Motion) -> f64 {
-    let n = motion.frames;
-    let dt = motion.frame_time;
+    let facings: Vec<Option<[f64; 2]>> = (0..motion.frames).map(|t| facing(motion, t)).collect();
+    drift_of(&facings, motion.frame_time)
+}
+
+/// The heading drift (see [`Quality::heading_drift_degrees`]) of per-frame facings at frame
+/// time `dt`.
+fn drift_of(facings: &[Option<[f64; 2]>], dt: f64) -> f64 {
+    let n = facings.len();
     let k = if n as f64 * dt < 1.0 {
         (n / 4).max(1)
     } else {
         ((HEADING_SECONDS / dt).round() as usize).clamp(1, n)
     };
     let mean_facing = |range: std::ops::Range<usize>| {
-        range.filter_map(|t| facing(motion, t)).fold([0.0, 0.0], |s, f| [s[0] + f[0], s[1] + f[1]])
+        facings[range].iter().flatten().fold([0.0, 0.0], |s, f| [s[0] + f[0], s[1] + f[1]])
     };
     let a = mean_facing(0..k);
     let b = mean_facing(n - k..n);
@@ -472,6 +482,30 @@ fn heading_drift(motion: &Motion) -> f64 {
     let cross = a[0] * b[1] - a[1] * b[0];
     let dot = a[0] * b[0] + a[1] * b[1];
     cross.abs().atan2(dot).to_degrees()
+}
+
+/// The facings of the source as the output plays it: the source's facing at the first frame,
+/// turned by the source's own turn over each copied step (`copied(t)`: output step `t -> t+1`
+/// plays source step `s[t] -> s[t] + 1`) and by nothing over a jump, so that its drift is the
+/// turning of the played material alone. None where the source's facing vanishes.
+fn played_facings(
+    reference: &Motion,
+    s: &[usize],
+    copied: impl Fn(usize) -> bool,
+) -> Vec<Option<[f64; 2]>> {
+    let angle = |f: usize| facing(reference, f).map(|v| v[1].atan2(v[0]));
+    let mut theta = angle(s[0]).unwrap_or(0.0);
+    let mut out = vec![angle(s[0]).map(|_| [theta.cos(), theta.sin()])];
+    for t in 1..s.len() {
+        if copied(t - 1) {
+            if let (Some(a), Some(b)) = (angle(s[t - 1]), angle(s[t])) {
+                let d = b - a;
+                theta += d.sin().atan2(d.cos());
+            }
+        }
+        out.push(angle(s[t]).map(|_| [theta.cos(), theta.sin()]));
+    }
+    out
 }
 
 /// Backward root fraction (see [`Quality::backward_root_fraction`]).
@@ -641,7 +675,7 @@ pub fn quality(
             let copied = |t: usize| {
                 reference_frame_steps[s[t]].is_some() && s[t].checked_add(1) == Some(s[t + 1])
             };
-            played_source(reference, s, &steps, copied, unit, feet_found, foot_height)
+            played_source(reference, s, &steps, &copied, unit, feet_found, foot_height)
         }
         _ => None,
     };
@@ -687,7 +721,7 @@ fn played_source(
     reference: &Motion,
     s: &[usize],
     steps: &[f64],
-    copied: impl Fn(usize) -> bool,
+    copied: &dyn Fn(usize) -> bool,
     unit: f64,
     feet: Option<[usize; 2]>,
     foot_height: f64,
@@ -703,7 +737,10 @@ fn played_source(
         (!v.is_empty()).then(|| mean(&v) / reference.height)
     });
     let backward = backward_root_frames(reference);
+    let heading_drift_degrees =
+        drift_of(&played_facings(reference, s, copied), reference.frame_time);
     Some(PlayedSource {
+        heading_drift_degrees,
         discontinuity_mean: mean(&disc),
         foot_skate,
         backward_root_fraction: s.iter().filter(|&&f| backward[f]).count() as f64 / s.len() as f64,

@@ -1003,3 +1003,51 @@ fn no_played_baseline_without_copied_steps_or_for_the_source_itself() {
     let disc = v.iter().find(|c| c.figure == "discontinuity mean").unwrap();
     assert!(disc.limit.ends_with("x source"), "{}", disc.limit);
 }
+
+/// The root turning about the vertical at a constant rate, `degrees` over `n` frames.
+fn turning_evenly(degrees: f64, n: usize) -> Motion {
+    let frames = (0..n)
+        .map(|t| {
+            let mut r = pose(t);
+            r[0] = axis_angle([0.0, 1.0, 0.0], degrees * t as f64 / n as f64);
+            ([0.0, 90.0, 0.0], r)
+        })
+        .collect();
+    clip(skeleton(["lFoot", "rFoot"]), frames)
+}
+
+#[test]
+fn the_played_heading_drift_is_the_turning_of_the_played_material() {
+    // 2 s at 120 Hz turning 90 degrees; the drift windows are the first and last 0.5 s.
+    let m = turning_evenly(90.0, 240);
+    // A verbatim section: the played drift is the output's own.
+    let section: Vec<usize> = (0..180).collect();
+    let out = replay(&m, &section);
+    let q = quality(&out, Some(&section), &m, &QualitySettings::default()).unwrap();
+    let p = q.played_source.clone().unwrap();
+    assert!((p.heading_drift_degrees - q.heading_drift_degrees).abs() < 1e-9, "{p:?}");
+    assert!((q.heading_drift_degrees - 90.0 * 120.0 / 240.0).abs() < 1e-6, "{q:?}");
+    // Two segments with a jump between them (89 -> 150): the output's last 0.5 s faces as
+    // source frames 180..240 do, 67.5 degrees from its first; the played material turns one
+    // step of 0.375 degrees less per output step, and not at all over the jump: 119 steps,
+    // 44.625 degrees.
+    let jumped: Vec<usize> = (0..90).chain(150..240).collect();
+    let out = replay(&m, &jumped);
+    let q = quality(&out, Some(&jumped), &m, &QualitySettings::default()).unwrap();
+    let p = q.played_source.clone().unwrap();
+    assert!((q.heading_drift_degrees - 67.5).abs() < 1e-6, "{q:?}");
+    assert!((p.heading_drift_degrees - 44.625).abs() < 1e-6, "{p:?}");
+    // The verdict holds an output no longer than its source to the played drift, a longer one
+    // to the clip's own.
+    let whole = score(&m);
+    let limit = |ratio: f64| {
+        let v = verdict(&q, &whole, ratio);
+        let c = v.into_iter().find(|c| c.figure == "heading drift (deg)").unwrap();
+        (c.source, c.limit)
+    };
+    assert_eq!(
+        limit(0.75),
+        (Some(p.heading_drift_degrees), "<= source at the played frames + 10".into())
+    );
+    assert_eq!(limit(2.0), (Some(whole.heading_drift_degrees), "<= source + 10".into()));
+}

@@ -73,13 +73,23 @@ fn check(
 /// output knows them, so that they judge what the re-sequencing added rather than which part
 /// of the clip was chosen; the limit's text says which baseline was used. The largest
 /// discontinuity stays against the whole clip's largest step: the biggest step the source
-/// itself ever takes.
+/// itself ever takes. Heading drift is held against the source at the played frames only for
+/// an output no longer than its source: a section turns as that section does, a lengthened
+/// output as the whole clip.
 pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f64) -> Vec<Check> {
     let played = output.played_source.as_ref();
     let baseline = if played.is_some() { "source at the played frames" } else { "source" };
     let disc_mean = played.map_or(source.discontinuity_mean, |p| p.discontinuity_mean);
     let skate = played.map_or(source.foot_skate, |p| p.foot_skate);
     let backward = played.map_or(source.backward_root_fraction, |p| p.backward_root_fraction);
+    // A re-sequence no longer than its source plays a section of it and should turn as that
+    // section does; a longer one holds the clip's own drift (a lengthened straight walk stays
+    // straight, however often its slightly curved strides are repeated).
+    let section = played.filter(|_| output_over_source_length <= 1.0);
+    let (heading, heading_baseline) = match section {
+        Some(p) => (p.heading_drift_degrees, "source at the played frames"),
+        None => (source.heading_drift_degrees, "source"),
+    };
     let at_most = |limit: f64| move |v: f64, _: Option<f64>| Some(v <= limit);
     let at_least = |limit: f64| move |v: f64, _: Option<f64>| Some(v >= limit);
     let times = |ratio: f64| move |v: f64, s: Option<f64>| s.map(|s| v <= ratio * s);
@@ -138,8 +148,8 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
         check(
             "heading drift (deg)",
             Some(output.heading_drift_degrees),
-            Some(source.heading_drift_degrees),
-            format!("<= source + {MAX_EXTRA_HEADING_DRIFT_DEGREES}"),
+            Some(heading),
+            format!("<= {heading_baseline} + {MAX_EXTRA_HEADING_DRIFT_DEGREES}"),
             plus(MAX_EXTRA_HEADING_DRIFT_DEGREES),
         ),
         check(
