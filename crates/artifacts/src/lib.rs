@@ -15,6 +15,7 @@ pub mod clips;
 mod envelope;
 pub mod euler;
 pub mod kinematics;
+pub mod memory;
 mod payloads;
 pub mod profiles;
 pub mod quat;

@@ -107,12 +107,14 @@ impl Default for LimitOpts {
     }
 }
 
-/// The memory budget of the stages that hold n x n matrices (metric, geodesic, mds).
+/// The memory budget of the stages whose memory grows with their input.
 #[derive(Args, Debug, Clone, Default)]
 pub struct MemoryOpts {
-    /// Memory budget in bytes for the n x n matrices of the metric, geodesic and mds stages,
-    /// checked before they are allocated (default: half of the physical memory, from
-    /// /proc/meminfo, or 8 GiB where that cannot be read).
+    /// Memory budget in bytes for what a stage allocates (the n x n matrices of the metric,
+    /// geodesic and mds stages with their matrix products' scratch, the frames a path
+    /// names for postprocess and write-bvh), checked before the work starts (default: half
+    /// of the physical memory, from /proc/meminfo, or 8 GiB where that cannot be read, and
+    /// at most 7/8 of what an address-space limit such as `ulimit -v` leaves).
     #[arg(long)]
     pub max_memory: Option<u64>,
 }
@@ -500,6 +502,8 @@ pub struct PostprocessArgs {
     pub post: PostOpts,
     #[command(flatten)]
     pub mode: ModeOpts,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
     /// Output motion artifact (write its BVH with `reseq write-bvh output.art -o out.bvh`).
     #[arg(short, long)]
     pub out: PathBuf,
@@ -514,6 +518,8 @@ pub struct WriteBvhArgs {
     /// A path artifact: its frames of the motion are written. Without it every frame of the
     /// motion is written in order (for a post-processed output.art).
     pub path: Option<PathBuf>,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
     #[arg(short, long)]
     pub out: PathBuf,
 }

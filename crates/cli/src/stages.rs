@@ -385,45 +385,55 @@ fn check_frames(o: &SequenceOpts, n: usize) -> Result<()> {
     Ok(())
 }
 
-// ---------- the memory budget of the dense stages ----------
+// ---------- the memory budget ----------
 
-/// How many n x n matrices of f64 are alive at once at the peak of each dense stage (an
-/// estimate, by reading the stage code: scratch space of the libraries is not counted).
-mod buffers {
-    /// The matrix (artifacts are written streamed: their bytes are never all in memory).
-    pub const METRIC: u64 = 1;
-    /// The matrix.
-    pub const GEODESIC: u64 = 1;
-    /// The geodesic input, the double-centred matrix B, and the eigenvector matrix.
-    pub const MDS: u64 = 3;
+/// Worker threads the parallel stages run on: each may hold a matrix product's scratch.
+fn threads() -> usize {
+    rayon::current_num_threads()
 }
 
-/// Half of the physical memory (MemTotal of /proc/meminfo), or 8 GiB where that cannot be
-/// read.
+/// Half of the physical memory (MemTotal of /proc/meminfo, or 8 GiB where that cannot be
+/// read), and under an address-space limit (`ulimit -v`) no more than 7/8 of what the
+/// limit leaves: the process's own mappings (code, thread stacks, allocator arenas) count
+/// against that limit too, so a budget of all of it would still abort in the allocator.
 fn default_memory_budget() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
+    let half_ram = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|text| {
             let line = text.lines().find_map(|l| l.strip_prefix("MemTotal:"))?;
             line.trim().strip_suffix("kB")?.trim().parse::<u64>().ok()
         })
-        .map_or(8 << 30, |kb| kb.saturating_mul(1024) / 2)
+        .map_or(8 << 30, |kb| kb.saturating_mul(1024) / 2);
+    half_ram.min(address_space_left().map_or(u64::MAX, |left| left / 8 * 7))
 }
 
-/// Fails before a dense stage allocates `buffers` n x n matrices of f64 that would not fit
-/// the budget, rather than letting the allocator abort the process (or the machine swap).
-fn check_memory(stage: &str, n: usize, buffers: u64, o: &MemoryOpts) -> Result<()> {
-    let cells = (n as u128) * (n as u128) * u128::from(buffers);
-    check_cells(stage, n, cells, &format!("{buffers} matrices of {n} x {n} 8-byte numbers"), o)
+/// Bytes of address space left under the soft `RLIMIT_AS` (from /proc/self/limits), minus
+/// what is mapped already (VmSize of /proc/self/status); None without a limit.
+fn address_space_left() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    let soft: u64 = line.split_whitespace().nth(3)?.parse().ok()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmSize:"))?
+        .trim()
+        .strip_suffix("kB")?
+        .trim()
+        .parse()
+        .ok()?;
+    Some(soft.saturating_sub(kb.saturating_mul(1024)))
 }
 
-/// The budget check for `cells` 8-byte numbers, `what` saying which matrices they are.
-fn check_cells(stage: &str, n: usize, cells: u128, what: &str, o: &MemoryOpts) -> Result<()> {
+/// Fails before a stage allocates `need` bytes that would not fit the budget, rather than
+/// letting the allocator abort the process (or the machine swap). `subject` says what the
+/// stage works on ("1000 frames", "path.art's 10000000 frames"), `what` which buffers the
+/// bytes are.
+fn check_bytes(stage: &str, subject: &str, need: u128, what: &str, o: &MemoryOpts) -> Result<()> {
     let budget = o.max_memory.unwrap_or_else(default_memory_budget);
-    let need = cells * 8;
     if need > u128::from(budget) {
         bail!(
-            "{stage} on {n} frames needs about {need} bytes ({what}) but the memory budget is \
+            "{stage} on {subject} needs about {need} bytes ({what}) but the memory budget is \
              {budget} bytes: raise it with --max-memory BYTES, or use fewer frames (--every N \
              when parsing, or a shorter clip)"
         );
@@ -431,20 +441,67 @@ fn check_cells(stage: &str, n: usize, cells: u128, what: &str, o: &MemoryOpts) -
     Ok(())
 }
 
-/// Landmark geodesics: the `L x n` rows and their encoded bytes.
-fn check_landmark_geodesic(stage: &str, n: usize, l: usize, o: &MemoryOpts) -> Result<()> {
-    let l = l.min(n) as u128;
-    let cells = l * n as u128;
-    check_cells(stage, n, cells, &format!("a matrix of {l} x {n} 8-byte numbers"), o)
+/// The metric stage: the matrix (or the lists), and the products' scratch on every thread.
+fn check_metric_memory(n: usize, dim: usize, keep: Keep, o: &MemoryOpts) -> Result<()> {
+    let k = match keep {
+        Keep::Nearest(k) => Some(k),
+        _ => None,
+    };
+    let need = reseq_metric::peak_bytes(n, dim, k, threads());
+    let what = match k {
+        Some(k) => format!("the {k} nearest of {n} frames, with the products' scratch"),
+        None => format!("a {n} x {n} matrix, with the products' scratch"),
+    };
+    check_bytes("the metric stage", &format!("{n} frames"), need, &what, o)
 }
 
-/// Landmark MDS: the `L x n` input, the `L x L` block, B_L and its eigenvectors, and the
-/// coordinates (10 per node).
-fn check_landmark_mds(stage: &str, n: usize, l: usize, o: &MemoryOpts) -> Result<()> {
-    let (l, n128) = (l.min(n) as u128, n as u128);
-    let cells = l * n128 + 3 * l * l + 10 * n128;
-    let what = format!("a {l} x {n} matrix, 3 of {l} x {l} and {n} x 10 coordinates");
-    check_cells(stage, n, cells, &what, o)
+/// The geodesic stage on `n` nodes (`landmarks` rows, or all pairs).
+/// `source` names the graph artifact that implies the node count.
+fn check_geodesic_memory(
+    n: usize,
+    landmarks: Option<usize>,
+    source: &str,
+    o: &MemoryOpts,
+) -> Result<()> {
+    let need = reseq_geodesic::peak_bytes(n, landmarks, threads());
+    let rows = landmarks.map_or(n, |l| l.min(n));
+    let what = format!("a {rows} x {n} matrix and the searches' heaps");
+    check_bytes("the geodesic stage", &format!("{source}'s {n} nodes"), need, &what, o)
+}
+
+/// The mds stage on `n` nodes (`landmarks` rows, or the whole matrix).
+/// `source` names the geodesics artifact that implies the node count.
+fn check_mds_memory(
+    n: usize,
+    landmarks: Option<usize>,
+    source: &str,
+    o: &MemoryOpts,
+) -> Result<()> {
+    let need = reseq_mds::peak_bytes(n, landmarks, threads());
+    let rows = landmarks.map_or(n, |l| l.min(n));
+    let what = format!("the {rows} x {n} geodesics, B, the eigenvectors and their scratch");
+    check_bytes("the mds stage", &format!("{source}'s {n} nodes"), need, &what, o)
+}
+
+/// Postprocess on a path of `frames` frames (`path` names the artifact that implies them).
+fn check_postprocess_memory(
+    motion: &Motion,
+    frames: usize,
+    path: &str,
+    o: &MemoryOpts,
+) -> Result<()> {
+    let need = reseq_postprocess::peak_bytes(motion, frames);
+    let what = format!("the output clip of {frames} frames and its computed poses");
+    check_bytes("the postprocess stage", &format!("{path}'s {frames} frames"), need, &what, o)
+}
+
+/// The BVH text of `frames` of `motion` (`source` names the artifact that implies them):
+/// twice its exact length, as the text grows by doubling.
+fn check_bvh_memory(motion: &Motion, frames: &[usize], source: &str, o: &MemoryOpts) -> Result<()> {
+    let text = reseq_mocap::bvh_bytes(motion, frames);
+    let what = format!("BVH text of {text} bytes, held up to twice while it grows");
+    let subject = format!("{source}'s {} frames", frames.len());
+    check_bytes("write-bvh", &subject, 2 * text, &what, o)
 }
 
 // ---------- the stages ----------
@@ -960,39 +1017,39 @@ fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
     value
 }
 
-/// The memory `run` needs, checked before the first dense stage: the distances (n x n, or
-/// n x K lists of an index and a distance), the geodesics and MDS (n x n, or L x n with
-/// landmarks).
-fn check_run_memory(frames: usize, keep: Keep, a: &RunArgs) -> Result<()> {
-    let n = frames as u128;
-    let (distance_cells, distance_what) = match keep {
-        // An index and a distance per neighbour: 12 bytes, counted as 2 numbers.
+/// The memory `run` needs, checked before the first dense stage: the metric stage's peak
+/// (its distances stay until the end, and the products' scratch stays with each thread),
+/// then the larger of the geodesic and the mds stages' peaks (MDS's counts the geodesics).
+/// The node count after --keep-largest is not known yet; the frame count bounds it.
+fn check_run_memory(frames: usize, dim: usize, keep: Keep, a: &RunArgs) -> Result<()> {
+    let t = threads();
+    let (k, distance_what) = match keep {
         Keep::Nearest(k) => {
-            let k = k.min(frames.saturating_sub(1)) as u128;
-            (2 * n * k, format!("the {k} nearest of {n} frames"))
+            let k = k.min(frames.saturating_sub(1));
+            (Some(k), format!("the {k} nearest of {frames} frames"))
         }
-        // The matrix; its encoded bytes are gone before the geodesics exist.
-        _ => (n * n, format!("a {n} x {n} distance matrix")),
+        _ => (None, format!("a {frames} x {frames} distance matrix")),
     };
-    let (cells, what) = match a.landmarks.landmarks {
+    let landmarks = match a.landmarks.landmarks {
         Some(l) if l > frames => {
             bail!("--landmarks {l} is more than the {frames} frames of the motion")
         }
-        Some(l) => {
-            let l = l as u128;
-            (
-                distance_cells + 3 * l * n + 3 * l * l + 10 * n,
-                format!("{distance_what}, and about 3 of {l} x {n} for landmark geodesics and MDS"),
-            )
-        }
-        // The geodesics and MDS's B: 2 more n x n (fewer nodes with --keep-largest, which
-        // is not known yet).
-        None => (
-            distance_cells + 2 * n * n,
-            format!("{distance_what}, and 2 of {n} x {n} for the geodesics and MDS"),
+        l => l,
+    };
+    let later = reseq_geodesic::peak_bytes(frames, landmarks, t)
+        .max(reseq_mds::peak_bytes(frames, landmarks, t));
+    let need = reseq_metric::peak_bytes(frames, dim, k, t) + later;
+    let what = match landmarks {
+        Some(l) => format!(
+            "{distance_what}, and about 3 of {l} x {frames} for landmark geodesics and MDS, with \
+             the products' scratch"
+        ),
+        None => format!(
+            "{distance_what}, and 3 of {frames} x {frames} for the geodesics and MDS, with the \
+             products' scratch"
         ),
     };
-    check_cells("`reseq run`", frames, cells, &what, &a.memory).map_err(|e| {
+    check_bytes("`reseq run`", &format!("{frames} frames"), need, &what, &a.memory).map_err(|e| {
         let mut hint = String::new();
         if keep == Keep::All {
             hint.push_str(" Keep only each frame's nearest frames with --neighbours K.");
@@ -1023,8 +1080,8 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     // The node count after --keep-largest is not known yet; the frame count bounds it.
     let frames = motion.payload.frames;
     let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
-    check_run_memory(frames, keep, a)?;
     let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
+    check_run_memory(frames, tangent.payload.dim, keep, a)?;
     let distances =
         timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric, keep))?;
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
@@ -1032,6 +1089,10 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
     let path =
         timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, Some(&motion), &seq))?;
+    let path_frames = path.payload.frames.len();
+    if !post.is_off() {
+        check_postprocess_memory(&motion.payload, path_frames, "path.art", &a.memory)?;
+    }
     let output = if post.is_off() {
         None
     } else {
@@ -1174,9 +1235,7 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
         println!("reused {} <- {}", expected.kind, a.out.display());
         return Ok(());
     }
-    if keep == Keep::All {
-        check_memory("the metric stage", frames, buffers::METRIC, &a.memory)?;
-    }
+    check_metric_memory(frames, tangent.payload.dim, keep, &a.memory)?;
     let made = with_spinner("metric", || stage_metric(&motion, &tangent, &a.metric, keep))
         .with_context(|| {
             format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
@@ -1216,11 +1275,8 @@ pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let expected = reseq_geodesic::header(&s).input(artifacts::ArtifactKind::Graph, g.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        let (stage, n) = ("the geodesic stage", g.payload.nodes());
-        match s.landmarks {
-            None => check_memory(stage, n, buffers::GEODESIC, &a.memory)?,
-            Some(l) => check_landmark_geodesic(stage, n, l, &a.memory)?,
-        }
+        let n = g.payload.nodes();
+        check_geodesic_memory(n, s.landmarks, &a.graph.display().to_string(), &a.memory)?;
         stage_geodesic(&g, &a.landmarks)
             .with_context(|| format!("geodesic stage on {}", a.graph.display()))
     })
@@ -1231,11 +1287,9 @@ pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
     let geo = Loaded::<Geodesics>::read(&a.geodesics)?;
     let expected = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        let (stage, n) = ("the mds stage", geo.payload.nodes());
-        match &geo.payload.sources {
-            None => check_memory(stage, n, buffers::MDS, &a.memory)?,
-            Some(s) => check_landmark_mds(stage, n, s.len(), &a.memory)?,
-        }
+        let n = geo.payload.nodes();
+        let landmarks = geo.payload.sources.as_ref().map(Vec::len);
+        check_mds_memory(n, landmarks, &a.geodesics.display().to_string(), &a.memory)?;
         stage_mds(&geo, &a.mds).with_context(|| format!("mds stage on {}", a.geodesics.display()))
     })
 }
@@ -1270,6 +1324,8 @@ pub fn cmd_postprocess(a: &PostprocessArgs) -> Result<()> {
         _ => reseq_sequence::Playback::MotionGraph,
     };
     let s = post_settings(&a.post, a.mode, playback)?;
+    let frames = path.payload.frames.len();
+    check_postprocess_memory(&motion.payload, frames, &a.path.display().to_string(), &a.memory)?;
     let expected = reseq_postprocess::header(&s)
         .input(artifacts::ArtifactKind::Motion, motion.digest)
         .input(artifacts::ArtifactKind::Path, path.digest);
@@ -1285,9 +1341,16 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
     let (text, frames) = match &a.path {
         Some(p) => {
             let path = Loaded::<PathArt>::read(p)?;
+            let name = p.display().to_string();
+            check_bvh_memory(&motion.payload, &path.payload.frames, &name, &a.memory)?;
             (bvh_text(&motion.payload, &path.payload)?, path.payload.frames.len())
         }
-        None => (bvh_text_all(&motion.payload)?, motion.payload.frames),
+        None => {
+            let all: Vec<usize> = (0..motion.payload.frames).collect();
+            let name = a.motion.display().to_string();
+            check_bvh_memory(&motion.payload, &all, &name, &a.memory)?;
+            (bvh_text_all(&motion.payload)?, motion.payload.frames)
+        }
     };
     write_text(&a.out, &text)?;
     println!("wrote {} ({frames} frames)", a.out.display());
@@ -1297,8 +1360,8 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
 pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
     let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
-    check_memory("the metric stage", motion.payload.frames, buffers::METRIC, &a.memory)?;
     let tangent = stage_tangent(&motion, &a.tangent).context("tangent stage")?;
+    check_metric_memory(motion.payload.frames, tangent.payload.dim, Keep::All, &a.memory)?;
     // The search probes every k up to n - 1: it needs the whole matrix.
     let d =
         reseq_metric::distances(&motion.payload, &tangent.payload, &metric_settings(&a.metric)?)
@@ -1353,15 +1416,15 @@ mod landmark_tests {
         assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
         let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
         assert_eq!(s.landmarks, Some(7));
-        // 100k nodes: all pairs needs 8e10 bytes, 500 landmarks 500 x 1e5 x 8 = 4e8.
+        // 100k nodes: all pairs needs over 8e10 bytes, 500 landmarks over 500 x 1e5 x 8 = 4e8
+        // (the scratch beside them is a few MB).
         let budget = MemoryOpts { max_memory: Some(1_000_000_000) };
-        assert!(check_memory("geodesic", 100_000, buffers::GEODESIC, &budget).is_err());
-        check_landmark_geodesic("geodesic", 100_000, 500, &budget).unwrap();
-        let tight = MemoryOpts { max_memory: Some(399_999_999) };
-        assert!(check_landmark_geodesic("geodesic", 100_000, 500, &tight).is_err());
-        // mds: 500 x 1e5 + 3 x 500^2 + 10 x 1e5 numbers = 4.1e8 bytes.
-        check_landmark_mds("mds", 100_000, 500, &budget).unwrap();
+        assert!(check_geodesic_memory(100_000, None, "g", &budget).is_err());
+        check_geodesic_memory(100_000, Some(500), "g", &budget).unwrap();
         let tight = MemoryOpts { max_memory: Some(400_000_000) };
-        assert!(check_landmark_mds("mds", 100_000, 500, &tight).is_err());
+        assert!(check_geodesic_memory(100_000, Some(500), "g", &tight).is_err());
+        check_mds_memory(100_000, Some(500), "g", &budget).unwrap();
+        assert!(check_mds_memory(100_000, Some(500), "g", &tight).is_err());
+        assert!(check_mds_memory(100_000, None, "g", &budget).is_err());
     }
 }

@@ -664,27 +664,37 @@ fn bvh_limits_name_the_flag_that_raises_them() {
     }
 }
 
-/// The memory budget: each dense stage needs `n * n * 8 * buffers` bytes (2 buffers for
-/// metric and geodesic, 3 for mds, 4 for `run`, which keeps the distances and geodesics);
-/// one byte less than that is an error giving the bytes needed, the budget and the flags that
-/// avoid it; exactly that runs.
+/// The bytes a budget error says are needed (`needs about N bytes`).
+fn needed_bytes(o: &Output) -> u64 {
+    let t = text(o);
+    let at = t.find("needs about ").unwrap_or_else(|| panic!("no estimate in: {t}"));
+    t[at + 12..].split(' ').next().unwrap().parse().unwrap()
+}
+
+/// The memory budget: each dense stage needs at least `n * n * 8 * buffers` bytes (1 matrix
+/// for metric and geodesic, 3 for mds, 4 for `run`, which keeps the distances and geodesics),
+/// plus the matrix products' scratch (issue 14); a budget one byte below the estimate is an
+/// error giving the bytes needed, the budget and the flags that avoid it; exactly the
+/// estimate runs.
 #[test]
 fn memory_budget_is_checked_before_the_dense_stages() {
     let dir = tempfile::tempdir().unwrap();
     let n = 30u64;
     let clip = write(dir.path(), "c.bvh", &PLAIN.bvh(n as usize, moving));
     let need = |buffers: u64| n * n * 8 * buffers;
+    let (o, _) = run(dir.path(), &clip, 0, 29, &["--lead-in", "keep", "--max-memory", "1"]);
+    let estimate = needed_bytes(&o);
+    assert!(estimate >= need(4), "{estimate}");
     let (o, out) = run(
         dir.path(),
         &clip,
         0,
         29,
-        &["--lead-in", "keep", "--max-memory", &(need(3) - 1).to_string()],
+        &["--lead-in", "keep", "--max-memory", &(estimate - 1).to_string()],
     );
-    let (needed, budget) = (need(3).to_string(), (need(3) - 1).to_string());
+    let (needed, budget) = (estimate.to_string(), (estimate - 1).to_string());
     assert_bad_input(&o, &out, &[&needed, &budget, "--max-memory", "--every", "30 frames"]);
-    let (o, out) =
-        run(dir.path(), &clip, 0, 29, &["--lead-in", "keep", "--max-memory", &need(3).to_string()]);
+    let (o, out) = run(dir.path(), &clip, 0, 29, &["--lead-in", "keep", "--max-memory", &needed]);
     assert_ok(&o);
 
     // The stage commands, on the run's own artifacts.
@@ -698,13 +708,16 @@ fn memory_budget_is_checked_before_the_dense_stages() {
     for (cmd, buffers, stage) in cases {
         let mut args: Vec<String> = cmd.clone();
         args.extend(["-o".into(), s(&x).into(), "--max-memory".into()]);
-        let mut low = args.clone();
-        low.push((need(buffers) - 1).to_string());
-        let o = reseq(&low.iter().map(String::as_str).collect::<Vec<_>>());
-        assert_bad_input(&o, &x, &[stage, &need(buffers).to_string(), "--max-memory", "--every"]);
-        let mut enough = args;
-        enough.push(need(buffers).to_string());
-        assert_ok(&reseq(&enough.iter().map(String::as_str).collect::<Vec<_>>()));
+        let with = |budget: u64| {
+            let mut v = args.clone();
+            v.push(budget.to_string());
+            reseq(&v.iter().map(String::as_str).collect::<Vec<_>>())
+        };
+        let estimate = needed_bytes(&with(1));
+        assert!(estimate >= need(buffers), "{stage}: {estimate}");
+        let o = with(estimate - 1);
+        assert_bad_input(&o, &x, &[stage, &estimate.to_string(), "--max-memory", "--every"]);
+        assert_ok(&with(estimate));
         std::fs::remove_file(&x).unwrap();
     }
     // min-k runs the metric stage too.

@@ -60,6 +60,20 @@ pub enum GeodesicError {
     LandmarksOutOfRange { landmarks: usize, nodes: usize },
 }
 
+/// An upper bound of the bytes the geodesic stage allocates for `n` nodes (`landmarks`: L
+/// sources, or None for all pairs) on `threads` worker threads: the `L x n` (or `n x n`)
+/// result, the landmark search's rows, and per thread a Dijkstra heap (at most one entry
+/// per edge; a node has fewer than n of them, counted as 4 per node, 16 bytes each). The
+/// CLI checks it against `--max-memory` before the stage starts; the graph itself is loaded.
+pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
+    use reseq_artifacts::memory::matrix_bytes;
+    let heap = threads.max(1) as u128 * n as u128 * 4 * 16;
+    match landmarks {
+        None => matrix_bytes(n, n) + heap,
+        Some(l) => matrix_bytes(l.min(n), n) + matrix_bytes(3, n) + heap,
+    }
+}
+
 /// Shortest-path distances between all pairs of nodes of `g`: dense, zero diagonal, exactly
 /// symmetric (`G_ij = min(G_ij, G_ji)`), indexed by node, with `g.frames` as its frame map.
 pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {

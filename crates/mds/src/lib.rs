@@ -409,6 +409,44 @@ fn symmetric_eigen(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>), MdsError>
     Ok((values, u))
 }
 
+/// An upper bound of the bytes the mds stage allocates for `n` nodes (`landmarks`: the rows
+/// of a landmark Geodesics artifact) on `threads` worker threads, the loaded geodesics
+/// included: the matrix and `B`; for a full decomposition (n <= 2000) the eigenvectors and
+/// faer's scratch, above that the Krylov basis, its products and the projected problem;
+/// the coordinates; and the matrix products' scratch on every thread. The CLI checks it
+/// against `--max-memory` before the stage starts.
+pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
+    use reseq_artifacts::memory::{gemm_scratch_bytes, matrix_bytes};
+    let threads = threads.max(1) as u128;
+    let evd = |m: usize| {
+        let scratch = self_adjoint_evd_scratch::<f64>(
+            m,
+            ComputeEigenvectors::Yes,
+            Par::Seq,
+            Default::default(),
+        );
+        3 * matrix_bytes(m, m) + scratch.size_bytes() as u128 + gemm_scratch_bytes(m, m, m)
+    };
+    let coords = 2 * matrix_bytes(n, MAX_DIMS);
+    match landmarks {
+        Some(l) => {
+            let l = l.min(n);
+            matrix_bytes(l, n) + evd(l) + coords + threads * gemm_scratch_bytes(l, l, l)
+        }
+        None if n <= FULL_DECOMPOSITION_MAX_NODES => {
+            2 * matrix_bytes(n, n) + evd(n) + coords + threads * gemm_scratch_bytes(n, n, n)
+        }
+        None => {
+            let cols = KRYLOV_MAX_COLUMNS.min(n);
+            2 * matrix_bytes(n, n)
+                + 3 * matrix_bytes(n, cols)
+                + evd(cols)
+                + coords
+                + threads * gemm_scratch_bytes(n, cols, n)
+        }
+    }
+}
+
 /// Largest Krylov basis block Lanczos builds (columns) before it hands its best vectors to
 /// subspace iteration.
 const KRYLOV_MAX_COLUMNS: usize = 1200;

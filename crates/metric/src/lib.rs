@@ -567,6 +567,35 @@ fn lane_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
     s
 }
 
+/// An upper bound of the bytes the metric stage allocates for `n` frames of `dim` values on
+/// `threads` worker threads: the whole matrix (`k` = None) or each frame's `k` nearest, the
+/// centred rows and their matrix copy (at least 48 values a frame, which also covers the Lee
+/// metric's per-frame rotations), and per thread the block of products, the screen's top-k
+/// keys and the matrix product's scratch. The CLI checks it against `--max-memory` before the
+/// stage starts.
+pub fn peak_bytes(n: usize, dim: usize, k: Option<usize>, threads: usize) -> u128 {
+    use reseq_artifacts::memory::{gemm_scratch_bytes, matrix_bytes};
+    let threads = threads.max(1) as u128;
+    let rows = 2 * matrix_bytes(n, dim.max(48));
+    match k {
+        None => {
+            let per_thread = matrix_bytes(ROW_BLOCK, n) + gemm_scratch_bytes(ROW_BLOCK, n, dim);
+            matrix_bytes(n, n) + rows + threads * per_thread
+        }
+        Some(k) => {
+            let k = k.min(n.saturating_sub(1)) as u128;
+            // A kept key is 16 bytes, a listed neighbour 12; a row keeps about k keys (2k
+            // counted, for the slack), a block of 64 rows holds up to 4k + 64 while it runs.
+            let lists = n as u128 * k * (2 * 16 + 12);
+            let tile = COL_TILE.min(n);
+            let per_thread = matrix_bytes(ROW_BLOCK, tile)
+                + ROW_BLOCK as u128 * (4 * k + 64) * 16
+                + gemm_scratch_bytes(ROW_BLOCK, tile, dim);
+            lists + rows + threads * per_thread
+        }
+    }
+}
+
 /// Rows per parallel task of the Gram product: fixed, so the bits do not depend on threads.
 const ROW_BLOCK: usize = 64;
 

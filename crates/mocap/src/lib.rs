@@ -17,7 +17,7 @@ mod write;
 pub use asf_amc::{parse_asf_amc, read_asf_amc_files};
 pub use error::MocapError;
 pub use reseq_artifacts::euler::{euler_to_quat, quat_to_euler, rotation_order};
-pub use write::{write_bvh, write_bvh_rows};
+pub use write::{bvh_bytes, write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton};
@@ -82,6 +82,11 @@ impl Default for ReadOptions {
     }
 }
 
+/// The frame times accepted, in seconds (a file's or `--frame-time`): a microsecond to an
+/// hour. Outside it a clip is no motion capture, and bvh_anim, which stores the frame time
+/// as a `Duration`, reads 1e300 as 18446744073.7 (issue 14).
+pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
+
 impl ReadOptions {
     /// Checks the settings themselves, before any file is read.
     pub fn validate(&self) -> Result<(), MocapError> {
@@ -89,9 +94,9 @@ impl ReadOptions {
             return Err(MocapError::Setting("every must be at least 1".into()));
         }
         if let Some(t) = self.frame_time {
-            if !(t.is_finite() && t > 0.0) {
+            if !FRAME_TIME_RANGE.contains(&t) {
                 return Err(MocapError::Setting(format!(
-                    "frame time override {t} is not a positive number of seconds"
+                    "frame time override {t} is not a number of seconds from 0.000001 to 3600"
                 )));
             }
         }

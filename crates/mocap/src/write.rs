@@ -5,7 +5,6 @@
 //! from the source comes back bit for bit when the written file is parsed again.
 
 use crate::MocapError;
-use reseq_artifacts::euler::rotation_order;
 use reseq_artifacts::{Motion, Skeleton};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -69,12 +68,6 @@ fn check_skeleton(skeleton: &Skeleton) -> Result<Vec<bool>, MocapError> {
             if j.channels[..k].contains(c) {
                 return Err(bad(format!("joint `{}` lists {} twice", j.name, c.name())));
             }
-        }
-        if j.channels.iter().any(|c| c.is_rotation()) && rotation_order(j).is_none() {
-            return Err(bad(format!(
-                "joint `{}` rotates but does not have all three rotation channels",
-                j.name
-            )));
         }
         if j.offset.iter().chain(j.end_site.iter().flatten()).any(|v| !v.is_finite()) {
             return Err(bad(format!("joint `{}` has a non-finite offset", j.name)));
@@ -187,7 +180,11 @@ fn write_all<'r>(
             return Err(bad(format!("row {r} channel {k} is {}, not a finite number", row[k])));
         }
     }
-    let mut out = String::with_capacity(4096 + n * c * 10);
+    // A first guess, capped: the text then grows by doubling, so at most about twice its
+    // final size is held at once (what `bvh_bytes` users budget for); an uncapped guess asked
+    // for 13 GB at once for a forged 10^7-frame path.
+    let mut out =
+        String::with_capacity((4096 + n.saturating_mul(c).saturating_mul(10)).min(1 << 26));
     write_hierarchy(&mut out, skeleton);
     let _ = writeln!(out, "MOTION\nFrames: {n}");
     out.push_str("Frame Time: ");
@@ -218,6 +215,36 @@ pub fn write_bvh(motion: &Motion, frames: &[usize]) -> Result<String, MocapError
     }
     let rows = frames.iter().map(|&f| &motion.channels[f * c..(f + 1) * c]);
     write_all(&motion.skeleton, motion.frame_time, rows)
+}
+
+/// The exact length in bytes of the BVH text [`write_bvh`] writes for `motion` and `frames`
+/// (frames past the motion count nothing: `write_bvh` refuses them), without building it:
+/// each source row is formatted once. Building the text holds up to twice this while it
+/// grows, which is what a memory budget should allow for.
+pub fn bvh_bytes(motion: &Motion, frames: &[usize]) -> u128 {
+    let c = motion.skeleton.channel_count();
+    let mut head = String::new();
+    write_hierarchy(&mut head, &motion.skeleton);
+    let _ = writeln!(head, "MOTION\nFrames: {}", frames.len());
+    head.push_str("Frame Time: ");
+    num(&mut head, motion.frame_time);
+    head.push('\n');
+    let mut row_len: Vec<Option<u64>> = vec![None; motion.frames];
+    let mut scratch = String::new();
+    let mut total = head.len() as u128;
+    for &f in frames {
+        let Some(slot) = row_len.get_mut(f) else { continue };
+        let len = *slot.get_or_insert_with(|| {
+            scratch.clear();
+            for &v in motion.channels.get(f * c..(f + 1) * c).unwrap_or_default() {
+                num(&mut scratch, v);
+            }
+            // Values, a space between each two, the line break.
+            (scratch.len() + c.saturating_sub(1) + 1) as u64
+        });
+        total += u128::from(len);
+    }
+    total
 }
 
 /// BVH text of `skeleton` with computed channel rows (e.g. Euler angles from
@@ -291,6 +318,18 @@ mod tests {
     }
 
     #[test]
+    fn bvh_bytes_is_the_written_length() {
+        let rows = vec![vec![0.25; 15], vec![-1e-7; 15], vec![123456.5; 15]];
+        let text = write_bvh_rows(&skeleton(), 0.0083333, &rows).unwrap();
+        let keep = crate::ReadOptions { lead_in: crate::LeadIn::Keep, ..Default::default() };
+        let m = crate::parse_bvh(text.as_bytes(), "x.bvh", &keep).unwrap();
+        for frames in [vec![0, 1, 2], vec![2, 2, 0, 1, 1, 2, 0], vec![1]] {
+            let written = write_bvh(&m, &frames).unwrap();
+            assert_eq!(bvh_bytes(&m, &frames), written.len() as u128, "{frames:?}");
+        }
+    }
+
+    #[test]
     fn refuses_what_readers_would_choke_on() {
         let rows = vec![vec![0.0; 15]];
         let mut s = skeleton();
@@ -306,8 +345,22 @@ mod tests {
         s.joints[2].end_site = None;
         assert!(write_bvh_rows(&s, 0.01, &rows).is_err(), "leaf without End Site");
         let mut s = skeleton();
+        s.joints[1].channels = vec![Channel::Zrotation, Channel::Zrotation];
+        assert!(write_bvh_rows(&s, 0.01, &[vec![0.0; 14]]).is_err(), "a repeated channel");
+        // One or two rotation channels are legal BVH (issue 14: a knee with only Xrotation):
+        // written as they are, and read back the same.
+        let mut s = skeleton();
         s.joints[1].channels = vec![Channel::Zrotation, Channel::Xrotation];
-        assert!(write_bvh_rows(&s, 0.01, &[vec![0.0; 14]]).is_err(), "two rotation channels");
+        s.joints[2].channels = vec![Channel::Xrotation];
+        let row: Vec<f64> = (0..12).map(|v| v as f64 * 1.5).collect();
+        let text = write_bvh_rows(&s, 0.01, &[row.clone()]).unwrap();
+        assert!(text.contains("CHANNELS 2 Zrotation Xrotation\n"), "{text}");
+        assert!(text.contains("CHANNELS 1 Xrotation\n"), "{text}");
+        let keep = crate::ReadOptions { lead_in: crate::LeadIn::Keep, ..Default::default() };
+        let back = crate::parse_bvh(text.as_bytes(), "hinge.bvh", &keep).unwrap();
+        assert_eq!(back.channels, row);
+        let layout: Vec<_> = back.skeleton.joints.iter().map(|j| j.channels.clone()).collect();
+        assert_eq!(layout, s.joints.iter().map(|j| j.channels.clone()).collect::<Vec<_>>());
         let mut s = skeleton();
         s.joints[2].parent = Some(0);
         s.joints[3].parent = Some(1);

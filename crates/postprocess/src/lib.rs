@@ -54,7 +54,7 @@
 //! out unchanged. Computed rows hold Euler angles in each joint's own channel order,
 //! continuous with the previous output frame; non-root position channels are copied.
 
-use reseq_artifacts::euler::{joint_rotation, quat_to_euler, rotation_order};
+use reseq_artifacts::euler::{joint_angles, joint_rotation};
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{ArtifactKind, Header, Motion, Path, Payload};
 
@@ -155,8 +155,8 @@ pub enum PostError {
     #[error("path frame {frame} is past the motion's {frames} frames")]
     FrameOutOfRange { frame: usize, frames: usize },
     #[error(
-        "joint `{joint}` rotates but does not have exactly one rotation channel per axis, so \
-         its computed rotation cannot be written as Euler angles"
+        "joint `{joint}` lists two rotation channels about one axis, so its computed rotation \
+         cannot be written as Euler angles"
     )]
     RotationOrder { joint: String },
     #[error("output frame {frame} has a non-finite channel value (source values too large)")]
@@ -434,6 +434,17 @@ fn decay(x0: f64, v0: f64, t: f64, window: f64) -> f64 {
         + v0 * window * (u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5)
 }
 
+/// An upper bound of the bytes [`postprocess`] allocates for a path of `path_frames` frames
+/// through `source`, for the CLI's `--max-memory` check before the stage starts (a forged
+/// path can name 10^7 frames in 10 MB). Per output frame: the output's channel row and
+/// rotations, the computed pose (a rotation per joint) and the foot locker's copy of it,
+/// a working row, and the per-frame flags, placements and contacts (256 bytes).
+pub fn peak_bytes(source: &Motion, path_frames: usize) -> u128 {
+    let c = source.skeleton.channel_count() as u128;
+    let m = source.joint_count() as u128;
+    path_frames as u128 * (2 * c * 8 + 3 * m * 32 + 256)
+}
+
 /// The post-processed output clip of `path` through `source` (see the crate docs).
 pub fn postprocess(
     source: &Motion,
@@ -649,7 +660,6 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
     let c = skeleton.channel_count();
     let m = source.joint_count();
     let offsets = skeleton.channel_offsets();
-    let orders: Vec<_> = skeleton.joints.iter().map(rotation_order).collect();
     let n = frames.len();
     let mut channels: Vec<f64> = Vec::with_capacity(n * c);
     let mut rotations: Vec<Quat> = Vec::with_capacity(n * m);
@@ -670,16 +680,17 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
                 if !chans.iter().any(|ch| ch.is_rotation()) {
                     continue;
                 }
-                let Some(order) = orders[j] else {
-                    return Err(PostError::RotationOrder { joint: joint.name.clone() });
-                };
+                // The joint's own rotation channels, one to three (a hinge keeps its one).
                 let slots: Vec<usize> =
                     (0..chans.len()).filter(|&k| chans[k].is_rotation()).collect();
-                let previous = (t > 0).then(|| {
+                let order: Vec<_> = slots.iter().map(|&k| chans[k]).collect();
+                let previous: Option<Vec<f64>> = (t > 0).then(|| {
                     let prev = &channels[(t - 1) * c..t * c];
-                    [0, 1, 2].map(|i| prev[at + slots[i]])
+                    slots.iter().map(|&k| prev[at + k]).collect()
                 });
-                let e = quat_to_euler(pose.rot[j], order, previous);
+                let Some(e) = joint_angles(pose.rot[j], &order, previous.as_deref()) else {
+                    return Err(PostError::RotationOrder { joint: joint.name.clone() });
+                };
                 for (i, &k) in slots.iter().enumerate() {
                     row[at + k] = e[i];
                 }
