@@ -159,11 +159,33 @@ fn num(v: f64) -> String {
     }
 }
 
+/// How many rotation channels a joint writes: all three, or fewer on the hinges of
+/// `hinge.bvh` (BVH allows any subset; issue 14): the shins only `Xrotation` (knee flexion),
+/// the forearms `Zrotation Xrotation`.
+#[derive(Clone, Copy, PartialEq)]
+enum Layout {
+    Full,
+    Hinges,
+}
+
+/// The rotation channels of joint `name` in `layout`: Z, X, Y in file order, each kept or not.
+fn kept(layout: Layout, name: &str) -> [bool; 3] {
+    match (layout, name) {
+        (Layout::Hinges, "lShin" | "rShin") => [false, true, false],
+        (Layout::Hinges, "lForeArm" | "rForeArm") => [true, true, false],
+        _ => [true; 3],
+    }
+}
+
 fn bvh(frames: &[Frame], dt: f64) -> String {
+    bvh_with(frames, dt, Layout::Full)
+}
+
+fn bvh_with(frames: &[Frame], dt: f64, layout: Layout) -> String {
     let bones = skeleton();
     let mut out = String::from("HIERARCHY\n");
     // Children in file order, written depth first.
-    fn write_joint(out: &mut String, bones: &[Bone], j: usize, depth: usize) {
+    fn write_joint(out: &mut String, bones: &[Bone], j: usize, depth: usize, layout: Layout) {
         let ind = "  ".repeat(depth);
         let b = &bones[j];
         let kw = if b.parent.is_none() { "ROOT" } else { "JOINT" };
@@ -177,10 +199,13 @@ fn bvh(frames: &[Frame], dt: f64) -> String {
                 "{ind}  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
             );
         } else {
-            let _ = writeln!(out, "{ind}  CHANNELS 3 Zrotation Xrotation Yrotation");
+            let names = ["Zrotation", "Xrotation", "Yrotation"];
+            let keep = kept(layout, b.name);
+            let chans: Vec<&str> = (0..3).filter(|&k| keep[k]).map(|k| names[k]).collect();
+            let _ = writeln!(out, "{ind}  CHANNELS {} {}", chans.len(), chans.join(" "));
         }
         for c in (0..bones.len()).filter(|&c| bones[c].parent == Some(j)) {
-            write_joint(out, bones, c, depth + 1);
+            write_joint(out, bones, c, depth + 1, layout);
         }
         if let Some(e) = b.end {
             let _ = writeln!(out, "{ind}  End Site");
@@ -190,7 +215,7 @@ fn bvh(frames: &[Frame], dt: f64) -> String {
         }
         let _ = writeln!(out, "{ind}}}");
     }
-    write_joint(&mut out, &bones, 0, 0);
+    write_joint(&mut out, &bones, 0, 0, layout);
     // Seven decimals, as the cgspeed files write 1/120 s.
     let _ = writeln!(out, "MOTION\nFrames: {}\nFrame Time: {dt:.7}", frames.len());
     let order = file_order(&bones);
@@ -202,7 +227,9 @@ fn bvh(frames: &[Frame], dt: f64) -> String {
                 // Root channels are Zrotation Yrotation Xrotation.
                 cells.extend([num(z), num(y), num(x)]);
             } else {
-                cells.extend([num(z), num(x), num(y)]);
+                let keep = kept(layout, bones[j].name);
+                let values = [z, x, y];
+                cells.extend((0..3).filter(|&k| keep[k]).map(|k| num(values[k])));
             }
         }
         out.push_str(&cells.join(" "));
@@ -232,5 +259,6 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("walk.bvh", bvh(&gait(360, dt, 1.1, 130.0, 1.0, 55.0), dt)),
         ("run.bvh", bvh(&gait(240, dt, 0.7, 320.0, 1.6, 95.0), dt)),
         ("dance.bvh", bvh(&dance(400, dt), dt)),
+        ("hinge.bvh", bvh_with(&gait(240, dt, 1.1, 130.0, 1.0, 55.0), dt, Layout::Hinges)),
     ]
 }

@@ -41,6 +41,51 @@ pub fn rotation_order(joint: &Joint) -> Option<[Channel; 3]> {
     }
 }
 
+/// The angles in degrees, one per rotation channel of `rotation` (the joint's rotation
+/// channels in listed order: one, two or three, distinct axes), of the rotation `q`, each
+/// unwrapped to the nearest multiple of 360 of `previous` (the same channels' previous
+/// values) when given. Three channels are [`quat_to_euler`]. One channel about axis `a`
+/// gets `q`'s twist about `a`; two channels `a, b` (`Ra * Rb`) get the `a` angle that turns
+/// the `b` axis where `q` turns it, then the twist about `b` of the rest. Both are exact for
+/// a rotation the channels can express (a copied or blended hinge) and otherwise the
+/// closest such rotation in those terms. None for anything else (no rotation channel, a
+/// repeated axis, a position channel).
+pub fn joint_angles(q: Quat, rotation: &[Channel], previous: Option<&[f64]>) -> Option<Vec<f64>> {
+    if rotation.iter().any(|c| !c.is_rotation()) {
+        return None;
+    }
+    let prev = |i: usize| previous.and_then(|p| p.get(i).copied());
+    let unwrap = |x: f64, i: usize| prev(i).map_or(x, |p| unwrap_near(x, p));
+    let q = quat::normalize(q);
+    let twist = |q: Quat, axis: usize| {
+        let [w, x, y, z] = q;
+        2.0 * [x, y, z][axis].atan2(w)
+    };
+    match *rotation {
+        [a] => Some(vec![unwrap(twist(q, a.axis()).to_degrees(), 0)]),
+        [a, b] if a.axis() != b.axis() => {
+            let (ea, eb) = (AXES[a.axis()], AXES[b.axis()]);
+            let v = quat::rotate(q, eb);
+            let c = [
+                ea[1] * eb[2] - ea[2] * eb[1],
+                ea[2] * eb[0] - ea[0] * eb[2],
+                ea[0] * eb[1] - ea[1] * eb[0],
+            ];
+            let dot = |u: [f64; 3], w: [f64; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+            let alpha = dot(v, c).atan2(dot(v, eb));
+            let rest = quat::mul(quat::from_axis_angle(ea, -alpha), q);
+            let beta = twist(rest, b.axis());
+            Some(vec![unwrap(alpha.to_degrees(), 0), unwrap(beta.to_degrees(), 1)])
+        }
+        [a, b, c] => {
+            let p = previous.filter(|p| p.len() == 3).map(|p| [p[0], p[1], p[2]]);
+            let e = quat_to_euler(q, [a, b, c], p);
+            e.iter().all(|v| v.is_finite()).then(|| e.to_vec())
+        }
+        _ => None,
+    }
+}
+
 fn matrix(q: Quat) -> [[f64; 3]; 3] {
     let [w, x, y, z] = quat::normalize(q);
     [
@@ -272,6 +317,32 @@ mod tests {
         let q = quat::IDENTITY;
         assert!(quat_to_euler(q, [X, X, Z], None)[0].is_nan());
         assert!(quat_to_euler(q, [Channel::Xposition, Y, Z], None)[0].is_nan());
+    }
+
+    #[test]
+    fn angles_of_one_and_two_channel_joints_are_exact() {
+        use Channel::{Xrotation as X, Yrotation as Y, Zrotation as Z};
+        // One channel: the angle back, unwrapped near the previous value.
+        let q = joint_rotation(&[X], &[-130.0]);
+        let a = joint_angles(q, &[X], None).unwrap();
+        assert!((a[0] + 130.0).abs() < 1e-9, "{a:?}");
+        let a = joint_angles(q, &[X], Some(&[220.0])).unwrap();
+        assert!((a[0] - 230.0).abs() < 1e-9, "{a:?}");
+        // Two channels, in both orders, with a middle angle past 90 degrees.
+        for order in [[Z, X], [X, Y], [Y, Z], [X, Z]] {
+            let q = joint_rotation(&order, &[35.0, 120.0]);
+            let a = joint_angles(q, &order, None).unwrap();
+            let back = joint_rotation(&order, &a);
+            assert!(quat::dot(q, back).abs() > 1.0 - 1e-12, "{order:?} {a:?}");
+            assert!((a[0] - 35.0).abs() < 1e-9 && (a[1] - 120.0).abs() < 1e-9, "{a:?}");
+        }
+        // Three channels are quat_to_euler; a repeated axis or a position is no order.
+        let q = joint_rotation(&[Z, X, Y], &[10.0, 20.0, 30.0]);
+        let a = joint_angles(q, &[Z, X, Y], None).unwrap();
+        assert!((a[1] - 20.0).abs() < 1e-9, "{a:?}");
+        assert_eq!(joint_angles(q, &[X, X], None), None);
+        assert_eq!(joint_angles(q, &[Channel::Xposition], None), None);
+        assert_eq!(joint_angles(q, &[], None), None);
     }
 
     #[test]

@@ -95,6 +95,22 @@ impl Skeleton {
                 }
                 _ => {}
             }
+            // Forward kinematics of every reader (render, quality, postprocess) uses these.
+            if let Some(v) = j.offset.iter().find(|v| !v.is_finite()) {
+                return Err(format!("joint {i} ({}): offset {v} is not finite", j.name));
+            }
+            if let Some(v) = j.end_site.iter().flatten().find(|v| !v.is_finite()) {
+                return Err(format!("joint {i} ({}): End Site offset {v} is not finite", j.name));
+            }
+            if let Some((k, c)) =
+                j.channels.iter().enumerate().find(|(k, c)| j.channels[..*k].contains(c))
+            {
+                return Err(format!(
+                    "joint {i} ({}): channel {k} ({}) is listed twice",
+                    j.name,
+                    c.name()
+                ));
+            }
         }
         Ok(())
     }

@@ -98,6 +98,40 @@ impl Asf {
     pub fn bone_index(&self, name: &str) -> Option<usize> {
         self.names.get(name).copied()
     }
+
+    /// An error naming this file when its rest pose has no height (every bone end at one Y),
+    /// which no motion can fix: the first zero-length bone and its line, or the file when
+    /// the bones are merely all horizontal. Checked before the AMC is read, so the message
+    /// blames the ASF, not the AMC.
+    pub fn check_rest_height(&self) -> Result<(), MocapError> {
+        let mut ends = vec![[0.0f64; 3]; self.bones.len()];
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &b in &self.preorder {
+            let bone = &self.bones[b];
+            let base = bone.parent.map_or(self.position, |p| ends[p]);
+            ends[b] = [0, 1, 2].map(|k| base[k] + bone.vector[k]);
+            lo = lo.min(ends[b][1]);
+            hi = hi.max(ends[b][1]);
+        }
+        let height = hi - lo;
+        if height.is_finite() && height > 0.0 {
+            return Ok(());
+        }
+        let zero =
+            self.preorder.iter().skip(1).map(|&b| &self.bones[b]).find(|b| b.vector == [0.0; 3]);
+        Err(match zero {
+            Some(b) => syntax(
+                &self.file,
+                b.line,
+                format!(
+                    "bone `{}` has length 0, and with it the rest pose has no height (every \
+                     bone ends at one height): give the bones their lengths",
+                    b.name
+                ),
+            ),
+            None => MocapError::ZeroHeight { file: self.file.clone(), height },
+        })
+    }
 }
 
 /// Lines of a text with 1-based numbers, skipping blank lines and `#` comments, trimmed.

@@ -91,6 +91,7 @@ pub fn parse_asf_amc(
         }
     }
     let asf = asf::parse_asf(parse::decode_text(asf_text, asf_name)?, asf_name, &opts.limits)?;
+    asf.check_rest_height()?;
     let amc = amc::parse_amc(parse::decode_text(amc_text, amc_name)?, amc_name, &asf)?;
     crate::build_motion(convert(&asf, &amc), amc_name, opts)
 }

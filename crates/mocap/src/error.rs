@@ -95,7 +95,9 @@ pub enum MocapError {
     NoFrames { file: String, line: usize },
     #[error("{file}:{line}: expected `Frame Time: <seconds>`, found `{found}`")]
     BadFrameTimeLine { file: String, line: usize, found: String },
-    #[error("{file}:{line}: frame time `{value}` is not a positive finite number of seconds")]
+    #[error(
+        "{file}:{line}: frame time `{value}` is not a number of seconds from 0.000001 to 3600"
+    )]
     BadFrameTime { file: String, line: usize, value: String },
 
     // ----- numbers and motion lines -------------------------------------------------------

@@ -659,7 +659,7 @@ impl Parser<'_> {
             });
         }
         let frame_time = match parse_number(tokens[2]) {
-            Ok(t) if t > 0.0 => t,
+            Ok(t) if crate::FRAME_TIME_RANGE.contains(&t) => t,
             _ => {
                 return Err(MocapError::BadFrameTime {
                     file: self.f(),
