@@ -22,7 +22,7 @@
 //! few frames; for `asf_amc_reader` CMU's 16.asf with the first frames of 16_15.amc and every
 //! malformed ASF/AMC of `fixtures/bad` with a valid partner; for `artifact_decoder`
 //! `fixtures/bad/*.art` and one small valid artifact of
-//! every kind. What libFuzzer adds to the corpus stays for the next run.
+//! every kind; for `stage_chain` a few fixed setting and value bytes (see `chain_seeds`). What libFuzzer adds to the corpus stays for the next run.
 //!
 //! `RESEQ_FUZZ_STRICT_BACKEND=1` in the environment makes `bvh_reader` also count a clip the
 //! validator accepts but bvh_anim reads differently as a crash (see fuzz/README.md).
@@ -36,7 +36,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TARGETS: [&str; 3] = ["bvh_reader", "artifact_decoder", "asf_amc_reader"];
+const TARGETS: [&str; 4] = ["bvh_reader", "artifact_decoder", "asf_amc_reader", "stage_chain"];
 
 /// libFuzzer flags besides the run time: inputs up to 16 KiB; an input that runs 10 s is a
 /// hang, an allocation over 512 MiB from inputs that small is a hostile-size bug.
@@ -201,6 +201,8 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
     let bvh_dir = corpus.join("bvh_reader");
     let art_dir = corpus.join("artifact_decoder");
     let amc_dir = corpus.join("asf_amc_reader");
+    let chain_dir = corpus.join("stage_chain");
+    std::fs::create_dir_all(&chain_dir)?;
     std::fs::create_dir_all(&bvh_dir)?;
     std::fs::create_dir_all(&art_dir)?;
     std::fs::create_dir_all(&amc_dir)?;
@@ -208,6 +210,10 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
         let path = dir.join(format!("seed-{name}"));
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
     };
+
+    for (name, bytes) in chain_seeds() {
+        write(&chain_dir, name, &bytes)?;
+    }
 
     let fixtures = root.join("fixtures");
     for path in sorted_files(&fixtures, "bvh")? {
@@ -249,6 +255,27 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Seeds of `stage_chain`: 8 setting bytes (frames, joints, channel masks, which artifact
+/// is forged, metric and graph flags, k, landmarks, dims and playback; see the target),
+/// then value bytes from a fixed sequence. One seed per playback, with 1-, 2- and
+/// 3-channel joints, L2 and Lee, matrix and neighbour lists, landmarks or not.
+fn chain_seeds() -> Vec<(String, Vec<u8>)> {
+    let settings: [[u8; 8]; 4] = [
+        [30, 3, 0b1111_1100, 7, 0, 4, 0, 0b0000_0000],
+        [38, 3, 0b0110_0100, 7, 2, 3, 5, 0b0100_0010],
+        [25, 2, 0b0000_1000, 7, 4, 0x85, 0, 0b1001_1001],
+        [39, 3, 0b1110_1000, 7, 16, 6, 9, 0b1100_0100],
+    ];
+    settings
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let values = (0..400u32).map(|v| ((v * 37 + i as u32 * 11) % 61) as u8);
+            (format!("chain-{i}"), s.iter().copied().chain(values).collect())
+        })
+        .collect()
 }
 
 /// The header of an AMC file and its first `keep` frames (frame records start with a line

@@ -161,8 +161,11 @@ fn write_all<'r>(
     rows: impl ExactSizeIterator<Item = &'r [f64]> + Clone,
 ) -> Result<String, MocapError> {
     check_skeleton(skeleton)?;
-    if !(frame_time.is_finite() && frame_time > 0.0) {
-        return Err(bad(format!("frame time {frame_time} is not a positive number of seconds")));
+    // What the reader accepts, so that every written file reads back.
+    if !crate::FRAME_TIME_RANGE.contains(&frame_time) {
+        return Err(bad(format!(
+            "frame time {frame_time} is not a number of seconds from 0.000001 to 3600"
+        )));
     }
     let n = rows.len();
     if n == 0 {
