@@ -356,7 +356,7 @@ mod tests {
         s.joints[1].channels = vec![Channel::Zrotation, Channel::Xrotation];
         s.joints[2].channels = vec![Channel::Xrotation];
         let row: Vec<f64> = (0..12).map(|v| v as f64 * 1.5).collect();
-        let text = write_bvh_rows(&s, 0.01, &[row.clone()]).unwrap();
+        let text = write_bvh_rows(&s, 0.01, std::slice::from_ref(&row)).unwrap();
         assert!(text.contains("CHANNELS 2 Zrotation Xrotation\n"), "{text}");
         assert!(text.contains("CHANNELS 1 Xrotation\n"), "{text}");
         let keep = crate::ReadOptions { lead_in: crate::LeadIn::Keep, ..Default::default() };
