@@ -16,6 +16,7 @@ mod envelope;
 pub mod euler;
 pub mod input;
 pub mod kinematics;
+pub mod memory;
 mod payloads;
 pub mod profiles;
 pub mod quat;
