@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
@@ -64,44 +64,163 @@ pub enum GeodesicError {
 /// symmetric (`G_ij = min(G_ij, G_ji)`), indexed by node, with `g.frames` as its frame map.
 pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
     check(g)?;
-    let n = g.nodes();
-    let size = n
-        .checked_mul(n)
-        .ok_or_else(|| GeodesicError::InvalidGraph(format!("{n} nodes is too many")))?;
-    let mut values = vec![f64::INFINITY; size];
-    values.par_chunks_mut(n).enumerate().for_each_init(BinaryHeap::new, |heap, (src, row)| {
-        dijkstra(g, src, row, heap);
-    });
-    // Serial scan, so the reported pair is the first in row-major order, whatever the threads.
-    if let Some(e) = values.iter().position(|v| v.is_infinite()) {
-        let (from, to) = (e / n, e % n);
-        return Err(GeodesicError::Disconnected {
-            from,
-            to,
-            from_frame: g.frames[from],
-            to_frame: g.frames[to],
-        });
-    }
+    let csr = Csr::new(g);
+    let n = csr.nodes();
+    let mut values = square(n, 0.0f64)?;
+    // Each row is its own Dijkstra's output (filled with infinity first, in parallel, which
+    // also faults the pages in on both cores).
+    let unreachable = values
+        .par_chunks_mut(n)
+        .enumerate()
+        .map_init(BinaryHeap::new, |heap, (src, row)| {
+            row.fill(f64::INFINITY);
+            dijkstra(&csr, src, row, heap);
+            row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+        })
+        .flatten()
+        .min();
+    disconnected(g, unreachable)?;
     // Two runs can differ in the last bit (different summation orders along equal paths).
     symmetrise_min(&mut values, n);
     Ok(Geodesics { frames: g.frames.clone(), values, sources: None })
 }
 
-/// Sets `G_ij = G_ji = min(G_ij, G_ji)`, in square tiles: a plain row-by-row pass reads the
-/// transposed entry one cache line per value, which made this pass cost as much as all the
-/// Dijkstra runs on a 3000-node graph (bench/micro.md).
-fn symmetrise_min(values: &mut [f64], n: usize) {
-    const TILE: usize = 64;
-    for bi in (0..n).step_by(TILE) {
-        for bj in (bi..n).step_by(TILE) {
-            for i in bi..(bi + TILE).min(n) {
-                for j in bj.max(i + 1)..(bj + TILE).min(n) {
-                    let m = values[i * n + j].min(values[j * n + i]);
-                    values[i * n + j] = m;
-                    values[j * n + i] = m;
+/// All-pairs geodesics stored in `f32`, for `reseq run` on large graphs (half the memory of
+/// [`all_pairs`], and no artifact): `n x n`, row major, zero diagonal, exactly symmetric.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompactGeodesics {
+    /// Node -> motion frame, as in the graph.
+    pub frames: Vec<usize>,
+    pub values: Vec<f32>,
+}
+
+/// [`all_pairs`] stored in `f32`: every entry is exactly `all_pairs(g).values[i] as f32`.
+///
+/// Dijkstra runs in `f64` (weights and sums as in [`all_pairs`], the same bits), and each
+/// finished row is rounded to the nearest `f32`. Rounding is monotone, so it commutes with
+/// the `min` of the symmetrisation: the result is the `f64` matrix rounded entry by entry,
+/// within a relative `2^-24` (6.0e-8) of it, far inside the 1e-5 the embedding needs.
+pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
+    check(g)?;
+    let csr = Csr::new(g);
+    let n = csr.nodes();
+    let mut values = square(n, 0.0f32)?;
+    let unreachable = values
+        .par_chunks_mut(n)
+        .enumerate()
+        .map_init(
+            || (BinaryHeap::new(), vec![0.0f64; n]),
+            |(heap, dist), (src, row)| {
+                dist.fill(f64::INFINITY);
+                dijkstra(&csr, src, dist, heap);
+                for (out, &d) in row.iter_mut().zip(dist.iter()) {
+                    *out = d as f32;
+                }
+                dist.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+            },
+        )
+        .flatten()
+        .min();
+    disconnected(g, unreachable)?;
+    symmetrise_min(&mut values, n);
+    Ok(CompactGeodesics { frames: g.frames.clone(), values })
+}
+
+/// An `n x n` buffer of `zero` (zeroed pages come from the allocator untouched, so the rows'
+/// own tasks fault them in, in parallel).
+fn square<T: Clone>(n: usize, zero: T) -> Result<Vec<T>, GeodesicError> {
+    let size = n
+        .checked_mul(n)
+        .ok_or_else(|| GeodesicError::InvalidGraph(format!("{n} nodes is too many")))?;
+    Ok(vec![zero; size])
+}
+
+/// The error for the first unreachable pair in row-major order (the minimum over rows, so
+/// the same pair whatever the threads).
+fn disconnected(g: &Graph, first: Option<(usize, usize)>) -> Result<(), GeodesicError> {
+    match first {
+        None => Ok(()),
+        Some((from, to)) => Err(GeodesicError::Disconnected {
+            from,
+            to,
+            from_frame: g.frames[from],
+            to_frame: g.frames[to],
+        }),
+    }
+}
+
+/// Rows per strip of the symmetrisation (its tiles are `TILE x TILE`).
+const TILE: usize = 64;
+
+/// Sets `G_ij = G_ji = min(G_ij, G_ji)` in `TILE x TILE` tiles, so the transposed entries are
+/// read from cache (a row-by-row pass reads one cache line per value, which made it cost as
+/// much as all the Dijkstra runs on a 3000-node graph, bench/micro.md), and in parallel: the
+/// rows are cut into strips, and the tile pairs `(a, b)`, `(b, a)` of two strips are visited
+/// in the rounds of a round-robin tournament, in which every strip meets every other once and
+/// the pairs of a round are disjoint (safe parallel writes, no locks). `min` does not depend
+/// on the order, so neither do the bits.
+fn symmetrise_min<T: Copy + PartialOrd + Send + Sync>(values: &mut [T], n: usize) {
+    if n < 2 {
+        return;
+    }
+    let mut slots: Vec<Option<&mut [T]>> = values.chunks_mut(TILE * n).map(Some).collect();
+    let strips = slots.len();
+    slots.par_iter_mut().enumerate().for_each(|(s, strip)| {
+        if let Some(strip) = strip {
+            let r0 = s * TILE;
+            let rows = strip.len() / n;
+            for i in 0..rows {
+                for j in i + 1..rows {
+                    let (a, b) = (i * n + r0 + j, j * n + r0 + i);
+                    let m = pick_min(strip[a], strip[b]);
+                    strip[a] = m;
+                    strip[b] = m;
                 }
             }
         }
+    });
+    // The circle method: `even` seats, the last fixed, the others rotating.
+    let even = strips + strips % 2;
+    for round in 0..even - 1 {
+        let mut pairs = Vec::with_capacity(even / 2);
+        for k in 0..even / 2 {
+            let (x, y) = if k == 0 {
+                (even - 1, round)
+            } else {
+                ((round + k) % (even - 1), (round + even - 1 - k) % (even - 1))
+            };
+            let (lo, hi) = (x.min(y), x.max(y));
+            if hi < strips {
+                if let (Some(a), Some(b)) = (slots[lo].take(), slots[hi].take()) {
+                    pairs.push((lo, a, hi, b));
+                }
+            }
+        }
+        pairs.par_iter_mut().for_each(|(lo, a, hi, b)| {
+            let (ra, rb) = (a.len() / n, b.len() / n);
+            let (ca, cb) = (*lo * TILE, *hi * TILE);
+            for i in 0..ra {
+                for j in 0..rb {
+                    // G[ca + i][cb + j] and G[cb + j][ca + i].
+                    let (x, y) = (i * n + cb + j, j * n + ca + i);
+                    let m = pick_min(a[x], b[y]);
+                    a[x] = m;
+                    b[y] = m;
+                }
+            }
+        });
+        for (lo, a, hi, b) in pairs {
+            slots[lo] = Some(a);
+            slots[hi] = Some(b);
+        }
+    }
+}
+
+fn pick_min<T: PartialOrd>(a: T, b: T) -> T {
+    if b < a {
+        b
+    } else {
+        a
     }
 }
 
@@ -112,7 +231,8 @@ fn symmetrise_min(values: &mut [f64], n: usize) {
 /// which is what Landmark MDS needs of it; the other entries are Dijkstra's values.
 pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     check(g)?;
-    let n = g.nodes();
+    let csr = Csr::new(g);
+    let n = csr.nodes();
     if count == 0 || count > n {
         return Err(GeodesicError::LandmarksOutOfRange { landmarks: count, nodes: n });
     }
@@ -130,7 +250,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     };
     // From node 0 only to find the first landmark: the farthest node (lowest index on ties).
     let mut row0 = vec![f64::INFINITY; n];
-    dijkstra(g, 0, &mut row0, &mut heap);
+    dijkstra(&csr, 0, &mut row0, &mut heap);
     if let Some(e) = disconnected(0, &row0) {
         return Err(e);
     }
@@ -144,7 +264,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     for i in 0..count {
         let src = next;
         let row = &mut values[i * n..(i + 1) * n];
-        dijkstra(g, src, row, &mut heap);
+        dijkstra(&csr, src, row, &mut heap);
         if let Some(e) = disconnected(src, row) {
             return Err(e);
         }
@@ -216,50 +336,47 @@ fn check(g: &Graph) -> Result<(), GeodesicError> {
     Ok(())
 }
 
-/// A heap entry ordered so that `BinaryHeap` (a max-heap) pops the smallest distance first,
-/// ties by lower node: a total order, so the pop sequence is fully determined.
-#[derive(Debug, Clone, Copy)]
-struct Entry {
-    dist: f64,
-    node: u32,
+/// The graph's rows for Dijkstra: each edge's target and weight side by side (one cache line
+/// holds most of a node's row).
+struct Csr {
+    offsets: Vec<usize>,
+    edges: Vec<(u32, f64)>,
 }
 
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.dist.total_cmp(&self.dist).then_with(|| other.node.cmp(&self.node))
+impl Csr {
+    fn new(g: &Graph) -> Csr {
+        let offsets = g.row_offsets.clone();
+        let edges = g.neighbours.iter().copied().zip(g.weights.iter().copied()).collect();
+        Csr { offsets, edges }
+    }
+    fn nodes(&self) -> usize {
+        self.offsets.len() - 1
     }
 }
 
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for Entry {}
+/// A heap entry: `BinaryHeap` is a max-heap, so `Reverse` pops the smallest distance first,
+/// ties by lower node. Distances are finite and non-negative, whose `f64` bits as `u64` sort
+/// as the numbers do: a total order, so the pop sequence is fully determined.
+type Entry = Reverse<(u64, u32)>;
 
 /// Single-source shortest paths from `src` into `dist` (length n, filled with infinity).
-fn dijkstra(g: &Graph, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
     heap.clear();
     dist[src] = 0.0;
-    heap.push(Entry { dist: 0.0, node: src as u32 });
-    while let Some(Entry { dist: d, node }) = heap.pop() {
+    heap.push(Reverse((0.0f64.to_bits(), src as u32)));
+    while let Some(Reverse((bits, node))) = heap.pop() {
         let a = node as usize;
+        let d = f64::from_bits(bits);
         if d > dist[a] {
             continue; // a stale entry: `a` was settled at a smaller distance
         }
-        for (b, w) in g.edges(a) {
+        let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
+        for &(b, w) in &g.edges[lo..hi] {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
             let nd = d + w;
-            if nd < dist[b] {
-                dist[b] = nd;
-                heap.push(Entry { dist: nd, node: b as u32 });
+            if nd < dist[b as usize] {
+                dist[b as usize] = nd;
+                heap.push(Reverse((nd.to_bits(), b)));
             }
         }
     }

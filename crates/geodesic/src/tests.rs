@@ -336,3 +336,68 @@ fn all_nodes_as_landmarks_and_bad_counts() {
     assert_eq!(header(&s).settings["landmarks"], "3");
     assert!(!header(&GeodesicSettings::default()).settings.contains_key("landmarks"));
 }
+
+// ---------- f32 storage ----------
+
+#[path = "../benches/synthetic/mod.rs"]
+mod synthetic;
+
+/// Known answer on a mocap-shaped graph (a noisy closed curve's union kNN graph, 1500
+/// nodes, 24 strips of the symmetrisation, an odd count): the tuned stage gives the bits of
+/// the plain reference Dijkstra (binary heap, serial min symmetrisation) kept with the
+/// benches, and the f32 storage is exactly that matrix rounded to f32, so within 2^-24
+/// relative of it.
+#[test]
+fn f32_storage_is_the_f64_matrix_rounded_on_a_synthetic_graph() {
+    let g = synthetic::bench_graph(1500);
+    let reference = synthetic::all_pairs(&g);
+    let full = all_pairs(&g).unwrap();
+    check_shape(&full);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&full.values), bits(&reference));
+    let compact = all_pairs_f32(&g).unwrap();
+    assert_eq!(compact.frames, full.frames);
+    assert_f32_is_rounded(&compact.values, &full.values);
+}
+
+/// The same on random graphs of every small size (strip counts 1 and 2, partial strips).
+#[test]
+fn f32_storage_is_the_f64_matrix_rounded_on_random_graphs() {
+    for (n, seed) in [(1, 1), (2, 2), (63, 3), (64, 4), (65, 5), (130, 6), (200, 7)] {
+        let mut x: u64 = seed;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x >> 11
+        };
+        let mut edges: Vec<(usize, usize, f64)> =
+            (1..n).map(|i| ((next() as usize) % i, i, (next() % 1000) as f64 / 7.0)).collect();
+        for _ in 0..2 * n {
+            let (a, b) = ((next() as usize) % n, (next() as usize) % n);
+            if a < b && !edges.iter().any(|e| (e.0, e.1) == (a, b)) {
+                edges.push((a, b, (next() % 100_000) as f64 / 3.0e3));
+            }
+        }
+        let g = graph(n, &edges);
+        let full = all_pairs(&g).unwrap();
+        check_shape(&full);
+        assert_f32_is_rounded(&all_pairs_f32(&g).unwrap().values, &full.values);
+    }
+}
+
+fn assert_f32_is_rounded(compact: &[f32], full: &[f64]) {
+    assert_eq!(compact.len(), full.len());
+    let n = (full.len() as f64).sqrt() as usize;
+    for (i, (&c, &f)) in compact.iter().zip(full).enumerate() {
+        assert_eq!(c.to_bits(), (f as f32).to_bits(), "entry {i}");
+        assert!((c as f64 - f).abs() <= f * 2f64.powi(-24), "entry {i}: {c} vs {f}");
+        assert_eq!(c, compact[(i % n) * n + i / n], "entry {i} is not symmetric");
+    }
+}
+
+#[test]
+fn f32_storage_reports_the_same_disconnected_pair() {
+    let g = graph(5, &[(0, 1, 1.0), (2, 3, 1.0), (3, 4, 2.0)]);
+    let (a, b) = (all_pairs(&g).unwrap_err(), all_pairs_f32(&g).unwrap_err());
+    assert_eq!(a.to_string(), b.to_string());
+    assert!(matches!(b, GeodesicError::Disconnected { from: 0, to: 2, .. }), "{b}");
+}
