@@ -140,3 +140,50 @@ fn library_neighbour_lists_give_the_dense_graphs() {
         }
     }
 }
+
+/// The f32 route `reseq run` takes above 5000 nodes, against the f64 route of the stage
+/// commands on a real library graph (five walks and a dance, Isomap, L2, k = 10): the
+/// geodesics are the f64 ones rounded to f32 (so within 2^-24 relative), and the embedding
+/// has the f64 route's eigenvalues within 2e-6 l_1 and R(1..10) within 1e-4.
+#[test]
+fn f32_geodesics_and_implicit_mds_agree_with_the_f64_route_on_a_library() {
+    let names = ["07_01.bvh", "07_02.bvh", "07_03.bvh", "07_04.bvh", "16_15.bvh", "05_20.bvh"];
+    let mut clips = Vec::new();
+    for name in names {
+        let Some(m) = read(name) else { return };
+        clips.push(m);
+    }
+    let library = reseq_mocap::concat(clips).unwrap();
+    let t = reseq_tangent::linearise(
+        &library,
+        &reseq_tangent::TangentSettings { global: GlobalDof::Exclude },
+    )
+    .unwrap();
+    let ms = reseq_metric::MetricSettings::new(Metric::L2);
+    let lists = reseq_metric::nearest(&library, &t, &ms, 10).unwrap();
+    let s = reseq_graph::GraphSettings {
+        method: Method::Isomap,
+        k: reseq_graph::KChoice::Fixed(10),
+        keep_largest: true,
+        ..Default::default()
+    };
+    let graph = reseq_graph::build_from_neighbours(&lists, &s).unwrap();
+    assert!(graph.nodes() > 2000, "{} nodes", graph.nodes());
+    let full = reseq_geodesic::all_pairs(&graph).unwrap();
+    let compact = reseq_geodesic::all_pairs_f32(&graph).unwrap();
+    for (i, (&c, &f)) in compact.values.iter().zip(&full.values).enumerate() {
+        assert_eq!(c, f as f32, "entry {i}");
+        assert!((c as f64 - f).abs() <= f * 2f64.powi(-24), "entry {i}");
+    }
+    let mds = reseq_mds::MdsSettings { dims: reseq_mds::Dims::Fixed(4) };
+    let dense = reseq_mds::embed(&full, &mds).unwrap();
+    let implicit = reseq_mds::embed_f32(compact.frames, compact.values, &mds).unwrap();
+    let l1 = dense.eigenvalues[0];
+    for (a, b) in implicit.eigenvalues.iter().zip(&dense.eigenvalues) {
+        assert!((a - b).abs() <= 2.0 * reseq_mds::COMPACT_TOLERANCE * l1, "{a} vs {b}");
+    }
+    for (d, (a, b)) in implicit.residual_variance.iter().zip(&dense.residual_variance).enumerate() {
+        assert!((a - b).abs() <= 1e-4, "R({}): {a} vs {b}", d + 1);
+    }
+    assert_eq!(implicit.elbow, dense.elbow);
+}

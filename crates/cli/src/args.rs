@@ -384,6 +384,12 @@ pub struct RunArgs {
     /// holds report.json holds one complete run.
     #[arg(short, long)]
     pub out: PathBuf,
+    /// Also write the n x n artifacts of a graph above 5000 nodes (geodesics.art, and
+    /// distances.art with --neighbours all), computing them in f64 as the stage commands do.
+    /// Without it such a run keeps its all-pairs geodesics in memory only, in f32 (within
+    /// 2^-24 relative of the f64 values), and embeds them without forming B.
+    #[arg(long)]
+    pub keep_artifacts: bool,
     #[command(flatten)]
     pub memory: MemoryOpts,
 }

@@ -655,6 +655,20 @@ fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> 
     Loaded::new(header, reseq_mds::embed(&geo.payload, &s)?)
 }
 
+/// MDS of the f32 geodesics `run` keeps in memory; the embedding's header names the graph
+/// as its input (there is no geodesics artifact) and records the storage.
+fn stage_mds_f32(
+    geo: reseq_geodesic::CompactGeodesics,
+    g: &Loaded<Graph>,
+    o: &MdsOpts,
+) -> Result<Loaded<Embedding>> {
+    let s = mds_settings(o)?;
+    let header = reseq_mds::header(&s)
+        .setting("geodesics", "all pairs, f32, in memory")
+        .input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_mds::embed_f32(geo.frames, geo.values, &s)?)
+}
+
 fn stage_sequence(
     g: &Loaded<Graph>,
     e: &Loaded<Embedding>,
@@ -843,6 +857,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         post: PostOpts::default(),
         mode: ModeOpts::default(),
         out: a.out.clone(),
+        keep_artifacts: false,
         memory: MemoryOpts::default(),
     };
     let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
@@ -914,6 +929,8 @@ fn print_summary(r: &Report, out: &Path) {
         let at = files.iter().position(|f| *f == "resequenced.bvh").unwrap_or(files.len());
         files.insert(at, crate::report::POSTPROCESS_FILE);
     }
+    // Above 5000 nodes the n x n artifacts are written only with --keep-artifacts.
+    files.retain(|f| out.join(f).is_file());
     println!("Wrote {}: {}", out.display(), files.join(", "));
     // All-pairs geodesics and full MDS grow as n^2 to n^3: past a few thousand nodes say
     // what the landmark method would save.
@@ -931,6 +948,10 @@ fn print_summary(r: &Report, out: &Path) {
         );
     }
 }
+
+/// Above this many nodes `run` (without --keep-artifacts) writes no n x n artifact: the n x n
+/// f64 files would be over 200 MB, and nobody reads them but the stage commands.
+const COMPACT_NODES: usize = 5000;
 
 /// Above this many nodes a run without landmarks prints what `--landmarks` would save.
 const LANDMARK_HINT_NODES: usize = 5000;
@@ -1028,8 +1049,21 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let distances =
         timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric, keep))?;
     let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
-    let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
-    let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
+    // Above COMPACT_NODES the n x n artifacts are not written unless asked for: all-pairs
+    // geodesics stay in memory in f32 and the embedding never forms B.
+    let compact = a.landmarks.landmarks.is_none()
+        && !a.keep_artifacts
+        && graph.payload.nodes() > COMPACT_NODES;
+    let (geodesics, embedding) = if compact {
+        let geo =
+            timed(&mut times, "geodesic", || Ok(reseq_geodesic::all_pairs_f32(&graph.payload)?))?;
+        let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &a.mds))?;
+        (None, embedding)
+    } else {
+        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
+        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
+        (Some(geodesics), embedding)
+    };
     let path =
         timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, Some(&motion), &seq))?;
     let output = if post.is_off() {
@@ -1045,9 +1079,13 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let t0 = Instant::now();
     motion.write(&staging.path("motion.art"))?;
     tangent.write(&staging.path("tangent.art"))?;
-    distances.write(&staging.path(distances.file_name()))?;
+    if !(compact && matches!(distances, PoseDistances::All(_))) {
+        distances.write(&staging.path(distances.file_name()))?;
+    }
     graph.write(&staging.path("graph.art"))?;
-    geodesics.write(&staging.path("geodesics.art"))?;
+    if let Some(geodesics) = &geodesics {
+        geodesics.write(&staging.path("geodesics.art"))?;
+    }
     embedding.write(&staging.path("embedding.art"))?;
     path.write(&staging.path("path.art"))?;
     if let Some(out) = &output {

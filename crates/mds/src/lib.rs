@@ -127,36 +127,14 @@ pub fn header(settings: &MdsSettings) -> Header {
 /// The embedding has the chosen number of dimensions (fixed, or the elbow for `auto`); the
 /// eigenvalues and the residual-variance curve always cover `min(10, n)` dimensions.
 pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
-    if let Dims::Fixed(d) = s.dims {
-        if !(1..=MAX_DIMS).contains(&d) {
-            return Err(MdsError::DimsOutOfRange(d));
-        }
-    }
     let n = g.nodes();
-    if n == 0 {
-        return Err(MdsError::Empty);
-    }
-    if let Dims::Fixed(d) = s.dims {
-        if d > n {
-            return Err(MdsError::TooFewNodes { dims: d, nodes: n });
-        }
-    }
+    check_dims(s, n)?;
     if let Some(sources) = &g.sources {
         return landmark_embed(g, sources, s);
     }
     check_geodesics(g)?;
-
     if n == 1 {
-        // One point: it sits at the origin; B = [0], so its one eigenvalue is 0, and G has
-        // no variance, so R(1) = 0 by the rule in `residual_variance`.
-        return Ok(Embedding {
-            frames: g.frames.clone(),
-            dims: 1,
-            coords: vec![0.0],
-            eigenvalues: vec![0.0],
-            residual_variance: vec![0.0],
-            elbow: 1,
-        });
+        return Ok(single_point(g.frames.clone()));
     }
 
     let m = MAX_DIMS.min(n);
@@ -175,28 +153,76 @@ pub fn embed(g: &Geodesics, s: &MdsSettings) -> Result<Embedding, MdsError> {
         // `b` (n x n) is dropped here, before the residual variance needs memory of its own.
     };
     fix_signs(&mut vectors);
+    let all = coordinates(&eigenvalues, &vectors);
+    let residual_variance = residual_variance(g, &all, m);
+    finish(g.frames.clone(), s, all, m, eigenvalues, residual_variance)
+}
 
-    // All m coordinates, row major: the residual variance needs every d.
+/// The dimension setting against the node count (landmark counts are checked later).
+fn check_dims(s: &MdsSettings, n: usize) -> Result<(), MdsError> {
+    if let Dims::Fixed(d) = s.dims {
+        if !(1..=MAX_DIMS).contains(&d) {
+            return Err(MdsError::DimsOutOfRange(d));
+        }
+    }
+    if n == 0 {
+        return Err(MdsError::Empty);
+    }
+    if let Dims::Fixed(d) = s.dims {
+        if d > n {
+            return Err(MdsError::TooFewNodes { dims: d, nodes: n });
+        }
+    }
+    Ok(())
+}
+
+/// One point: it sits at the origin; B = [0], so its one eigenvalue is 0, and G has no
+/// variance, so R(1) = 0 by the rule in `residual_variance`.
+fn single_point(frames: Vec<usize>) -> Embedding {
+    Embedding {
+        frames,
+        dims: 1,
+        coords: vec![0.0],
+        eigenvalues: vec![0.0],
+        residual_variance: vec![0.0],
+        elbow: 1,
+    }
+}
+
+/// All `m` coordinates `u_p[a] sqrt(l_p)`, row major (the residual variance needs every d);
+/// an eigenvalue that counts as zero gives a zero coordinate.
+fn coordinates(eigenvalues: &[f64], vectors: &Mat<f64>) -> Vec<f64> {
+    let m = eigenvalues.len();
     let l1 = eigenvalues[0];
     let scales: Vec<f64> = eigenvalues
         .iter()
         .map(|&l| if l > 0.0 && l > ZERO_EIGENVALUE * l1 { l.sqrt() } else { 0.0 })
         .collect();
-    let mut all = vec![0.0; n * m];
+    let mut all = vec![0.0; vectors.nrows() * m];
     for (a, row) in all.chunks_exact_mut(m).enumerate() {
         for (p, y) in row.iter_mut().enumerate() {
             *y = vectors[(a, p)] * scales[p];
         }
     }
+    all
+}
 
-    let residual_variance = residual_variance(g, &all, m);
+/// The embedding in the chosen number of dimensions (fixed, or the elbow).
+fn finish(
+    frames: Vec<usize>,
+    s: &MdsSettings,
+    all: Vec<f64>,
+    m: usize,
+    eigenvalues: Vec<f64>,
+    residual_variance: Vec<f64>,
+) -> Result<Embedding, MdsError> {
     let elbow = elbow(&residual_variance);
     let dims = match s.dims {
         Dims::Fixed(d) => d,
         Dims::Auto => elbow,
     };
     let coords = all.chunks_exact(m).flat_map(|row| row[..dims].iter().copied()).collect();
-    Ok(Embedding { frames: g.frames.clone(), dims, coords, eigenvalues, residual_variance, elbow })
+    Ok(Embedding { frames, dims, coords, eigenvalues, residual_variance, elbow })
 }
 
 /// Landmark MDS (de Silva & Tenenbaum; METHOD section 6) from the `L x n` landmark rows.
@@ -428,7 +454,31 @@ const KRYLOV_MAX_COLUMNS: usize = 1200;
 /// basis reaches [`KRYLOV_MAX_COLUMNS`] unconverged, subspace iteration continues from its
 /// best vectors.
 fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
-    let n = b.nrows();
+    krylov_op(&Operator::dense(b), m)
+}
+
+/// A symmetric `n x n` operator given by its products `X -> B X`, and the residual tolerance
+/// (relative to `l_1`) its products are accurate enough to reach.
+struct Operator<'a> {
+    n: usize,
+    apply: Box<dyn Fn(MatRef<'_, f64>) -> Mat<f64> + Sync + 'a>,
+    tolerance: f64,
+}
+
+impl<'a> Operator<'a> {
+    /// A dense `B` held in memory, to [`TOLERANCE`].
+    fn dense(b: MatRef<'a, f64>) -> Operator<'a> {
+        Operator {
+            n: b.nrows(),
+            apply: Box::new(move |x| mul_symmetric(b, x)),
+            tolerance: TOLERANCE,
+        }
+    }
+}
+
+/// [`krylov_top`] on any operator.
+fn krylov_op(op: &Operator<'_>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
+    let n = op.n;
     let m = m.min(n);
     let p = (m + OVERSAMPLING).min(n);
     let max_cols = KRYLOV_MAX_COLUMNS.min(n);
@@ -453,7 +503,7 @@ fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsE
             }
             block = orthonormal_basis(block.as_ref());
         }
-        let w = mul_symmetric(b, block.as_ref());
+        let w = (op.apply)(block.as_ref());
         // The new column block of H (and, by symmetry, its row block).
         let new_cols = cols + width;
         let mut grown = Mat::<f64>::zeros(new_cols, new_cols);
@@ -510,7 +560,7 @@ fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsE
             })
             .fold(0.0, f64::max);
         // A basis of all n columns is exact: its Ritz pairs are the eigenpairs.
-        if wanted == m && (worst <= TOLERANCE * scale || new_cols == n) {
+        if wanted == m && (worst <= op.tolerance * scale || new_cols == n) {
             let vecs = Mat::from_fn(n, m, |i, k| u[(i, k)]);
             return Ok((theta[..m].to_vec(), vecs));
         }
@@ -520,7 +570,7 @@ fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsE
     }
     // Unconverged at the largest basis: subspace iteration from the best Ritz vectors.
     let start = best.map(|(_, u)| u);
-    subspace_from(b, m, start)
+    subspace_op(op, m, start)
 }
 
 /// The top `m` eigenpairs of the symmetric `b` by block subspace iteration.
@@ -540,17 +590,17 @@ fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsE
 /// 500 iterations, an error that reports the residual reached.
 #[cfg(test)]
 fn subspace_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
-    subspace_from(b, m, None)
+    subspace_op(&Operator::dense(b), m, None)
 }
 
-/// [`subspace_top`] from the columns of `start` (the pseudo-random block when `None` or when
-/// it is not `n x p`).
-fn subspace_from(
-    b: MatRef<'_, f64>,
+/// [`subspace_top`] on any operator, from the columns of `start` (the pseudo-random block when
+/// `None` or when it is not `n x p`).
+fn subspace_op(
+    op: &Operator<'_>,
     m: usize,
     start: Option<Mat<f64>>,
 ) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
-    let n = b.nrows();
+    let n = op.n;
     let m = m.min(n);
     let p = (m + OVERSAMPLING).min(n);
     let start = match start {
@@ -561,7 +611,7 @@ fn subspace_from(
     let mut shift = 0.0f64;
     let mut worst = f64::INFINITY;
     for _ in 0..MAX_ITERATIONS {
-        let w = mul_symmetric(b, x.as_ref()); // B X
+        let w = (op.apply)(x.as_ref()); // B X
         let mut h = Mat::<f64>::zeros(p, p);
         matmul(h.as_mut(), Accum::Replace, x.transpose(), w.as_ref(), 1.0, Par::Seq);
         // X' B X is symmetric up to rounding; the eigensolver reads one triangle, so make
@@ -587,7 +637,7 @@ fn subspace_from(
                 r2.sqrt()
             })
             .fold(0.0, f64::max);
-        if worst <= TOLERANCE * scale {
+        if worst <= op.tolerance * scale {
             let vecs = Mat::from_fn(n, m, |i, k| u[(i, k)]);
             return Ok((theta[..m].to_vec(), vecs));
         }
@@ -606,7 +656,7 @@ fn subspace_from(
         pairs: m,
         iterations: MAX_ITERATIONS,
         residual: worst,
-        tolerance: TOLERANCE,
+        tolerance: op.tolerance,
     })
 }
 
@@ -826,6 +876,9 @@ fn elbow(r: &[f64]) -> usize {
     }
     best.0
 }
+
+mod compact;
+pub use compact::{embed_f32, COMPACT_TOLERANCE};
 
 #[cfg(test)]
 mod tests;

@@ -672,3 +672,121 @@ fn the_krylov_path_of_embed_is_deterministic_across_threads() {
         assert!((a - f).abs() <= 1e-9 * full[0], "{k}: {a} vs {f}");
     }
 }
+
+// ---------- f32 storage, implicit centring ----------
+
+fn to_f32(g: &Geodesics) -> Vec<f32> {
+    g.values.iter().map(|&v| v as f32).collect()
+}
+
+/// Compares the f32 route with the f64 route on the same geodesics: eigenvalues within
+/// `COMPACT_TOLERANCE` of `l_1` (the bound a Ritz residual gives), R(1..10) within 1e-5, and
+/// the first `dims` coordinates within `coord_tol` of the largest.
+fn assert_compact_agrees(g: &Geodesics, dims: usize, coord_tol: f64) {
+    let dense = embed(g, &fixed(dims)).unwrap();
+    let compact = embed_f32(g.frames.clone(), to_f32(g), &fixed(dims)).unwrap();
+    assert_eq!(compact.frames, dense.frames);
+    assert_eq!(compact.dims, dims);
+    let l1 = dense.eigenvalues[0];
+    assert_eq!(compact.eigenvalues.len(), dense.eigenvalues.len());
+    for (p, (a, b)) in compact.eigenvalues.iter().zip(&dense.eigenvalues).enumerate() {
+        assert!((a - b).abs() <= 2.0 * COMPACT_TOLERANCE * l1, "l_{}: {a} vs {b}", p + 1);
+    }
+    for (d, (a, b)) in compact.residual_variance.iter().zip(&dense.residual_variance).enumerate() {
+        assert!((a - b).abs() <= 1e-5, "R({}): {a} vs {b}", d + 1);
+    }
+    let scale = dense.coords.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    for (i, (a, b)) in compact.coords.iter().zip(&dense.coords).enumerate() {
+        assert!((a - b).abs() <= coord_tol * scale, "coordinate {i}: {a} vs {b}");
+    }
+}
+
+/// Known answer: points in 3-D. B is the Gram matrix of the centred points, so its top
+/// three eigenvalues are those of `Yc' Yc` and the rest are zero; R(3) is 0.
+#[test]
+fn f32_route_recovers_points_in_space() {
+    let mut r = Lcg(77);
+    let n = 300;
+    let pts: Vec<Vec<f64>> =
+        (0..n).map(|_| vec![4.0 * r.next(), 2.0 * r.next(), 0.5 * r.next()]).collect();
+    let g = geodesics_from_points(&pts);
+    let e = embed_f32(g.frames.clone(), to_f32(&g), &fixed(3)).unwrap();
+    // Eigenvalues of the 3 x 3 scatter matrix of the centred points.
+    let mean: Vec<f64> = (0..3).map(|d| pts.iter().map(|p| p[d]).sum::<f64>() / n as f64).collect();
+    let scatter = Mat::from_fn(3, 3, |i, j| {
+        pts.iter().map(|p| (p[i] - mean[i]) * (p[j] - mean[j])).sum::<f64>()
+    });
+    let (asc, _) = symmetric_eigen(scatter.as_ref()).unwrap();
+    let l1 = asc[2];
+    for p in 0..3 {
+        let expect = asc[2 - p];
+        assert!((e.eigenvalues[p] - expect).abs() <= 1e-5 * l1, "l_{}", p + 1);
+    }
+    for &l in &e.eigenvalues[3..] {
+        assert!(l.abs() <= 1e-5 * l1, "a zero eigenvalue came out as {l}");
+    }
+    assert!(e.residual_variance[2] < 1e-9, "R(3) = {}", e.residual_variance[2]);
+    assert!(distance_error(&e, &g) < 1e-4, "{}", distance_error(&e, &g));
+}
+
+#[test]
+fn f32_route_agrees_with_the_f64_route_on_a_swiss_roll() {
+    // 400 nodes: Lanczos on a graph whose B has large negative eigenvalues.
+    assert_compact_agrees(&swiss_roll_geodesics(400, 8), 4, 1e-4);
+}
+
+#[path = "../../geodesic/benches/synthetic/mod.rs"]
+mod synthetic;
+
+/// The bench's mocap-shaped graph (a noisy closed curve, eigenvalues in near-equal pairs)
+/// at 2500 nodes, where the f64 route also runs block Lanczos.
+#[test]
+fn f32_route_agrees_with_the_f64_route_on_a_curve_graph() {
+    let graph = synthetic::bench_graph(2500);
+    let values = synthetic::all_pairs(&graph);
+    let g = Geodesics { frames: graph.frames.clone(), values, sources: None };
+    assert_compact_agrees(&g, 4, 1e-3);
+}
+
+#[test]
+fn f32_route_rejects_what_the_f64_route_rejects() {
+    let g = geodesics_from_points(&line_points(5, 3));
+    let bad = |edit: &dyn Fn(&mut Vec<f32>)| {
+        let mut v = to_f32(&g);
+        edit(&mut v);
+        let w: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+        let dense = Geodesics { frames: g.frames.clone(), values: w, sources: None };
+        let a = embed(&dense, &fixed(2)).unwrap_err().to_string();
+        let b = embed_f32(g.frames.clone(), v, &fixed(2)).unwrap_err().to_string();
+        assert_eq!(a, b);
+        b
+    };
+    assert!(bad(&|v| v[7] = f32::NAN).contains("not a finite"));
+    assert!(bad(&|v| v[6] = 1.0).contains("nonzero diagonal"));
+    assert!(bad(&|v| v[3] += 1.0).contains("not symmetric"));
+    assert!(bad(&|v| v.pop().map_or((), |_| ())).contains("values, expected"));
+    let e = embed_f32(g.frames.clone(), to_f32(&g), &fixed(11)).unwrap_err();
+    assert!(matches!(e, MdsError::DimsOutOfRange(11)), "{e}");
+    let e = embed_f32(vec![0], vec![0.0], &MdsSettings::default()).unwrap();
+    assert_eq!(
+        e,
+        embed(
+            &Geodesics { frames: vec![0], values: vec![0.0], sources: None },
+            &MdsSettings::default()
+        )
+        .unwrap()
+    );
+}
+
+#[test]
+fn f32_route_is_deterministic_across_threads() {
+    let g = swiss_roll_geodesics(300, 8);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| embed_f32(g.frames.clone(), to_f32(&g), &fixed(4)).unwrap())
+    };
+    assert_eq!(run(1), run(2));
+}
