@@ -202,6 +202,11 @@ pub struct GraphOpts {
     /// Keep only the largest connected component instead of failing on a disconnected graph.
     #[arg(long)]
     pub keep_largest: bool,
+    /// Join the components of a disconnected graph instead, as scikit-learn's Isomap does:
+    /// every pair of components by an edge between their closest frames (the pose distance).
+    /// Needs the whole distance matrix (--neighbours all above 5000 frames).
+    #[arg(long, conflicts_with = "keep_largest")]
+    pub connect: bool,
 }
 
 /// Landmark Isomap (METHOD section 6): geodesics from a few landmarks instead of all pairs.

@@ -254,6 +254,7 @@ fn graph_settings(o: &GraphOpts) -> Result<reseq_graph::GraphSettings> {
         c_ctn: o.c_ctn,
         tvwin: o.tvwin,
         keep_largest: o.keep_largest,
+        connect: o.connect,
     })
 }
 
@@ -838,6 +839,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             c_ctn: 10.0,
             tvwin: None,
             keep_largest: false,
+            connect: false,
         },
         landmarks: LandmarkOpts::default(),
         mds: MdsOpts { dims: "auto".into() },
@@ -1364,6 +1366,7 @@ mod landmark_tests {
             c_ctn: 10.0,
             tvwin,
             keep_largest: false,
+            connect: false,
         }
     }
 

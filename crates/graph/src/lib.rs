@@ -60,6 +60,10 @@ pub struct GraphSettings {
     pub tvwin: Option<usize>,
     /// Keep the largest component instead of failing on a disconnected graph.
     pub keep_largest: bool,
+    /// Join the components of a disconnected graph instead (scikit-learn's Isomap): every
+    /// pair of components by its shortest inter-component pair, an edge weighted by the pose
+    /// distance. Needs the whole distance matrix.
+    pub connect: bool,
 }
 
 impl Default for GraphSettings {
@@ -72,6 +76,7 @@ impl Default for GraphSettings {
             c_ctn: 10.0,
             tvwin: None,
             keep_largest: false,
+            connect: false,
         }
     }
 }
@@ -89,14 +94,20 @@ impl GraphSettings {
 /// The header of a graph artifact, with every setting (the effective `c_atn`; `tvwin` as
 /// given, or `auto`, the resolved value being in [`Graph::tvwin`]).
 pub fn header(s: &GraphSettings) -> Header {
-    Header::new(ArtifactKind::Graph, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+    let h = Header::new(ArtifactKind::Graph, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .setting("method", s.method)
         .setting("st-variant", s.variant)
         .setting("k", s.k)
         .setting("c-atn", s.effective_c_atn())
         .setting("c-ctn", s.c_ctn)
         .setting("tvwin", s.tvwin.map_or_else(|| "auto".to_owned(), |t| t.to_string()))
-        .setting("keep-largest", s.keep_largest)
+        .setting("keep-largest", s.keep_largest);
+    // Recorded only when set, so the headers (and digests) of other graphs are unchanged.
+    if s.connect {
+        h.setting("connect", "shortest-inter-component-pairs")
+    } else {
+        h
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -155,17 +166,24 @@ pub enum GraphError {
     DisconnectedWithinNeighbours { components: usize, k: usize, kept: usize },
     #[error(
         "the neighbourhood graph with k = {k} has {components} connected components; the \
-         smallest k that connects it is {min_k}: use --k {min_k}, or --keep-largest to keep only \
-         the largest component"
+         smallest k that connects it is {min_k}: use --k {min_k}, --connect to join the components \
+         by their closest frames, or --keep-largest to keep only the largest component"
     )]
     Disconnected { components: usize, k: usize, min_k: usize },
     #[error(
         "the neighbourhood graph with k = {k} has {components} connected components, and no k \
          below the number of frames ({n}) connects it (clips whose frames never become \
-         non-trivial neighbours stay apart): use --keep-largest to keep only the largest \
-         component"
+         non-trivial neighbours stay apart): use --connect to join the components by their \
+         closest frames, or --keep-largest to keep only the largest component"
     )]
     NeverConnected { components: usize, k: usize, n: usize },
+    #[error("--connect and --keep-largest exclude each other: choose one")]
+    ConnectAndKeepLargest,
+    #[error(
+        "--connect needs the whole distance matrix (the shortest pair between two components \
+         need not be in any frame's neighbour list): rerun the metric stage with --neighbours all"
+    )]
+    ConnectNeedsMatrix,
 }
 
 /// Builds the neighbourhood graph of `d` (METHOD section 4).
@@ -256,7 +274,15 @@ fn build_from(src: Source, meta: Meta, p: Params, s: &GraphSettings) -> Result<G
             }
         }
     }
-    let frames: Vec<usize> = if components > 1 {
+    let mut rows = rows;
+    let frames: Vec<usize> = if components > 1 && s.connect {
+        let dense = match st.sh.src {
+            Source::Dense(d) => d,
+            Source::Sparse(_) => return Err(GraphError::ConnectNeedsMatrix),
+        };
+        connect_components(&mut rows, dense, &uf.into_labeling());
+        (0..n).collect()
+    } else if components > 1 {
         if !s.keep_largest {
             return Err(match (min_k, sparse_kept) {
                 (Some(min_k), _) => GraphError::Disconnected { components, k, min_k },
@@ -303,6 +329,46 @@ fn build_from(src: Source, meta: Meta, p: Params, s: &GraphSettings) -> Result<G
         frame_time: meta.frame_time,
         clip_starts: meta.clip_starts.to_vec(),
     })
+}
+
+/// Joins the components as scikit-learn's Isomap does (`sklearn.utils.graph.
+/// _fix_connected_components`): components numbered by their lowest frame, and for every
+/// pair of them, component `i` with each earlier `j`, one edge between the closest frames
+/// `(a in i, b in j)` (ties: the first in the order of `a`, then `b`), weighted by their
+/// distance in `d` (`n x n`). `rows` stay sorted by neighbour.
+fn connect_components(rows: &mut [Vec<(u32, f64)>], d: &[f64], labels: &[u32]) {
+    let n = rows.len();
+    // Union-find labels are representatives; renumber by lowest frame.
+    let mut number = std::collections::BTreeMap::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    for (a, &l) in labels.iter().enumerate() {
+        let c = *number.entry(l).or_insert_with(|| {
+            members.push(Vec::new());
+            members.len() - 1
+        });
+        members[c].push(a);
+    }
+    let mut joins = Vec::new();
+    for i in 0..members.len() {
+        for j in 0..i {
+            let mut best = (f64::INFINITY, 0, 0);
+            for &a in &members[i] {
+                for &b in &members[j] {
+                    if d[a * n + b] < best.0 {
+                        best = (d[a * n + b], a, b);
+                    }
+                }
+            }
+            joins.push(best);
+        }
+    }
+    for (w, a, b) in joins {
+        rows[a].push((b as u32, w));
+        rows[b].push((a as u32, w));
+    }
+    for row in rows.iter_mut() {
+        row.sort_by_key(|e| e.0);
+    }
 }
 
 /// The smallest k whose graph is one component under `connectivity` (the k setting is
@@ -410,6 +476,9 @@ fn prepare_settings(s: &GraphSettings, frame_time: f64) -> Result<Params, GraphE
     }
     if let KChoice::Fixed(0) = s.k {
         return Err(GraphError::ZeroK);
+    }
+    if s.connect && s.keep_largest {
+        return Err(GraphError::ConnectAndKeepLargest);
     }
     let kind = match (s.method, s.variant) {
         (Method::Isomap, _) => Kind::Isomap,
