@@ -69,6 +69,10 @@ enum Task {
         /// Run only the synthetic library.
         #[arg(long)]
         synthetic_only: bool,
+        /// The library: clip names in ../shared/mocap/cmu/bvh (without .bvh), in order;
+        /// default every Daz-release clip. `issue12` names the 17 clips of issue 12.
+        #[arg(long, value_delimiter = ',')]
+        clips: Vec<String>,
     },
     /// Run every fuzz target for the given number of seconds each.
     Fuzz {
@@ -84,8 +88,9 @@ fn main() -> Result<()> {
         Task::Paper => paper::run(&root()),
         Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
-        Task::Bench { sizes, landmarks, sklearn_max, synthetic, noise, synthetic_only } => {
+        Task::Bench { sizes, landmarks, sklearn_max, synthetic, noise, synthetic_only, clips } => {
             let opts = bench::BenchOpts {
+                clips,
                 sizes,
                 landmarks,
                 sklearn_max,
