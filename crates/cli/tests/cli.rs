@@ -428,3 +428,49 @@ fn graph_from_short_lists_says_how_many_to_keep() {
         assert_bad_input(&o, &x, &["--neighbours"]);
     }
 }
+
+/// Above 5000 nodes `run` writes no n x n artifact unless --keep-artifacts, and its f32
+/// route embeds like the f64 one (R(1..10) within 1e-4); --connect joins the three clips'
+/// components (it needs the matrix, which is then not written either).
+#[test]
+fn run_above_5000_nodes_writes_n_by_n_artifacts_only_when_asked() {
+    let Some(dir) = shared_mocap() else { return };
+    let clips: Vec<String> = ["14_08", "60_01", "05_20"]
+        .iter()
+        .map(|c| dir.join(format!("cmu/bvh/{c}.bvh")).display().to_string())
+        .collect();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut args = vec!["run", "--start", "0", "--end", "3000", "--paper", "--k", "10"];
+        args.extend(clips.iter().map(String::as_str));
+        args.extend(["--neighbours", "all", "--connect", "--dims", "4", "-o", s(&out)]);
+        args.extend_from_slice(extra);
+        let o = reseq(&args);
+        assert_ok(&o);
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
+        (out, text(&o), report)
+    };
+    let (compact, said, report) = run("compact", &[]);
+    assert!(report["kept_frames"].as_u64().unwrap() > 5000, "{report}");
+    for f in ["geodesics.art", "distances.art"] {
+        assert!(!compact.join(f).exists(), "{f}");
+        assert!(!said.contains(f), "{said}");
+    }
+    assert!(compact.join("embedding.art").is_file());
+    let (kept, said, full) = run("kept", &["--keep-artifacts"]);
+    for f in ["geodesics.art", "distances.art"] {
+        assert!(kept.join(f).is_file(), "{f}");
+        assert!(said.contains(f), "{said}");
+    }
+    let r = |v: &serde_json::Value| -> Vec<f64> {
+        serde_json::from_value(v["residual_variance"].clone()).unwrap()
+    };
+    let (a, b) = (r(&report), r(&full));
+    assert_eq!(a.len(), 10);
+    for (d, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert!((x - y).abs() <= 1e-4, "R({}): {x} vs {y}", d + 1);
+    }
+}
