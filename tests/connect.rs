@@ -36,9 +36,10 @@ fn connect_matches_scikit_learn_geodesics() {
         reseq_graph::build(&d, &reseq_graph::GraphSettings { connect: true, ..s.clone() }).unwrap();
     assert_eq!((g.nodes(), g.components), (n, 3));
     let geo = reseq_geodesic::all_pairs(&g).unwrap();
-    for a in 0..n {
-        for b in 0..n {
-            let (ours, theirs) = (geo.get(a, b), expected[a][b]);
+    assert_eq!(expected.len(), n);
+    for (a, row) in expected.iter().enumerate() {
+        for (b, &theirs) in row.iter().enumerate() {
+            let ours = geo.get(a, b);
             assert!(
                 (ours - theirs).abs() <= 1e-12 * theirs.max(1.0),
                 "{a} {b}: {ours} vs {theirs}"

@@ -459,9 +459,12 @@ fn krylov_top(b: MatRef<'_, f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsE
 
 /// A symmetric `n x n` operator given by its products `X -> B X`, and the residual tolerance
 /// (relative to `l_1`) its products are accurate enough to reach.
+/// `X -> B X`.
+type Product<'a> = Box<dyn Fn(MatRef<'_, f64>) -> Mat<f64> + Sync + 'a>;
+
 struct Operator<'a> {
     n: usize,
-    apply: Box<dyn Fn(MatRef<'_, f64>) -> Mat<f64> + Sync + 'a>,
+    apply: Product<'a>,
     tolerance: f64,
 }
 
