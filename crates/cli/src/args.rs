@@ -210,6 +210,11 @@ pub struct GraphOpts {
     /// Keep only the largest connected component instead of failing on a disconnected graph.
     #[arg(long)]
     pub keep_largest: bool,
+    /// Join the components of a disconnected graph instead, as scikit-learn's Isomap does:
+    /// every pair of components by an edge between their closest frames (the pose distance).
+    /// Needs the whole distance matrix (--neighbours all above 5000 frames).
+    #[arg(long, conflicts_with = "keep_largest")]
+    pub connect: bool,
 }
 
 /// Landmark Isomap (METHOD section 6): geodesics from a few landmarks instead of all pairs.
@@ -401,6 +406,12 @@ pub struct RunArgs {
     /// holds report.json holds one complete run.
     #[arg(short, long)]
     pub out: PathBuf,
+    /// Also write the n x n artifacts of a graph above 5000 nodes (geodesics.art, and
+    /// distances.art with --neighbours all), computing them in f64 as the stage commands do.
+    /// Without it such a run keeps its all-pairs geodesics in memory only, in f32 (within
+    /// 2^-24 relative of the f64 values), and embeds them without forming B.
+    #[arg(long)]
+    pub keep_artifacts: bool,
     #[command(flatten)]
     pub memory: MemoryOpts,
 }
