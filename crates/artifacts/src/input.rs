@@ -79,6 +79,17 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
     Ok(bytes)
 }
 
+/// Reads a whole stream (standard input, a pipe) under the same rule: at most `limit + 1`
+/// bytes are taken from it, and more than `limit` is [`InputError::TooLarge`].
+pub fn read_limited_stream(stream: impl Read, limit: u64) -> Result<Vec<u8>, InputError> {
+    let mut bytes = Vec::new();
+    stream.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(InputError::TooLarge { size: None, limit });
+    }
+    Ok(bytes)
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -112,6 +123,15 @@ mod tests {
         assert_eq!(buf.len(), 21);
         assert!(f.read_into(&mut buf, u64::MAX).is_err());
         assert_eq!(buf.len(), 1001, "exactly one byte past the limit is read");
+    }
+
+    #[test]
+    fn a_stream_at_the_limit_is_read_and_one_byte_over_is_refused() {
+        assert_eq!(read_limited_stream(&b"0123456789"[..], 10).unwrap(), b"0123456789");
+        match read_limited_stream(std::io::repeat(7), 9) {
+            Err(InputError::TooLarge { size: None, limit: 9 }) => {}
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -67,6 +67,32 @@ pub enum Command {
     Render(crate::render_cmd::RenderArgs),
     /// Plot a run's embedding with its graph and path, and its residual variance.
     Plot(crate::render_cmd::PlotArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout.
+    Completions(CompletionsArgs),
+    /// Write the manual page (roff) to stdout, or to a file with -o.
+    Man(ManArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CompletionsArgs {
+    /// The shell: bash (`source <(reseq completions bash)`), zsh, fish, elvish or powershell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Args, Debug)]
+pub struct ManArgs {
+    /// Output file (default: stdout), for example `reseq.1`.
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+}
+
+/// What a clip read from standard input (`-`) is.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputFormat {
+    Bvh,
+    /// CMU's pair: `-` is the .asf skeleton, or the .amc motion when an .asf comes before it.
+    AsfAmc,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -81,6 +107,10 @@ pub struct MotionOpts {
     /// Keep every N-th frame after the lead-in (30 Hz from 120 Hz is 4).
     #[arg(long, default_value_t = 1)]
     pub every: usize,
+    /// The format of a clip given as `-` (standard input); default: told from its content
+    /// (`HIERARCHY` starts a BVH, `:bonedata` marks an .asf, else an .amc after an .asf).
+    #[arg(long, value_enum)]
+    pub format: Option<InputFormat>,
     #[command(flatten)]
     pub limits: LimitOpts,
 }
@@ -88,8 +118,8 @@ pub struct MotionOpts {
 /// Size limits on a BVH file, checked before anything large is allocated.
 #[derive(Args, Debug, Clone)]
 pub struct LimitOpts {
-    /// Largest BVH file read, in bytes.
-    #[arg(long, default_value_t = 1 << 30)]
+    /// Largest BVH file read: bytes, or with a unit K, M, G (powers of 1024), e.g. 512M.
+    #[arg(long, default_value_t = 1 << 30, value_parser = crate::size::bytes)]
     pub max_file_bytes: u64,
     /// Most joints a skeleton may have.
     #[arg(long, default_value_t = 10_000)]
@@ -116,10 +146,10 @@ impl Default for LimitOpts {
 /// The memory budget of the stages that hold n x n matrices (metric, geodesic, mds).
 #[derive(Args, Debug, Clone, Default)]
 pub struct MemoryOpts {
-    /// Memory budget in bytes for the n x n matrices of the metric, geodesic and mds stages,
+    /// Memory budget (bytes, or 4G, 512M, 64K: powers of 1024) for the n x n matrices of the metric, geodesic and mds stages,
     /// checked before they are allocated (default: half of the physical memory, from
     /// /proc/meminfo, or 8 GiB where that cannot be read).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::size::bytes)]
     pub max_memory: Option<u64>,
 }
 
@@ -177,8 +207,8 @@ pub struct MetricOpts {
     /// then needs k <= K (ST-Isomap: enough non-trivial neighbours among the K). `all`: the
     /// whole matrix (the default of `reseq metric`). `auto` (the default of `reseq run`): the
     /// whole matrix up to 5000 frames, above that the nearest 64, or more when --k or
-    /// ST-Isomap's window need them.
-    #[arg(long)]
+    /// ST-Isomap's window need them. `--neighbors` is the same flag.
+    #[arg(long, visible_alias = "neighbors")]
     pub neighbours: Option<String>,
 }
 
@@ -193,7 +223,7 @@ pub struct GraphOpts {
     pub st_variant: VariantArg,
     /// Neighbours per frame, or `auto` for the minimum k that connects the graph (for the
     /// jenkins variant: Isomap's minimum k with the same metric).
-    #[arg(long, default_value = "auto")]
+    #[arg(short, long, default_value = "auto")]
     pub k: String,
     /// ST-Isomap divisor for adjacent temporal neighbours (default 1 for jenkins, 10 for
     /// reweight).
@@ -241,10 +271,10 @@ fn frame_number(text: &str) -> Result<usize, String> {
 #[derive(Args, Debug, Clone)]
 pub struct SequenceOpts {
     /// Start frame (0-based, after the lead-in).
-    #[arg(long, allow_negative_numbers = true, value_parser = frame_number)]
+    #[arg(short, long, allow_negative_numbers = true, value_parser = frame_number)]
     pub start: usize,
     /// End frame (0-based, after the lead-in); it may come before the start.
-    #[arg(long, allow_negative_numbers = true, value_parser = frame_number)]
+    #[arg(short, long, allow_negative_numbers = true, value_parser = frame_number)]
     pub end: usize,
     /// Output length in frames. Motion-graph playback meets it within 2%; paper and forward
     /// playback take it as a minimum (keyframes are added as waypoints to reach it).
@@ -371,7 +401,8 @@ pub struct ModeOpts {
 #[derive(Args, Debug)]
 pub struct RunArgs {
     /// The clip(s): BVH files, or `subject.asf trial.amc ...` (each .amc uses the .asf before
-    /// it); several clips of one skeleton form one frame set.
+    /// it); several clips of one skeleton form one frame set. `-` reads one from standard
+    /// input (see --format).
     #[arg(required = true)]
     pub clips: Vec<PathBuf>,
     #[command(flatten)]
@@ -412,6 +443,7 @@ pub struct DemoArgs {
 
 #[derive(Args, Debug)]
 pub struct ParseArgs {
+    /// BVH files, or `subject.asf trial.amc ...`; `-` reads one from standard input.
     #[arg(required = true)]
     pub clips: Vec<PathBuf>,
     #[command(flatten)]
@@ -550,11 +582,18 @@ pub struct MinKArgs {
     pub connectivity: ConnectivityArg,
     #[command(flatten)]
     pub memory: MemoryOpts,
+    /// Print `{"k": K, "connectivity": ..., "frames": N}` as JSON instead of the number alone.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
 pub struct InspectArgs {
     pub artifact: PathBuf,
+    /// Print the same facts as one JSON object (keys: file, kind, format_version, producer,
+    /// producer_version, digest, shape, settings, inputs).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -566,8 +605,20 @@ pub enum ExportFormat {
 #[derive(Args, Debug)]
 pub struct ExportArgs {
     pub artifact: PathBuf,
-    #[arg(long, value_enum, default_value = "npy")]
-    pub format: ExportFormat,
+    /// `npy` (matrices only) or `csv` (with a header row); default: -o's extension, else
+    /// npy for a matrix and csv for neighbours, graph and path.
+    #[arg(long, value_enum)]
+    pub format: Option<ExportFormat>,
     #[arg(short, long)]
     pub out: PathBuf,
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_command_line_is_consistent() {
+        // clap's own checks (no two flags share a short or long name, aliases included),
+        // which it otherwise runs only in debug builds.
+        <super::Cli as clap::CommandFactory>::command().debug_assert();
+    }
 }

@@ -4,7 +4,7 @@ use anyhow::Result;
 use reseq_artifacts::{self as artifacts, ArtifactKind};
 use std::path::Path;
 
-pub fn inspect(path: &Path) -> Result<()> {
+pub fn inspect(path: &Path, json: bool) -> Result<()> {
     let bytes = artifacts::read_bytes(path)?;
     let name = path.display().to_string();
     let wrap = |p| artifacts::ArtifactError { path: name.clone(), problem: p };
@@ -75,6 +75,29 @@ pub fn inspect(path: &Path) -> Result<()> {
             format!("{} frames, {} jumps, cost {}", p.frames.len(), p.jumps, p.cost)
         }
     };
+    if json {
+        // Stable keys (scripts read them), each object sorted by key as the settings are.
+        let settings: serde_json::Map<String, serde_json::Value> =
+            header.settings.iter().map(|(k, v)| (k.clone(), v.clone().into())).collect();
+        let inputs: Vec<serde_json::Value> = header
+            .inputs
+            .iter()
+            .map(|i| serde_json::json!({ "kind": i.kind.to_string(), "digest": i.digest.to_string() }))
+            .collect();
+        let out = serde_json::json!({
+            "file": name,
+            "kind": header.kind.to_string(),
+            "format_version": artifacts::FORMAT_VERSION,
+            "producer": header.producer,
+            "producer_version": header.producer_version,
+            "digest": digest.to_string(),
+            "shape": shape,
+            "settings": settings,
+            "inputs": inputs,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
     println!("file:     {name}");
     println!("kind:     {}", header.kind);
     println!("format:   version {}", artifacts::FORMAT_VERSION);

@@ -11,7 +11,9 @@ mod quality_cmd;
 mod render_cmd;
 mod report;
 mod safe_io;
+mod size;
 mod stages;
+mod stdin;
 
 use anyhow::Result;
 use clap::Parser;
@@ -87,7 +89,8 @@ fn outputs(c: &args::Command) -> Vec<(&std::path::Path, bool)> {
         C::Export(a) => vec![(&a.out, false)],
         C::Render(a) => a.out.iter().chain(&a.sheet).map(|p| (p, false)).collect(),
         C::Plot(a) => a.out.iter().map(|p| (p, true)).collect(),
-        C::MinK(_) | C::Inspect(_) | C::Quality(_) => vec![],
+        C::Man(a) => a.out.iter().map(|p| (p, false)).collect(),
+        C::MinK(_) | C::Inspect(_) | C::Quality(_) | C::Completions(_) => vec![],
     }
     .into_iter()
     .map(|(p, folder)| (p.as_ref(), folder))
@@ -123,10 +126,46 @@ fn run(cli: args::Cli) -> Result<()> {
         args::Command::Postprocess(a) => stages::cmd_postprocess(&a),
         args::Command::WriteBvh(a) => stages::cmd_write_bvh(&a),
         args::Command::MinK(a) => stages::cmd_min_k(&a),
-        args::Command::Inspect(a) => inspect::inspect(&a.artifact),
+        args::Command::Inspect(a) => inspect::inspect(&a.artifact, a.json),
         args::Command::Export(a) => export::export(&a),
         args::Command::Quality(a) => quality_cmd::run(&a),
         args::Command::Render(a) => render_cmd::render(&a),
         args::Command::Plot(a) => render_cmd::plot(&a),
+        args::Command::Completions(a) => {
+            use clap::CommandFactory;
+            // Into memory first: clap_complete panics on a failed write, stdout may be closed.
+            let mut script = Vec::new();
+            clap_complete::generate(a.shell, &mut args::Cli::command(), "reseq", &mut script);
+            print_bytes(&script, "the completion script")
+        }
+        args::Command::Man(a) => man(a.out.as_deref()),
     }
+}
+
+/// Writes generated text to stdout; a closed or full stdout is an I/O error (exit 1).
+fn print_bytes(bytes: &[u8], what: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(|e| OutputError(format!("cannot write {what} to stdout: {e}")))?;
+    Ok(())
+}
+
+/// `reseq man`: the manual page of the whole command line, in roff.
+fn man(out: Option<&std::path::Path>) -> Result<()> {
+    use anyhow::Context;
+    use clap::CommandFactory;
+    let mut page = Vec::new();
+    clap_mangen::Man::new(args::Cli::command())
+        .render(&mut page)
+        .context("cannot render the manual page")?;
+    match out {
+        Some(path) => {
+            safe_io::write_file(path, &page)?;
+            println!("wrote {}", path.display());
+        }
+        None => print_bytes(&page, "the manual page")?,
+    }
+    Ok(())
 }

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct QualityArgs {
-    /// The BVH file to score.
+    /// The BVH file to score; `-` reads it from standard input.
     pub clip: PathBuf,
     /// Lead-in handling: `keep` (default) scores every frame as written, `auto` drops the
     /// cgspeed reference pose and ease-in, a number drops exactly that many frames.
@@ -63,14 +63,26 @@ pub fn run(a: &QualityArgs) -> Result<()> {
         foot_height: a.foot_height,
         feet: a.feet.as_deref().map(feet).transpose()?,
     };
-    let motion = reseq_mocap::read_bvh_file(&a.clip, &opts)
-        .with_context(|| format!("cannot read {}", a.clip.display()))?;
+    let (motion, name) = if crate::stdin::is_stdin(&a.clip) {
+        // The same bounded read as a file, and only a BVH is scored.
+        let bytes = crate::stdin::read(opts.limits.max_file_bytes)?;
+        if crate::stdin::sniff(&bytes) != Some(crate::stdin::Kind::Bvh) {
+            bail!("{}: not a BVH (it does not start with HIERARCHY)", crate::stdin::NAME);
+        }
+        let motion = reseq_mocap::parse_bvh(&bytes, crate::stdin::NAME, &opts)
+            .with_context(|| format!("cannot read {}", crate::stdin::NAME))?;
+        (motion, crate::stdin::NAME.to_owned())
+    } else {
+        let motion = reseq_mocap::read_bvh_file(&a.clip, &opts)
+            .with_context(|| format!("cannot read {}", a.clip.display()))?;
+        (motion, a.clip.display().to_string())
+    };
     let q = reseq_quality::quality(&motion, None, &motion, &settings)
-        .with_context(|| format!("cannot score {}", a.clip.display()))?;
+        .with_context(|| format!("cannot score {name}"))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&q)?);
     } else {
-        print!("{}", table(&a.clip.display().to_string(), &q));
+        print!("{}", table(&name, &q));
     }
     Ok(())
 }

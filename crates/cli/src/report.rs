@@ -19,6 +19,10 @@ pub const OUTPUT_FILES: [&str; 10] = [
     "report.html",
 ];
 
+/// The version of report.json's layout: raised whenever a key is removed or renamed or its
+/// meaning changes (keys only added keep it). README's "report.json" section documents it.
+pub const SCHEMA_VERSION: u32 = 1;
+
 /// What `reseq run` writes instead of distances.art when it keeps neighbour lists.
 pub const NEIGHBOURS_FILE: &str = "neighbours.art";
 
@@ -81,6 +85,10 @@ pub struct Settings {
 
 #[derive(Serialize)]
 pub struct Report {
+    /// [`SCHEMA_VERSION`]: a script checks it before reading the rest.
+    pub schema_version: u32,
+    /// The reseq version that wrote the file.
+    pub tool_version: &'static str,
     pub settings: Settings,
     /// Frames in the motion after the lead-in was dropped (the numbering of every frame here).
     pub frames: usize,
@@ -144,6 +152,8 @@ impl Report {
         let graph_mode = seq.playback == reseq_sequence::Playback::MotionGraph;
         let st = a.graph.method == crate::args::MethodArg::StIsomap;
         Report {
+            schema_version: SCHEMA_VERSION,
+            tool_version: env!("CARGO_PKG_VERSION"),
             settings: Settings {
                 clips: motion.sources.clone(),
                 lead_in: a.motion.lead_in.clone(),
@@ -207,6 +217,6 @@ impl Report {
 }
 
 /// The command-line spelling of a value-enum argument.
-fn graph_name<T: clap::ValueEnum>(v: &T) -> String {
+pub fn graph_name<T: clap::ValueEnum>(v: &T) -> String {
     v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_default()
 }

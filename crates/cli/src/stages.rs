@@ -468,44 +468,48 @@ fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
             let mut motions = Vec::with_capacity(paths.len());
             // An `.amc` takes its skeleton from the nearest `.asf` before it on the command
             // line, so `05.asf 05_01.amc 05_14.amc` is a two-clip library.
-            let mut skeleton: Option<(&PathBuf, Vec<u8>)> = None;
+            let mut skeleton: Option<(String, Vec<u8>)> = None;
+            crate::stdin::check_once(paths)?;
             for (i, p) in paths.iter().enumerate() {
-                let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
+                use crate::stdin::Kind;
+                // `-` is standard input, read through the same bounded reader; its kind comes
+                // from --format or its content, a file's from its extension.
+                let (bytes, kind, name) = if crate::stdin::is_stdin(p) {
+                    let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
+                    let kind = crate::stdin::kind(&bytes, opts.format, skeleton.is_some())?;
+                    (bytes, kind, crate::stdin::NAME.to_owned())
+                } else {
+                    let kind = match extension(p).as_str() {
+                        "asf" => Kind::Asf,
+                        "amc" => Kind::Amc,
+                        _ => Kind::Bvh,
+                    };
+                    let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
+                    (bytes, kind, p.display().to_string())
+                };
                 header = header
-                    .setting(&format!("source.{i}"), p.display())
+                    .setting(&format!("source.{i}"), &name)
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
-                match extension(p).as_str() {
-                    "asf" => skeleton = Some((p, bytes)),
-                    "amc" => {
+                match kind {
+                    Kind::Asf => skeleton = Some((name, bytes)),
+                    Kind::Amc => {
                         let Some((asf, asf_bytes)) = &skeleton else {
                             bail!(
-                                "{}: an .amc motion needs its .asf skeleton before it on the \
-                                 command line (for example `16.asf 16_15.amc`)",
-                                p.display()
+                                "{name}: an .amc motion needs its .asf skeleton before it on the \
+                                 command line (for example `16.asf 16_15.amc`)"
                             );
                         };
                         motions.push(
-                            reseq_mocap::parse_asf_amc(
-                                asf_bytes,
-                                &asf.display().to_string(),
-                                &bytes,
-                                &p.display().to_string(),
-                                &read,
-                            )
-                            .map_err(mocap_error)?,
+                            reseq_mocap::parse_asf_amc(asf_bytes, asf, &bytes, &name, &read)
+                                .map_err(mocap_error)?,
                         );
                     }
-                    _ => motions.push(
-                        reseq_mocap::parse_bvh(&bytes, &p.display().to_string(), &read)
-                            .map_err(mocap_error)?,
-                    ),
+                    Kind::Bvh => motions
+                        .push(reseq_mocap::parse_bvh(&bytes, &name, &read).map_err(mocap_error)?),
                 }
             }
             if let (Some((asf, _)), true) = (&skeleton, motions.is_empty()) {
-                bail!(
-                    "{}: an .asf skeleton needs at least one .amc motion after it",
-                    asf.display()
-                );
+                bail!("{asf}: an .asf skeleton needs at least one .amc motion after it");
             }
             if motions.len() == 1 {
                 motions.pop().ok_or_else(|| anyhow!("no clip given"))?
@@ -814,6 +818,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             lead_in: "auto".into(),
             frame_time: None,
             every: 1,
+            format: None,
             limits: LimitOpts::default(),
         },
         tangent: TangentOpts { global: GlobalArg::Exclude },
@@ -1315,7 +1320,13 @@ pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
         ConnectivityArg::Strong => artifacts::Connectivity::Strong,
     };
     let k = reseq_graph::min_k(&d, &s, connectivity).context("graph stage")?;
-    println!("{k}");
+    if a.json {
+        let name = crate::report::graph_name(&a.connectivity);
+        let json = serde_json::json!({ "k": k, "connectivity": name, "frames": d.frames });
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        println!("{k}");
+    }
     Ok(())
 }
 

@@ -110,10 +110,12 @@ fn run(dir: &Path, clip: &Path, start: usize, end: usize, extra: &[&str]) -> (Ou
 fn distances(dir: &Path, out: &Path) -> Vec<Vec<f64>> {
     let csv = dir.join("d.csv");
     assert_ok(&reseq(&["export", s(&out.join("distances.art")), "--format", "csv", "-o", s(&csv)]));
+    // Past the header row, each row's first cell is its frame: the distances follow it.
     std::fs::read_to_string(&csv)
         .unwrap()
         .lines()
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .skip(1)
+        .map(|l| l.split(',').skip(1).map(|v| v.parse().unwrap()).collect())
         .collect()
 }
 
