@@ -2,13 +2,14 @@
 //! CMU's native ASF/AMC pairs are read into the same Motion ([`read_asf_amc_files`]).
 //!
 //! Reading (METHOD section 1) goes through our own validating parser first, which refuses
-//! every malformed input with the file and line, then through bvh_anim 0.4 (inside a panic
-//! guard) whose result is cross-checked against ours. Channel values are kept as the f64
+//! every malformed input with the file and line, then (with the non-default feature
+//! `bvh-anim-cross-check`) through bvh_anim 0.4 inside a panic guard, cross-checked with ours. Channel values are kept as the f64
 //! nearest to the decimal text, so that writing (METHOD section 10) reproduces them exactly.
 
 mod amc;
 mod asf;
 mod asf_amc;
+#[cfg(feature = "bvh-anim-cross-check")]
 mod backend;
 mod error;
 mod parse;
@@ -156,6 +157,7 @@ pub fn parse_bvh(
     }
     let text = parse::decode_text(bytes, source_name)?;
     let parsed = parse::parse_text(text, source_name, &opts.limits)?;
+    #[cfg(feature = "bvh-anim-cross-check")]
     backend::cross_check(text, source_name, &parsed)?;
     build_motion(parsed, source_name, opts)
 }
