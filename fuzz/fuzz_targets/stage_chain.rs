@@ -209,7 +209,11 @@ fn chain(data: &[u8]) -> Option<()> {
     };
     let path = match playback {
         reseq_sequence::Playback::MotionGraph => {
-            reseq_sequence::motion_graph::plan(&graph, &emb, &motion, &ss)
+            let need = reseq_sequence::motion_graph::peak_bytes(&motion, &graph, 1);
+            if need > BUDGET {
+                return None;
+            }
+            reseq_sequence::motion_graph::plan_within(&graph, &emb, &motion, &ss, BUDGET - need)
         }
         _ => reseq_sequence::resequence(&graph, &emb, &ss),
     };

@@ -148,7 +148,8 @@ impl Default for LimitOpts {
 pub struct MemoryOpts {
     /// Memory budget (bytes, or 4G, 512M, 64K: powers of 1024) for what a stage allocates
     /// (the n x n matrices of the metric, geodesic and mds stages with their matrix
-    /// products' scratch, the frames a path names for postprocess and write-bvh), checked
+    /// products' scratch, the motion-graph planner's features and tables, the frames a path
+    /// names for postprocess and write-bvh), checked
     /// before the work starts (default: half of the physical memory, from /proc/meminfo, or
     /// 8 GiB where that cannot be read, and at most 7/8 of what an address-space limit such
     /// as `ulimit -v` leaves).
@@ -545,6 +546,8 @@ pub struct SequenceArgs {
     pub sequence: SequenceOpts,
     #[command(flatten)]
     pub mode: ModeOpts,
+    #[command(flatten)]
+    pub memory: MemoryOpts,
     #[arg(short, long)]
     pub out: PathBuf,
     #[arg(long)]

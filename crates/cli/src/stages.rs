@@ -436,7 +436,7 @@ fn address_space_left() -> Option<u64> {
 /// stage works on ("1000 frames", "path.art's 10000000 frames"), `what` which buffers the
 /// bytes are.
 fn check_bytes(stage: &str, subject: &str, need: u128, what: &str, o: &MemoryOpts) -> Result<()> {
-    let budget = o.max_memory.unwrap_or_else(default_memory_budget);
+    let budget = memory_budget(o);
     if need > u128::from(budget) {
         bail!(
             "{stage} on {subject} needs about {need} bytes ({what}) but the memory budget is \
@@ -445,6 +445,32 @@ fn check_bytes(stage: &str, subject: &str, need: u128, what: &str, o: &MemoryOpt
         );
     }
     Ok(())
+}
+
+/// `--max-memory`, or the default budget.
+fn memory_budget(o: &MemoryOpts) -> u64 {
+    o.max_memory.unwrap_or_else(default_memory_budget)
+}
+
+/// The motion-graph planner on `motion` and `graph`, beside `held` bytes the caller keeps
+/// (a run's distances and geodesics); returns what is left of the budget for the planner's
+/// exact-length tables, which it checks itself once it knows its decision frames.
+fn check_sequence_memory(
+    motion: &Motion,
+    graph: &Graph,
+    held: u128,
+    source: &str,
+    o: &MemoryOpts,
+) -> Result<u128> {
+    let need = reseq_sequence::motion_graph::peak_bytes(motion, graph, threads()) + held;
+    let n = motion.frames;
+    let what = if held > 0 {
+        format!("the features, candidates and transitions of {n} frames, beside {held} bytes of the run's matrices")
+    } else {
+        format!("the features, candidates and transitions of {n} frames")
+    };
+    check_bytes("the sequence stage", &format!("{source}'s {n} frames"), need, &what, o)?;
+    Ok(u128::from(memory_budget(o)) - need)
 }
 
 /// The metric stage: the matrix (or the lists), and the products' scratch on every thread.
@@ -724,11 +750,13 @@ fn stage_mds_f32(
     Loaded::new(header, reseq_mds::embed_f32(geo.frames, geo.values, &s)?)
 }
 
+/// `table_bytes`: the budget left for the motion-graph planner's exact-length tables.
 fn stage_sequence(
     g: &Loaded<Graph>,
     e: &Loaded<Embedding>,
     motion: Option<&Loaded<Motion>>,
     s: &reseq_sequence::SequenceSettings,
+    table_bytes: u128,
 ) -> Result<Loaded<PathArt>> {
     let mut header = reseq_sequence::header(s)
         .input(artifacts::ArtifactKind::Graph, g.digest)
@@ -736,7 +764,13 @@ fn stage_sequence(
     let path = match (s.playback, motion) {
         (reseq_sequence::Playback::MotionGraph, Some(m)) => {
             header = header.input(artifacts::ArtifactKind::Motion, m.digest);
-            reseq_sequence::motion_graph::plan(&g.payload, &e.payload, &m.payload, s)?
+            reseq_sequence::motion_graph::plan_within(
+                &g.payload,
+                &e.payload,
+                &m.payload,
+                s,
+                table_bytes,
+            )?
         }
         (reseq_sequence::Playback::MotionGraph, None) => {
             bail!(
@@ -1135,8 +1169,21 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
         (Some(geodesics), embedding)
     };
-    let path =
-        timed(&mut times, "sequence", || stage_sequence(&graph, &embedding, Some(&motion), &seq))?;
+    // What the run keeps in memory through the sequence stage: the pose distances and the
+    // geodesics (written at the end).
+    let held = match &distances {
+        PoseDistances::All(d) => 8 * d.payload.values.len() as u128,
+        PoseDistances::Nearest(_) => 0,
+    } + geodesics.as_ref().map_or(0, |g| 8 * g.payload.values.len() as u128);
+    let table_bytes = match seq.playback {
+        reseq_sequence::Playback::MotionGraph => {
+            check_sequence_memory(&motion.payload, &graph.payload, held, "the motion", &a.memory)?
+        }
+        _ => u128::MAX,
+    };
+    let path = timed(&mut times, "sequence", || {
+        stage_sequence(&graph, &embedding, Some(&motion), &seq, table_bytes)
+    })?;
     let path_frames = path.payload.frames.len();
     if !post.is_off() {
         check_postprocess_memory(&motion.payload, path_frames, "path.art", &a.memory)?;
@@ -1152,21 +1199,28 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     })?;
 
     let t0 = Instant::now();
-    motion.write(&staging.path("motion.art"))?;
-    tangent.write(&staging.path("tangent.art"))?;
-    if !(compact && matches!(distances, PoseDistances::All(_))) {
-        distances.write(&staging.path(distances.file_name()))?;
-    }
-    graph.write(&staging.path("graph.art"))?;
-    if let Some(geodesics) = &geodesics {
-        geodesics.write(&staging.path("geodesics.art"))?;
-    }
-    embedding.write(&staging.path("embedding.art"))?;
-    path.write(&staging.path("path.art"))?;
-    if let Some(out) = &output {
-        out.write(&staging.path(crate::report::POSTPROCESS_FILE))?;
-    }
-    write_text(&staging.path("resequenced.bvh"), &bvh)?;
+    // A failed write names the folder the user asked for, not only the staged file; the
+    // staging folder is removed on the way out, so nothing of the run is left.
+    let staged = || -> Result<()> {
+        motion.write(&staging.path("motion.art"))?;
+        tangent.write(&staging.path("tangent.art"))?;
+        if !(compact && matches!(distances, PoseDistances::All(_))) {
+            distances.write(&staging.path(distances.file_name()))?;
+        }
+        graph.write(&staging.path("graph.art"))?;
+        if let Some(geodesics) = &geodesics {
+            geodesics.write(&staging.path("geodesics.art"))?;
+        }
+        embedding.write(&staging.path("embedding.art"))?;
+        path.write(&staging.path("path.art"))?;
+        if let Some(out) = &output {
+            out.write(&staging.path(crate::report::POSTPROCESS_FILE))?;
+        }
+        write_text(&staging.path("resequenced.bvh"), &bvh)?;
+        Ok(())
+    };
+    let not_written = || format!("{}: the run was not written", a.out.display());
+    staged().with_context(not_written)?;
     times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
 
     let forward_tvwin = (seq.playback != reseq_sequence::Playback::Paper)
@@ -1194,11 +1248,11 @@ fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         Err(note) => report.quality_note = Some(note),
     }
     let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
-    write_text(&staging.path("report.json"), &(json + "\n"))?;
+    write_text(&staging.path("report.json"), &(json + "\n")).with_context(not_written)?;
     // report.html reads the staged artifacts and report.json, so it comes last.
     let html =
         reseq_render::report_html(staging.dir.path()).context("cannot render report.html")?;
-    write_text(&staging.path(reseq_render::REPORT_FILE), &html)?;
+    write_text(&staging.path(reseq_render::REPORT_FILE), &html).with_context(not_written)?;
     staging.commit()?;
     Ok(report)
 }
@@ -1359,7 +1413,14 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
         expected = expected.input(artifacts::ArtifactKind::Motion, m.digest);
     }
     stage_cmd(&a.out, a.reuse, expected, || {
-        stage_sequence(&g, &e, motion.as_ref(), &s).with_context(|| {
+        let table_bytes = match (s.playback, &motion) {
+            (reseq_sequence::Playback::MotionGraph, Some(m)) => {
+                let source = a.motion.as_deref().unwrap_or(&a.graph).display().to_string();
+                check_sequence_memory(&m.payload, &g.payload, 0, &source, &a.memory)?
+            }
+            _ => u128::MAX,
+        };
+        stage_sequence(&g, &e, motion.as_ref(), &s, table_bytes).with_context(|| {
             format!("sequence stage on {} and {}", a.graph.display(), a.embedding.display())
         })
     })

@@ -136,6 +136,55 @@ fn forged_huge_graph_is_refused_before_the_work() {
     assert_bad_input(&o, &geo, &["huge-graph.art", "200000 nodes", "memory budget"]);
 }
 
+/// The motion-graph planner's exact-length tables grow with the request (decision frames x
+/// frames asked for: 150,000 frames of a 300-frame walk need about 600 MB); they are in the
+/// memory budget, checked before they are allocated, by `run` and by the sequence stage
+/// command alike, and nothing is written.
+#[test]
+fn a_long_request_is_checked_against_the_budget_before_planning() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = fixture("walk.bvh");
+    let out = dir.path().join("long");
+    let long = ["--frames", "150000", "--max-memory", "200M"];
+    let mut args = vec!["run", clip.as_str(), "-s", "10", "-e", "100"];
+    args.extend(long);
+    args.extend(["-o", s(&out)]);
+    let o = reseq(&args);
+    assert_bad_input(
+        &o,
+        &out,
+        &["150000 frames", "decision frames", "memory budget", "--max-memory"],
+    );
+    // The stage command, on the artifacts of a short run.
+    let run = run_into(dir.path(), "run", &clip, &[]);
+    let art = |name: &str| s(&run.join(name)).to_owned();
+    let (graph, embedding, motion) = (art("graph.art"), art("embedding.art"), art("motion.art"));
+    let path = dir.path().join("path.art");
+    let mut args =
+        vec!["sequence", &graph, &embedding, "--motion", &motion, "-s", "10", "-e", "100"];
+    args.extend(long);
+    args.extend(["-o", s(&path)]);
+    let o = reseq(&args);
+    assert_bad_input(&o, &path, &["150000 frames", "memory budget", "--max-memory"]);
+    // The features and candidates of the clip alone are over a 1 MB budget.
+    let o = reseq(&[
+        "sequence",
+        &graph,
+        &embedding,
+        "--motion",
+        &motion,
+        "-s",
+        "10",
+        "-e",
+        "100",
+        "--max-memory",
+        "1M",
+        "-o",
+        s(&path),
+    ]);
+    assert_bad_input(&o, &path, &["the sequence stage", "motion.art", "memory budget"]);
+}
+
 /// Channel layout (per joint) of a parsed BVH file.
 fn layout(m: &Motion) -> Vec<(String, Vec<artifacts::Channel>)> {
     m.skeleton.joints.iter().map(|j| (j.name.clone(), j.channels.clone())).collect()

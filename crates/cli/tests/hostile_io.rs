@@ -414,6 +414,56 @@ fn a_file_size_limit_is_an_io_error_with_a_sentence() {
     assert!(reseq_entries(dir.path()).is_empty(), "{:?}", reseq_entries(dir.path()));
 }
 
+/// Runs `script` in a new user and mount namespace with a tmpfs of `size` mounted at `mnt`
+/// (a full disk without root or a real device); `None` when this system allows no
+/// namespaces (then the test says so instead of passing silently on a weaker check).
+fn on_a_small_disk(mnt: &Path, size: &str, script: &str) -> Option<Output> {
+    let probe = Command::new("unshare").args(["-rm", "true"]).stderr(Stdio::null()).status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("SKIPPED: `unshare -rm` is not allowed here, so no tmpfs can be mounted");
+        return None;
+    }
+    let full = format!("mount -t tmpfs -o size={size} tmpfs '{}' && {script}", s(mnt));
+    let child = Command::new("unshare")
+        .args(["-rm", "sh", "-c", &full])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    Some(finish(child, "reseq on a full disk"))
+}
+
+/// A disk that fills up is an I/O error (exit 1) in a sentence naming the output, at every
+/// point of a run (the first artifact, a middle one) and for a single-file output; what was
+/// staged is removed, so the folder holds nothing of the run afterwards.
+#[test]
+fn a_full_disk_is_an_io_error_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mnt = dir.path().join("disk");
+    std::fs::create_dir(&mnt).unwrap();
+    let bin = env!("CARGO_BIN_EXE_reseq");
+    let walk = fixture("walk.bvh");
+    // 64 KiB does not hold motion.art; 400 KiB holds the first artifacts, not geodesics.art.
+    for (size, cmd, output) in [
+        ("64k", format!("'{bin}' run '{walk}' -s 10 -e 100 -o '{}/out'", s(&mnt)), "out"),
+        ("400k", format!("'{bin}' run '{walk}' -s 10 -e 100 -o '{}/out'", s(&mnt)), "out"),
+        ("16k", format!("'{bin}' parse '{walk}' -o '{}/m.art'", s(&mnt)), "m.art"),
+    ] {
+        // The exit code and the listing are taken inside the namespace, before the tmpfs
+        // goes away with it.
+        let script = format!("{cmd}; echo \"exit=$?\"; ls -A '{}' | sed 's/^/left: /'", s(&mnt));
+        let Some(o) = on_a_small_disk(&mnt, size, &script) else { return };
+        let all = text(&o);
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(stdout.contains("exit=1"), "{size} {cmd}: {all}");
+        assert!(all.contains("No space left on device"), "{all}");
+        assert!(all.contains(&format!("{}/{output}", s(&mnt))), "the output is not named: {all}");
+        assert!(!all.contains("Io {"), "{all}");
+        let left: Vec<&str> = stdout.lines().filter(|l| l.starts_with("left: ")).collect();
+        assert!(left.is_empty(), "{size} {cmd}: left on the disk: {left:?}");
+    }
+}
+
 // ---------- 5-7. render, threads, messages ----------
 
 #[test]

@@ -142,6 +142,12 @@ pub enum SequenceError {
          frames"
     )]
     TooManyStates { wanted: usize, events: usize },
+    #[error(
+        "planning {wanted} frames over {events} decision frames needs about {need} bytes of \
+         tables, more than the {budget} bytes left of the memory budget: raise --max-memory, \
+         or ask for fewer frames"
+    )]
+    PlanMemory { wanted: usize, events: usize, need: u128, budget: u128 },
     #[error("motion-graph playback needs the motion artifact (motion.art) as well")]
     NeedsMotion,
     #[error(

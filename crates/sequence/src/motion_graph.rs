@@ -693,6 +693,53 @@ pub fn plan(
     motion: &Motion,
     s: &SequenceSettings,
 ) -> Result<Path, SequenceError> {
+    plan_within(g, e, motion, s, u128::MAX)
+}
+
+/// Bytes per state of the exact-length plan (step 6): its cost (f32) and the arc and stage
+/// that reached it (u64).
+const BYTES_PER_STATE: u128 = 12;
+
+/// Bytes the planner holds besides the exact-length tables, an upper bound: the features and
+/// poses of every frame, the candidate sets from the graph's edges and the scan, the
+/// transitions, decision frames and arcs made from them, the cheapest-path tables, and the
+/// scan's per-thread rows. The exact-length tables depend on the decision frames, which only
+/// the planner finds: [`plan_within`] checks them against what is left of a budget.
+pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
+    let n = motion.frames as u128;
+    let joints = &motion.skeleton.joints;
+    let points = (joints.len() + joints.iter().filter(|j| j.end_site.is_some()).count()) as u128;
+    // Features (6 values per point) and the poses they come from (3 per point, a Vec each).
+    let features = n * (6 * points * 8 + 3 * points * 8 + 24);
+    // Per candidate pair: a set entry, a transition, an arc and a decision frame at most.
+    let per_frame =
+        if motion.frames <= SCAN_LIMIT { SCAN_CANDIDATES } else { EMBEDDING_CANDIDATES };
+    let pairs = g.neighbours.len() as u128 + n * per_frame as u128;
+    let candidates = n * 48 + pairs * (32 + 32 + 48 + 16);
+    let threads = threads.max(1) as u128;
+    let scan = if motion.frames <= SCAN_LIMIT {
+        // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
+        // block of Gram products and one row's local minima.
+        n * (3 * 3 * points * 4 + 4) + threads * (SCAN_BLOCK as u128 * n * 4 + n * 16)
+    } else {
+        threads * n * 16
+    };
+    // The cheapest-path search over (stage, decision frame): best and predecessor per
+    // state and the heap, for the request's via frames and the variety frames.
+    let stages = 2 + MAX_COVER_VIAS as u128;
+    let cheapest = stages * n * (16 + 16 + 32);
+    features + candidates + scan + cheapest
+}
+
+/// [`plan`] with a memory budget for the exact-length tables: a request whose tables would
+/// need more than `max_table_bytes` is refused before they are allocated.
+pub fn plan_within(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+    max_table_bytes: u128,
+) -> Result<Path, SequenceError> {
     crate::check_inputs(g, e)?;
     if motion.frames != g.total_frames {
         return Err(SequenceError::MotionFrames { motion: motion.frames, graph: g.total_frames });
@@ -760,7 +807,8 @@ pub fn plan(
         let route_for = |start: usize, end: usize, via: &[usize]| {
             let req = Request { start, end, via };
             let d = decisions(motion, &trans, Some(&req), dwell, short_last);
-            Ok::<_, SequenceError>(route(&d, &req, s.min_frames)?.map(|arcs| (d, arcs)))
+            let arcs = route(&d, &req, s.min_frames, max_table_bytes)?;
+            Ok::<_, SequenceError>(arcs.map(|arcs| (d, arcs)))
         };
         let asked: Vec<usize> = s.via.iter().chain(extra).copied().collect();
         if let Some((d, arcs)) = route_for(s.start, s.end, &asked)? {
@@ -933,6 +981,7 @@ fn route(
     d: &Decisions,
     req: &Request,
     wanted: Option<usize>,
+    max_table_bytes: u128,
 ) -> Result<Option<Vec<usize>>, SequenceError> {
     let index = |f: usize| d.frames[..d.real].binary_search(&f).ok();
     let (Some(x_end), true) = (index(req.end), d.frames.len() > d.real) else {
@@ -953,6 +1002,15 @@ fn route(
             let states = stages as u128 * d.frames.len() as u128 * (hi as u128 + 1);
             if states > MAX_STATES {
                 return Err(SequenceError::TooManyStates { wanted, events: d.frames.len() });
+            }
+            let need = states * BYTES_PER_STATE;
+            if need > max_table_bytes {
+                return Err(SequenceError::PlanMemory {
+                    wanted,
+                    events: d.frames.len(),
+                    need,
+                    budget: max_table_bytes,
+                });
             }
             Ok(exact_length(d, stages, (0, x0), target, &advance, wanted, lo, hi))
         }
