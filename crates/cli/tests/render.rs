@@ -133,6 +133,58 @@ fn run_folder_renders_compares_plots_and_reports() {
     browser_check(&written, tmp.path());
 }
 
+/// The cells of each row of the first `<table class="CLASS">` of a DOM as Chromium parsed
+/// it (it inserts `<tbody>`; cells keep their text, entities as Chromium serialises them).
+fn table_rows(dom: &str, class: &str) -> Vec<Vec<String>> {
+    let start = dom.find(&format!("<table class=\"{class}\">")).expect("the table is in the DOM");
+    let table = &dom[start..start + dom[start..].find("</table>").unwrap()];
+    table
+        .split("<tr>")
+        .skip(1)
+        .map(|row| {
+            row.split("<t")
+                .skip(1)
+                .filter(|c| c.starts_with('h') || c.starts_with('d'))
+                .map(|c| {
+                    let body = &c[c.find('>').unwrap() + 1..];
+                    body[..body.find("</t").unwrap_or(body.len())].to_owned()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The quality table as the browser builds it: output and source side by side in one row
+/// per figure, every row as wide as the header, with units; the verdict table's every check
+/// marked pass, fail or n/a.
+fn side_by_side_in_the_dom(dom: &str) {
+    let rows = table_rows(dom, "quality");
+    assert_eq!(
+        rows[0],
+        ["figure", "unit", "result", "source (whole clip)", "source at the played frames"]
+    );
+    for row in &rows {
+        assert_eq!(row.len(), rows[0].len(), "a ragged row: {row:?}");
+    }
+    let skate = rows.iter().find(|r| r[0] == "foot skate").expect("a foot skate row");
+    assert_eq!(skate[1], "body heights / s");
+    for cell in &skate[2..5] {
+        assert!(cell.parse::<f64>().is_ok_and(f64::is_finite), "foot skate: {skate:?}");
+    }
+    let verdict = dom.find("<table class=\"verdict\">").unwrap();
+    let rows = table_rows(&dom[verdict..], "verdict");
+    assert_eq!(rows[0], ["figure", "result", "source", "limit", "check"]);
+    assert!(rows.len() > 5, "{rows:?}");
+    for row in &rows[1..] {
+        assert!(["pass", "fail", "n/a"].contains(&row[4].as_str()), "{row:?}");
+    }
+    let checks = dom[verdict..].split("<tr>").skip(2).take(rows.len() - 1);
+    for row in checks {
+        let marked = ["pass", "fail", "na"].iter().any(|c| row.contains(&format!("class=\"{c}\"")));
+        assert!(marked, "{row}");
+    }
+}
+
 /// Opens report.html in headless Chromium: the DOM has the report's images and headings, and
 /// the console shows no error.
 fn browser_check(report: &Path, tmp: &Path) {
@@ -174,6 +226,7 @@ fn browser_check(report: &Path, tmp: &Path) {
     assert!(dom.contains("<h1>reseq run: ") && dom.contains("walk.bvh</h1>"), "DOM: {dom:.500}");
     assert!(dom.contains("<h2 id=\"figures\">Figures</h2>"), "DOM: {dom:.500}");
     assert_eq!(dom.matches("<img ").count(), 3);
+    side_by_side_in_the_dom(&dom);
     // The page has no script, so any console line at all (Chromium logs page errors as
     // `INFO:CONSOLE` / `ERROR:CONSOLE` with --enable-logging) is a defect.
     for bad in ["Uncaught", ":CONSOLE", "Failed to load resource"] {
