@@ -81,8 +81,33 @@ enum Task {
     },
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+/// A mistake in the task's arguments (exit status 2, like clap's own usage errors).
+#[derive(Debug)]
+struct UsageError(String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// Errors print as one sentence chain (`error: ...`), never with a backtrace: 2 for usage,
+/// 1 for a failed task.
+fn main() -> std::process::ExitCode {
+    match task(Cli::parse().command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let usage = e.chain().any(|c| c.downcast_ref::<UsageError>().is_some());
+            std::process::ExitCode::from(if usage { 2 } else { 1 })
+        }
+    }
+}
+
+fn task(command: Task) -> Result<()> {
+    match command {
         Task::Pipeline { clip, out, flags } => pipeline(&clip, &out, &flags),
         Task::Fixtures { check } => write_fixtures(check),
         Task::Paper => paper::run(&root()),
@@ -140,72 +165,86 @@ fn generated() -> Result<Vec<(String, Vec<u8>)>> {
     Ok(all)
 }
 
-/// Which stage takes which `reseq run` flag (flags given as `--name value` or `--name`).
-const STAGE_FLAGS: [(&str, &[&str]); 8] = [
-    ("parse", &["--lead-in", "--frame-time", "--every"]),
-    ("tangent", &["--global"]),
-    ("metric", &["--metric", "--velocity-weight", "--joint-map", "--neighbours"]),
-    (
-        "graph",
-        &["--method", "--st-variant", "--k", "--c-atn", "--c-ctn", "--tvwin", "--keep-largest"],
-    ),
-    ("geodesic", &["--landmarks"]),
-    ("mds", &["--dims"]),
-    (
-        "sequence",
-        &[
-            "--start",
-            "--end",
-            "--frames",
-            "--seconds",
-            "--via",
-            "--playback",
-            "--jump-cost",
-            "--threshold",
-            "--penalty",
-            "--dwell",
-            "--seed",
-        ],
-    ),
-    ("postprocess", &["--root", "--blend", "--blend-window", "--heading", "--foot-lock"]),
-];
-const SWITCHES: [&str; 2] = ["--keep-largest", "--paper"];
-/// Flags that several stages read: each of them gets a copy.
-const SHARED_FLAGS: [(&str, &[&str]); 1] = [("--paper", &["sequence", "postprocess"])];
+/// The stage commands the pipeline runs, in order (write-bvh follows).
+const STAGES: [&str; 8] =
+    ["parse", "tangent", "metric", "graph", "geodesic", "mds", "sequence", "postprocess"];
 
-/// Splits `reseq run` flags into the flags of each stage.
-fn route_flags(flags: &[String]) -> Result<Vec<(&'static str, Vec<String>)>> {
-    let mut routed: Vec<(&str, Vec<String>)> =
-        STAGE_FLAGS.iter().map(|(s, _)| (*s, Vec::new())).collect();
+/// `reseq run` flags that change nothing a stage command computes: the pipeline writes every
+/// artifact anyway.
+const RUN_ONLY: [&str; 1] = ["keep_artifacts"];
+
+/// Splits `reseq run` flags into the flags of each stage command, read from reseq's own clap
+/// definitions (`reseq_cli::args::Cli`), so a flag added to `run` and to its stage needs no
+/// change here: a flag goes to every stage command that defines an argument of the same id
+/// (`--paper` to sequence and postprocess, `--max-memory` to every stage that budgets),
+/// a global flag (`--threads`) to all of them. The flags are first checked by clap exactly as
+/// `reseq run` checks them (`clip` and `out` stand in for the positional clip and `-o`).
+fn route_flags(
+    clip: &str,
+    out: &str,
+    flags: &[String],
+) -> Result<Vec<(&'static str, Vec<String>)>> {
+    use clap::CommandFactory;
+    let as_run = ["reseq", "run", clip, "-o", out].into_iter().map(String::from);
+    if let Err(e) = reseq_cli::args::Cli::try_parse_from(as_run.chain(flags.iter().cloned())) {
+        // clap's message is its first paragraph (`error: unexpected argument ...`, or a
+        // list of missing flags on the lines after); the usage block after the blank line
+        // describes `reseq run`, not this task. One line of it.
+        let text = e.to_string();
+        let said: Vec<&str> =
+            text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect();
+        let said = said.join(" ");
+        bail!(
+            "{} (the pipeline takes the flags of `reseq run`)",
+            said.trim_start_matches("error: ")
+        );
+    }
+    let cli = reseq_cli::args::Cli::command();
+    let sub = |name: &str| {
+        cli.find_subcommand(name).with_context(|| format!("reseq has no `{name}` command"))
+    };
+    let run = sub("run")?;
+    let stages = STAGES.iter().map(|&s| Ok((s, sub(s)?))).collect::<Result<Vec<_>>>()?;
+    let mut routed: Vec<(&str, Vec<String>)> = STAGES.iter().map(|&s| (s, Vec::new())).collect();
     let mut i = 0;
     while i < flags.len() {
-        let (name, inline) = match flags[i].split_once('=') {
-            Some((n, v)) => (n.to_string(), Some(v.to_string())),
-            None => (flags[i].clone(), None),
+        let token = &flags[i];
+        let (name, inline) = match token.split_once('=') {
+            Some((n, v)) if n.starts_with("--") => (n, Some(v.to_string())),
+            _ => (token.as_str(), None),
         };
-        if let Some((_, stages)) = SHARED_FLAGS.iter().find(|(f, _)| *f == name) {
-            for (stage, bucket) in routed.iter_mut() {
-                if stages.contains(stage) {
-                    bucket.push(name.clone());
-                }
+        let matches = |a: &&clap::Arg| match name.strip_prefix("--") {
+            Some(long) => a.get_long_and_visible_aliases().is_some_and(|l| l.contains(&long)),
+            None => {
+                name.len() == 2
+                    && name.strip_prefix('-').and_then(|c| c.chars().next()) == a.get_short()
             }
-            i += 1;
-            continue;
-        }
-        let Some(stage) = STAGE_FLAGS.iter().position(|(_, f)| f.contains(&name.as_str())) else {
-            bail!(
-                "unknown flag `{}` for the pipeline (flags of `reseq run` are accepted)",
-                flags[i]
-            );
         };
-        let bucket = &mut routed[stage].1;
-        bucket.push(name.clone());
+        let arg = run
+            .get_arguments()
+            .chain(cli.get_arguments())
+            .find(matches)
+            .with_context(|| format!("`{token}` is not a flag of `reseq run`"))?;
+        let mut values = Vec::new();
         if let Some(v) = inline {
-            bucket.push(v);
-        } else if !SWITCHES.contains(&name.as_str()) {
-            let v = flags.get(i + 1).with_context(|| format!("`{name}` needs a value"))?;
-            bucket.push(v.clone());
+            values.push(v);
+        } else if arg.get_action().takes_values() {
             i += 1;
+            values.push(flags.get(i).with_context(|| format!("`{name}` needs a value"))?.clone());
+        }
+        let id = arg.get_id();
+        let mut taken = false;
+        for ((_, stage), (_, bucket)) in stages.iter().zip(routed.iter_mut()) {
+            let own = stage.get_arguments().chain(cli.get_arguments()).find(|a| a.get_id() == id);
+            if let Some(own) = own {
+                let long = own.get_long().context("a routed flag has a long name")?;
+                bucket.push(format!("--{long}"));
+                bucket.extend(values.iter().cloned());
+                taken = true;
+            }
+        }
+        if !taken && !RUN_ONLY.contains(&id.as_str()) {
+            bail!("`{token}` of `reseq run` has no stage command that takes it");
         }
         i += 1;
     }
@@ -228,7 +267,8 @@ fn reseq_binary() -> Result<PathBuf> {
 }
 
 fn pipeline(clip: &Path, out: &Path, flags: &[String]) -> Result<()> {
-    let routed = route_flags(flags)?;
+    let routed = route_flags(&clip.display().to_string(), &out.display().to_string(), flags)
+        .map_err(|e| UsageError(format!("{e:#}")))?;
     let bin = reseq_binary()?;
     std::fs::create_dir_all(out)?;
     let art = |name: &str| out.join(format!("{name}.art")).display().to_string();
@@ -313,29 +353,150 @@ mod tests {
 
     #[test]
     fn flags_are_routed_to_their_stage() {
-        let flags: Vec<String> =
-            ["--metric", "lee", "--k=7", "--keep-largest", "--start", "3"].map(String::from).into();
-        let routed = route_flags(&flags).unwrap();
+        let route = |flags: &[&str]| {
+            let flags: Vec<String> = flags.iter().map(|f| f.to_string()).collect();
+            route_flags("clip.bvh", "out", &flags)
+        };
+        let routed =
+            route(&["--start", "3", "--end", "9", "--metric", "lee", "--k=7", "--keep-largest"])
+                .unwrap();
         let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
         assert_eq!(get("metric"), ["--metric", "lee"]);
         assert_eq!(get("graph"), ["--k", "7", "--keep-largest"]);
-        assert_eq!(get("sequence"), ["--start", "3"]);
-        assert!(route_flags(&["--bogus".to_string()]).is_err());
-        let flags: Vec<String> =
-            ["--neighbours", "20", "--landmarks", "50", "--playback", "forward"]
-                .map(String::from)
-                .into();
-        let routed = route_flags(&flags).unwrap();
+        assert_eq!(get("sequence"), ["--start", "3", "--end", "9"]);
+        let e = route(&["--start", "3", "--end", "9", "--bogus"]).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "unexpected argument '--bogus' found (the pipeline takes the flags of `reseq run`)"
+        );
+        let e = route(&["--start", "3"]).unwrap_err().to_string();
+        assert!(e.contains("required arguments were not provided: --end <END>"), "{e}");
+        assert!(!e.contains('\n'), "one line: {e}");
+        // Aliases and short names as `reseq run` reads them; values checked by clap.
+        let routed =
+            route(&["-s", "1", "-e", "2", "--neighbors", "20", "--landmarks", "50"]).unwrap();
         let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
         assert_eq!(get("metric"), ["--neighbours", "20"]);
         assert_eq!(get("geodesic"), ["--landmarks", "50"]);
-        assert_eq!(get("sequence"), ["--playback", "forward"]);
-        // --paper goes to both stages it changes; post-processing flags to postprocess.
-        let flags: Vec<String> =
-            ["--paper", "--seed", "4", "--blend", "none"].map(String::from).into();
-        let routed = route_flags(&flags).unwrap();
+        assert!(route(&["-s", "1", "-e", "2", "--frames", "many"]).is_err());
+        // A flag several stages read goes to each of them: --paper to sequence and
+        // postprocess, --max-memory to every stage that budgets memory, --threads (global)
+        // to every stage.
+        let routed = route(&[
+            "-s",
+            "1",
+            "-e",
+            "2",
+            "--paper",
+            "--blend",
+            "none",
+            "--max-memory",
+            "1G",
+            "--threads",
+            "1",
+        ])
+        .unwrap();
         let get = |s: &str| routed.iter().find(|(n, _)| *n == s).unwrap().1.clone();
-        assert_eq!(get("sequence"), ["--paper", "--seed", "4"]);
-        assert_eq!(get("postprocess"), ["--paper", "--blend", "none"]);
+        assert_eq!(
+            get("sequence"),
+            ["--start", "1", "--end", "2", "--paper", "--max-memory", "1G", "--threads", "1"]
+        );
+        assert_eq!(
+            get("postprocess"),
+            ["--paper", "--blend", "none", "--max-memory", "1G", "--threads", "1"]
+        );
+        assert_eq!(get("tangent"), ["--threads", "1"]);
+        // Every flag of `reseq run` is taken by a stage command (or is one the pipeline
+        // honours by construction): adding a run flag without its stage fails here.
+        use clap::CommandFactory;
+        let cli = reseq_cli::args::Cli::command();
+        let run = cli.find_subcommand("run").unwrap();
+        for arg in run.get_arguments().filter(|a| !a.is_positional()) {
+            let id = arg.get_id().as_str();
+            if ["out", "start", "end"].contains(&id) || RUN_ONLY.contains(&id) {
+                continue;
+            }
+            let long = format!("--{}", arg.get_long().unwrap());
+            let value = arg.get_possible_values().first().map(|v| v.get_name().to_string());
+            let mut flags = vec!["-s", "1", "-e", "2", long.as_str()];
+            let value = value.unwrap_or_else(|| "1".into());
+            if arg.get_action().takes_values() {
+                flags.push(&value);
+            }
+            match route(&flags) {
+                Ok(r) => {
+                    assert!(r.iter().any(|(_, f)| f.contains(&long)), "{long} is routed nowhere")
+                }
+                // A value clap refuses ("1" for a flag with a unit, say) is still a known flag.
+                Err(e) => assert!(!e.to_string().contains("no stage command"), "{long}: {e}"),
+            }
+        }
+    }
+
+    /// `cargo xtask pipeline` writes what `reseq run` writes, byte for byte, artifact by
+    /// artifact and the BVH (report.json holds wall times and report.html is run's alone).
+    #[test]
+    fn the_pipeline_equals_reseq_run() {
+        let bin = reseq_binary().unwrap();
+        let clip = root().join("fixtures/walk.bvh");
+        for flags in [
+            vec!["--start", "0", "--end", "300"],
+            vec![
+                "--start",
+                "250",
+                "--end",
+                "20",
+                "--frames",
+                "700",
+                "--root",
+                "reintegrate",
+                "--neighbors",
+                "30",
+                "--k=8",
+                "--seed",
+                "3",
+                "--max-memory",
+                "2G",
+            ],
+            vec![
+                "--start",
+                "0",
+                "--end",
+                "300",
+                "--paper",
+                "--method",
+                "st-isomap",
+                "--metric",
+                "lee",
+            ],
+        ] {
+            let tmp = tempfile::tempdir().unwrap();
+            let (via_run, via_pipeline) = (tmp.path().join("run"), tmp.path().join("pipeline"));
+            let flags: Vec<String> = flags.iter().map(|f| f.to_string()).collect();
+            let status = Command::new(&bin)
+                .arg("run")
+                .arg(&clip)
+                .args(&flags)
+                .arg("-o")
+                .arg(&via_run)
+                .stdout(std::process::Stdio::null())
+                .status()
+                .unwrap();
+            assert!(status.success(), "{flags:?}");
+            pipeline(&clip, &via_pipeline, &flags).unwrap();
+            let mut compared = 0;
+            for entry in std::fs::read_dir(&via_run).unwrap() {
+                let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+                if name.starts_with("report.") {
+                    continue;
+                }
+                let a = std::fs::read(via_run.join(&name)).unwrap();
+                let b = std::fs::read(via_pipeline.join(&name))
+                    .unwrap_or_else(|e| panic!("{flags:?}: the pipeline has no {name}: {e}"));
+                assert!(a == b, "{flags:?}: {name} differs");
+                compared += 1;
+            }
+            assert!(compared >= 8, "{flags:?}: {compared} files");
+        }
     }
 }

@@ -1,0 +1,174 @@
+//! `reseq`: re-sequence motion capture through a learned manifold.
+//!
+//! The command line only parses arguments and wires the stage crates together; every
+//! computation lives in a stage crate, and every stage boundary is an artifact file. A library
+//! as well as the binary so that `cargo xtask pipeline` routes `reseq run`'s flags from these
+//! very definitions ([`args::Cli`]) instead of a copied list.
+
+pub mod args;
+mod cleanup;
+mod export;
+mod inspect;
+mod quality_cmd;
+mod render_cmd;
+mod report;
+mod safe_io;
+mod size;
+mod stages;
+mod stdin;
+
+use anyhow::Result;
+use clap::Parser;
+use std::process::ExitCode;
+
+/// An error in writing an output (disk full, permission): exit status 1, not 2.
+#[derive(Debug)]
+pub struct OutputError(pub String);
+
+impl std::fmt::Display for OutputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for OutputError {}
+
+/// The whole command: parse, run, print the error, return the exit status.
+pub fn main() -> ExitCode {
+    let cli = match args::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            if let Some(message) = negative_value(&e) {
+                eprintln!("error: {message}");
+                return ExitCode::from(2);
+            }
+            // clap prints help/version to stdout with status 0, usage errors with status 2.
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    cleanup::install();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let internal = e.chain().any(|c| c.downcast_ref::<OutputError>().is_some());
+            ExitCode::from(if internal { 1 } else { 2 })
+        }
+    }
+}
+
+/// clap reads a negative number after a flag as an unknown flag and suggests `-- -1`,
+/// which does not work for a flag's value: say what the values are instead.
+fn negative_value(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    if e.kind() != ErrorKind::UnknownArgument {
+        return None;
+    }
+    let Some(ContextValue::String(arg)) = e.get(ContextKind::InvalidArg) else { return None };
+    arg.parse::<f64>().ok().filter(|v| *v < 0.0)?;
+    Some(format!(
+        "unexpected `{arg}`: reseq's counts, sizes and frame numbers are 0 or more (see \
+         `reseq --help`)"
+    ))
+}
+
+/// The outputs a command names, each with whether it is a folder: checked before any input
+/// is read, so that a refused output costs nothing and leaves nothing.
+fn outputs(c: &args::Command) -> Vec<(&std::path::Path, bool)> {
+    use args::Command as C;
+    match c {
+        C::Run(a) => vec![(&a.out, true)],
+        C::Demo(a) => vec![(&a.out, true)],
+        C::Parse(a) => vec![(&a.out, false)],
+        C::Tangent(a) => vec![(&a.out, false)],
+        C::Metric(a) => vec![(&a.out, false)],
+        C::Graph(a) => vec![(&a.out, false)],
+        C::Geodesic(a) => vec![(&a.out, false)],
+        C::Mds(a) => vec![(&a.out, false)],
+        C::Sequence(a) => vec![(&a.out, false)],
+        C::Postprocess(a) => vec![(&a.out, false)],
+        C::WriteBvh(a) => vec![(&a.out, false)],
+        C::Export(a) => vec![(&a.out, false)],
+        C::Render(a) => a.out.iter().chain(&a.sheet).map(|p| (p, false)).collect(),
+        C::Plot(a) => a.out.iter().map(|p| (p, true)).collect(),
+        C::Man(a) => a.out.iter().map(|p| (p, false)).collect(),
+        C::MinK(_) | C::Inspect(_) | C::Quality(_) | C::Completions(_) => vec![],
+    }
+    .into_iter()
+    .map(|(p, folder)| (p.as_ref(), folder))
+    .collect()
+}
+
+fn run(cli: args::Cli) -> Result<()> {
+    if let Some(threads) = cli.threads {
+        stages::set_threads(threads)?;
+    }
+    safe_io::set_follow_symlinks(cli.follow_symlinks);
+    for (path, folder) in outputs(&cli.command) {
+        if folder {
+            safe_io::output_dir(path)?;
+        } else {
+            let target = safe_io::output_file(path)?;
+            // Temporaries a killed reseq left beside this output go now.
+            if let Some(dir) = target.parent() {
+                cleanup::sweep_stale(if dir.as_os_str().is_empty() { ".".as_ref() } else { dir });
+            }
+        }
+    }
+    match cli.command {
+        args::Command::Run(a) => stages::run_all(&a),
+        args::Command::Demo(a) => stages::demo(&a),
+        args::Command::Parse(a) => stages::cmd_parse(&a),
+        args::Command::Tangent(a) => stages::cmd_tangent(&a),
+        args::Command::Metric(a) => stages::cmd_metric(&a),
+        args::Command::Graph(a) => stages::cmd_graph(&a),
+        args::Command::Geodesic(a) => stages::cmd_geodesic(&a),
+        args::Command::Mds(a) => stages::cmd_mds(&a),
+        args::Command::Sequence(a) => stages::cmd_sequence(&a),
+        args::Command::Postprocess(a) => stages::cmd_postprocess(&a),
+        args::Command::WriteBvh(a) => stages::cmd_write_bvh(&a),
+        args::Command::MinK(a) => stages::cmd_min_k(&a),
+        args::Command::Inspect(a) => inspect::inspect(&a.artifact, a.json),
+        args::Command::Export(a) => export::export(&a),
+        args::Command::Quality(a) => quality_cmd::run(&a),
+        args::Command::Render(a) => render_cmd::render(&a),
+        args::Command::Plot(a) => render_cmd::plot(&a),
+        args::Command::Completions(a) => {
+            use clap::CommandFactory;
+            // Into memory first: clap_complete panics on a failed write, stdout may be closed.
+            let mut script = Vec::new();
+            clap_complete::generate(a.shell, &mut args::Cli::command(), "reseq", &mut script);
+            print_bytes(&script, "the completion script")
+        }
+        args::Command::Man(a) => man(a.out.as_deref()),
+    }
+}
+
+/// Writes generated text to stdout; a closed or full stdout is an I/O error (exit 1).
+fn print_bytes(bytes: &[u8], what: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(|e| OutputError(format!("cannot write {what} to stdout: {e}")))?;
+    Ok(())
+}
+
+/// `reseq man`: the manual page of the whole command line, in roff.
+fn man(out: Option<&std::path::Path>) -> Result<()> {
+    use anyhow::Context;
+    use clap::CommandFactory;
+    let mut page = Vec::new();
+    clap_mangen::Man::new(args::Cli::command())
+        .render(&mut page)
+        .context("cannot render the manual page")?;
+    match out {
+        Some(path) => {
+            safe_io::write_file(path, &page)?;
+            println!("wrote {}", path.display());
+        }
+        None => print_bytes(&page, "the manual page")?,
+    }
+    Ok(())
+}
