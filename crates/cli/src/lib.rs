@@ -52,9 +52,39 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let internal = e.chain().any(|c| c.downcast_ref::<OutputError>().is_some());
-            ExitCode::from(if internal { 1 } else { 2 })
+            ExitCode::from(exit_status(&e))
         }
+    }
+}
+
+/// The exit status of a failure (README, "Exit status"): 1 for what the input does not
+/// explain — an output that could not be written ([`OutputError`]), a disk that fails a read
+/// or a write (EIO, ENOSPC, EFBIG, EDQUOT, EROFS), an eigensolver that did not converge, a
+/// preview that could not be drawn or encoded — and 2 for bad usage or bad input (everything
+/// else: every stage error names the input or setting that caused it).
+fn exit_status(e: &anyhow::Error) -> u8 {
+    use reseq_mds::MdsError;
+    use reseq_render::RenderError;
+    // EIO, EFBIG, ENOSPC, EROFS, EDQUOT.
+    const DISK_FAULTS: [i32; 5] = [5, 27, 28, 30, 122];
+    let internal = e.chain().any(|c| {
+        c.downcast_ref::<OutputError>().is_some()
+            || c.downcast_ref::<std::io::Error>()
+                .and_then(std::io::Error::raw_os_error)
+                .is_some_and(|code| DISK_FAULTS.contains(&code))
+            || matches!(
+                c.downcast_ref::<MdsError>(),
+                Some(MdsError::Eigen { .. } | MdsError::NotConverged { .. })
+            )
+            || matches!(
+                c.downcast_ref::<RenderError>(),
+                Some(RenderError::Write { .. } | RenderError::Draw(_) | RenderError::Encode { .. })
+            )
+    });
+    if internal {
+        1
+    } else {
+        2
     }
 }
 
@@ -171,4 +201,40 @@ fn man(out: Option<&std::path::Path>) -> Result<()> {
         None => print_bytes(&page, "the manual page")?,
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod exit_status_tests {
+    use super::exit_status;
+    use anyhow::{anyhow, Context};
+
+    /// One failure of each class, as the stages raise them (wrapped in the context the CLI
+    /// adds on the way out, which must not hide the class).
+    #[test]
+    fn each_class_of_failure_has_its_status() {
+        let not_converged = reseq_mds::MdsError::NotConverged {
+            n: 3000,
+            pairs: 4,
+            iterations: 300,
+            residual: 1e-3,
+            tolerance: 1e-9,
+        };
+        let e = Err::<(), _>(not_converged).context("mds stage on geodesics.art").unwrap_err();
+        assert_eq!(exit_status(&e), 1, "{e:#}");
+        let full = std::io::Error::from_raw_os_error(28);
+        let e = Err::<(), _>(full).context("cannot write out.bvh").unwrap_err();
+        assert_eq!(exit_status(&e), 1, "{e:#}");
+        let e = anyhow::Error::new(super::OutputError("cannot write to stdout".into()));
+        assert_eq!(exit_status(&e), 1);
+        let draw = reseq_render::RenderError::Draw("the font failed".into());
+        assert_eq!(exit_status(&anyhow::Error::new(draw)), 1);
+        // Bad input and bad settings.
+        let missing = std::io::Error::from(std::io::ErrorKind::NotFound);
+        assert_eq!(exit_status(&Err::<(), _>(missing).context("clip.bvh").unwrap_err()), 2);
+        let bad = reseq_mds::MdsError::DimsOutOfRange(0);
+        assert_eq!(exit_status(&anyhow::Error::new(bad)), 2);
+        let e = reseq_graph::GraphError::Disconnected { components: 3, k: 4, min_k: 9 };
+        assert_eq!(exit_status(&anyhow::Error::new(e)), 2);
+        assert_eq!(exit_status(&anyhow!("--start 900 is past the last frame")), 2);
+    }
 }
