@@ -345,15 +345,19 @@ fn transitions(
         .enumerate()
         .map(|(i, partners)| {
             let mut mine: Vec<(usize, usize)> = Vec::new();
+            // D_w(i, .) once per partner: the slides of nearby candidates cross the same
+            // frames (about half the evaluations on the 11,717-frame library were repeats).
+            let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
+            let mut d_i = |j: usize| *seen.entry(j).or_insert_with(|| w.distance(i, j));
             for j0 in partners {
                 // Slide j to the local minimum of D_w(i, .) inside its clip.
                 let mut j = j0;
-                let mut dj = w.distance(i, j);
+                let mut dj = d_i(j);
                 loop {
                     let mut moved = false;
                     for cand in [j.wrapping_sub(1), j + 1] {
                         if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
-                            let dc = w.distance(i, cand);
+                            let dc = d_i(cand);
                             if dc < dj {
                                 j = cand;
                                 dj = dc;
