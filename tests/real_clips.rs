@@ -34,7 +34,7 @@ fn all_combinations(clip: &str, start: usize, end: usize, min_frames: usize) {
                 assert_eq!(out.graph.components, 1);
                 assert!(out.graph.k >= out.graph.min_k);
                 assert!((1..=10).contains(&out.embedding.elbow));
-                assert_section_10(&out.bvh, frames.len());
+                assert_section_10(&out.bvh, frames.len(), motion.value_text.exponents);
                 // Read back: every output frame is its source frame, value for value.
                 let back = reseq_mocap::parse_bvh(
                     out.bvh.as_bytes(),

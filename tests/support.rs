@@ -87,8 +87,9 @@ pub fn run_stages(motion: &artifacts::Motion, s: RunSettings) -> RunOutput {
     RunOutput { graph, embedding, path, bvh }
 }
 
-/// Checks the rules of METHOD section 10 that can be seen in the text.
-pub fn assert_section_10(text: &str, expected_frames: usize) {
+/// Checks the rules of METHOD section 10 that can be seen in the text; a motion value has an
+/// exponent only when the source's text used them (`exponents`) and that form is shorter.
+pub fn assert_section_10(text: &str, expected_frames: usize, exponents: bool) {
     assert!(text.starts_with("HIERARCHY\n"), "first line must be HIERARCHY alone");
     assert!(text.ends_with('\n') && !text.contains('\r'), "\\n endings and a final newline");
     assert_eq!(text.matches("ROOT ").count(), 1, "exactly one ROOT");
@@ -106,12 +107,13 @@ pub fn assert_section_10(text: &str, expected_frames: usize) {
             } else {
                 motion_lines += 1;
                 for v in t.split(' ') {
-                    assert!(
-                        !v.contains(['e', 'E']) && !v.contains("NaN") && !v.contains("inf"),
-                        "line {}: {v}",
-                        no + 1
-                    );
-                    assert!(v.parse::<f64>().unwrap().is_finite());
+                    assert!(!v.contains("NaN") && !v.contains("inf"), "line {}: {v}", no + 1);
+                    let x = v.parse::<f64>().unwrap();
+                    assert!(x.is_finite());
+                    if v.contains(['e', 'E']) {
+                        assert!(exponents, "line {}: {v} from a source without exponents", no + 1);
+                        assert!(v.len() < format!("{x}").len(), "line {}: {v}", no + 1);
+                    }
                 }
             }
             continue;

@@ -36,6 +36,7 @@ fn tiny_motion() -> Motion {
         frame_time: 1.0 / 120.0,
         frames,
         channels: vec![0.0; frames * 9],
+        value_text: Default::default(),
         rotations: vec![[1.0, 0.0, 0.0, 0.0]; frames * 2],
         root_positions: vec![[0.0; 3]; frames],
         height: 80.0,

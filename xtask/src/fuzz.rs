@@ -373,6 +373,7 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
         frame_time: 0.01,
         frames,
         channels: (0..frames * 9).map(|i| i as f64 * 0.5).collect(),
+        value_text: Default::default(),
         rotations: vec![[1.0, 0.0, 0.0, 0.0]; frames * 2],
         root_positions: vec![[0.0, 1.0, 2.0], [4.5, 5.0, 5.5]],
         height: 9.0,

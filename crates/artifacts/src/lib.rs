@@ -29,7 +29,7 @@ pub use envelope::{
 };
 pub use payloads::{
     Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,
-    Tangent,
+    Tangent, ValueText,
 };
 pub use settings::{Connectivity, GlobalDof, Method, Metric, StVariant};
 

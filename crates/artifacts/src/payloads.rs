@@ -128,6 +128,8 @@ pub struct Motion {
     pub frames: usize,
     /// Raw channel values, `frames x skeleton.channel_count()`, exactly as in the source text.
     pub channels: Vec<f64>,
+    /// How the channel values may be written back as text (see [`ValueText`]).
+    pub value_text: ValueText,
     /// Per frame and joint the joint's local rotation, `frames x joints`, sign continuous.
     pub rotations: Vec<[f64; 4]>,
     /// The root translation of each frame in file units.
@@ -142,6 +144,25 @@ pub struct Motion {
     pub lead_in_dropped: Vec<usize>,
     /// Keep every N-th frame.
     pub every: usize,
+}
+
+/// What the BVH writer needs to know about a Motion's numbers to print each as briefly as it
+/// may: exponent notation only where a source used it, and which rows are exact copies (kept
+/// bit for bit) and which were computed (printed to f32 precision).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ValueText {
+    /// Some number of a source text was written with an exponent (`5.63061e-18`).
+    pub exponents: bool,
+    /// Per frame, true when its channel row was computed (by post-processing) rather than
+    /// copied from a source text; empty when every row is a copy.
+    pub computed_rows: Vec<bool>,
+}
+
+impl ValueText {
+    /// Whether the row of `frame` was computed rather than copied.
+    pub fn is_computed(&self, frame: usize) -> bool {
+        self.computed_rows.get(frame).copied().unwrap_or(false)
+    }
 }
 
 impl Motion {
@@ -200,6 +221,9 @@ impl Payload for Motion {
         check_len("rotation matrix", self.rotations.len(), self.frames * m)?;
         check_len("root positions", self.root_positions.len(), self.frames)?;
         check_len("source frame map", self.source_frames.len(), self.frames)?;
+        if !self.value_text.computed_rows.is_empty() {
+            check_len("computed-row map", self.value_text.computed_rows.len(), self.frames)?;
+        }
         check_clips(&self.clip_starts, self.frames)?;
         if !(self.frame_time.is_finite() && self.frame_time > 0.0) {
             return Err(format!("frame time {} is not a positive number", self.frame_time));

@@ -83,7 +83,19 @@ fn forward_reintegrated_inertialized_walk_never_plays_backwards() {
     assert_eq!(output.frames, path.len());
     assert_eq!(output.source_frames, path);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&bvh.channels), bits(&output.channels));
+    // Copied rows bit for bit; computed rows (jumps blended, root re-integrated) written to
+    // f32 precision, so as f32 they are the same.
+    let single = |v: &[f64]| v.iter().map(|&x| (x as f32).to_bits()).collect::<Vec<_>>();
+    let computed = (0..path.len()).filter(|&t| output.value_text.is_computed(t)).count();
+    assert!(computed > 0 && computed < path.len(), "{computed} of {} rows computed", path.len());
+    for t in 0..path.len() {
+        let (written, ours) = (bvh.channel_row(t), output.channel_row(t));
+        if output.value_text.is_computed(t) {
+            assert_eq!(single(written), single(ours), "computed row {t}");
+        } else {
+            assert_eq!(bits(written), bits(ours), "copied row {t}");
+        }
+    }
     // The first frame (before any jump) is the source frame, copied exactly.
     assert_eq!(bits(bvh.channel_row(0)), bits(source.channel_row(10)));
 }

@@ -67,6 +67,7 @@ fn case(n: usize) -> (Motion, Tangent) {
         frame_time: 1.0 / 120.0,
         frames: n,
         channels: Vec::new(),
+        value_text: Default::default(),
         rotations,
         root_positions: vec![[0.0; 3]; n],
         height: 170.0,

@@ -37,6 +37,7 @@ fn motion(
         frame_time: 1.0 / 120.0,
         frames: n,
         channels: Vec::new(),
+        value_text: Default::default(),
         rotations: rots.iter().flatten().copied().collect(),
         root_positions: pos.to_vec(),
         height,

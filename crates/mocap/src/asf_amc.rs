@@ -164,7 +164,16 @@ fn convert(asf: &Asf, amc: &amc::Amc) -> parse::Parsed {
             values.extend_from_slice(&e);
         }
     }
-    parse::Parsed { skeleton, frame_time: DEFAULT_FRAME_TIME, frames: amc.frames, values }
+    // The converted rows are the source of every later copy, written exactly (as their f64
+    // text, without exponents: CMU's .amc files use none).
+    parse::Parsed {
+        skeleton,
+        frame_time: DEFAULT_FRAME_TIME,
+        frames: amc.frames,
+        values,
+        exponents: false,
+        case_fixes: Vec::new(),
+    }
 }
 
 /// `L = C M C^-1`, with `M` the dof rotation (listed order, fixed axes).

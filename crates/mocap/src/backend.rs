@@ -39,7 +39,15 @@ fn agrees3(ours: [f64; 3], theirs: [f32; 3]) -> bool {
 /// Parses `text` with bvh_anim and checks it read what `ours` read.
 pub(crate) fn cross_check(text: &str, file: &str, ours: &Parsed) -> Result<(), MocapError> {
     let mismatch = |what: String| MocapError::BackendMismatch { file: file.to_owned(), what };
-    let bvh = match std::panic::catch_unwind(|| bvh_anim::from_bytes(text.as_bytes())) {
+    // bvh_anim knows keywords and channel names in their canonical case only: give it the
+    // text with those we read in another case respelled (same lengths, same lines).
+    let mut bytes = text.as_bytes().to_vec();
+    for &(at, canonical) in &ours.case_fixes {
+        if let Some(slot) = bytes.get_mut(at..at + canonical.len()) {
+            slot.copy_from_slice(canonical.as_bytes());
+        }
+    }
+    let bvh = match std::panic::catch_unwind(|| bvh_anim::from_bytes(&bytes)) {
         Err(payload) => {
             let message = payload
                 .downcast_ref::<&str>()

@@ -29,8 +29,6 @@ pub enum MocapError {
     // ----- hierarchy ----------------------------------------------------------------------
     #[error("{file}:{line}: expected `HIERARCHY` alone on the first line, found `{found}`")]
     ExpectedHierarchy { file: String, line: usize, found: String },
-    #[error("{file}:{line}: keyword `{found}` must be written `{expected}`")]
-    KeywordCase { file: String, line: usize, found: String, expected: &'static str },
     #[error("{file}:{line}: unknown keyword `{found}` (expected {expected})")]
     UnknownKeyword { file: String, line: usize, found: String, expected: &'static str },
     #[error("{file}:{line}: `{keyword}` without a joint name")]
@@ -55,7 +53,7 @@ pub enum MocapError {
     BadChannelCount { file: String, line: usize, found: String },
     #[error("{file}:{line}: `CHANNELS {declared}` is followed by {found} channel names")]
     ChannelCountMismatch { file: String, line: usize, declared: usize, found: usize },
-    #[error("{file}:{line}: unknown channel `{name}` (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation; names are case sensitive)")]
+    #[error("{file}:{line}: unknown channel `{name}` (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation, in any case)")]
     UnknownChannel { file: String, line: usize, name: String },
     #[error("{file}:{line}: channel {channel} is listed twice for joint `{joint}`")]
     DuplicateChannel { file: String, line: usize, joint: String, channel: &'static str },

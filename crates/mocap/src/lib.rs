@@ -21,7 +21,7 @@ pub use reseq_artifacts::euler::{euler_to_quat, quat_to_euler, rotation_order};
 pub use write::{bvh_bytes, write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
-use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton};
+use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton, ValueText};
 use std::path::Path;
 
 /// How the reference-pose lead-in at the start of a clip is handled (METHOD section 1).
@@ -231,7 +231,8 @@ fn build_motion(
     file: &str,
     opts: &ReadOptions,
 ) -> Result<Motion, MocapError> {
-    let parse::Parsed { skeleton, frame_time: file_time, frames: total, values } = parsed;
+    let parse::Parsed { skeleton, frame_time: file_time, frames: total, values, exponents, .. } =
+        parsed;
     let height = rest_height(&skeleton);
     if !(height.is_finite() && height > 0.0) {
         return Err(MocapError::ZeroHeight { file: file.to_owned(), height });
@@ -282,6 +283,7 @@ fn build_motion(
         frame_time,
         frames: source_frames.len(),
         channels,
+        value_text: ValueText { exponents, computed_rows: Vec::new() },
         rotations,
         root_positions,
         height,
@@ -342,6 +344,12 @@ pub fn concat(motions: Vec<Motion>) -> Result<Motion, MocapError> {
             return Err(mismatch(format!("frame time {b} s against {a} s")));
         }
         let base = out.frames;
+        out.value_text.exponents |= next.value_text.exponents;
+        let computed = &mut out.value_text.computed_rows;
+        if !computed.is_empty() || !next.value_text.computed_rows.is_empty() {
+            computed.resize(base, false);
+            computed.extend((0..next.frames).map(|f| next.value_text.is_computed(f)));
+        }
         out.clip_starts.extend(next.clip_starts.iter().map(|s| s + base));
         out.frames += next.frames;
         out.channels.extend_from_slice(&next.channels);

@@ -3,6 +3,14 @@
 //!
 //! It yields the skeleton and the channel values as f64, parsed from the decimal text (so a
 //! writer can reproduce every value exactly; bvh_anim's values are f32).
+//!
+//! Keywords and channel names are read regardless of case (`hierarchy`, `xrotation`,
+//! `End site`, `frames:`), as Blender's importer reads them (it lowercases every keyword it
+//! tests and does not look at `OFFSET` and `CHANNELS` at all); the layout stays as strict as
+//! before (one keyword per line, `End Site` two words, `Frame Time:` three). bvhio 1.5 is
+//! stricter (exact case; an unknown channel name such as `xrotation` is skipped and the motion
+//! values after it misaligned), so nothing here is more lenient than the more lenient of the
+//! two. Joint names stay case sensitive: they are names, not keywords.
 
 use crate::{Limits, MocapError};
 use reseq_artifacts::{Channel, Joint, Skeleton};
@@ -16,6 +24,13 @@ pub(crate) struct Parsed {
     pub frames: usize,
     /// `frames x skeleton.channel_count()`, row major.
     pub values: Vec<f64>,
+    /// Some number (OFFSET, frame time or motion value) was written with an exponent.
+    pub exponents: bool,
+    /// Keywords and channel names not written in their canonical case: byte offset in the
+    /// text and the canonical spelling (of the same length), for bvh_anim, which knows only
+    /// the canonical case.
+    #[cfg_attr(not(feature = "bvh-anim-cross-check"), allow(dead_code))]
+    pub case_fixes: Vec<(usize, &'static str)>,
 }
 
 /// Why a token is not an acceptable number.
@@ -84,17 +99,27 @@ fn classify_bad_number(tok: &str) -> NumError {
     NumError::Invalid
 }
 
+/// The channel a name stands for, in any case (Blender lowercases channel names).
 fn channel_from_name(name: &str) -> Option<Channel> {
-    Some(match name {
-        "Xposition" => Channel::Xposition,
-        "Yposition" => Channel::Yposition,
-        "Zposition" => Channel::Zposition,
-        "Xrotation" => Channel::Xrotation,
-        "Yrotation" => Channel::Yrotation,
-        "Zrotation" => Channel::Zrotation,
-        _ => return None,
-    })
+    [
+        Channel::Xposition,
+        Channel::Yposition,
+        Channel::Zposition,
+        Channel::Xrotation,
+        Channel::Yrotation,
+        Channel::Zrotation,
+    ]
+    .into_iter()
+    .find(|c| c.name().eq_ignore_ascii_case(name))
 }
+
+/// Whether a token the number grammar accepted has an exponent (its only possible letters).
+fn has_exponent(tok: &str) -> bool {
+    tok.bytes().any(|c| c == b'e' || c == b'E')
+}
+
+/// The keywords of the hierarchy, in their canonical case.
+const HIERARCHY_KEYWORDS: [&str; 6] = ["OFFSET", "CHANNELS", "JOINT", "End", "ROOT", "MOTION"];
 
 /// Lines of the text with their 1-based numbers, `\r\n` or `\n` endings, and the byte
 /// offset of the next unread line (to bound the `Frames:` count by what is left).
@@ -191,6 +216,8 @@ struct Parser<'a> {
     joints: Vec<Joint>,
     names: BTreeMap<String, usize>,
     channels: usize,
+    exponents: bool,
+    case_fixes: Vec<(usize, &'static str)>,
 }
 
 /// Validates and parses the whole text.
@@ -202,6 +229,8 @@ pub(crate) fn parse_text(text: &str, file: &str, limits: &Limits) -> Result<Pars
         joints: Vec::new(),
         names: BTreeMap::new(),
         channels: 0,
+        exponents: false,
+        case_fixes: Vec::new(),
     };
     p.hierarchy()?;
     p.motion()
@@ -218,11 +247,7 @@ impl Parser<'_> {
 
     fn hierarchy(&mut self) -> Result<(), MocapError> {
         let (n, line) = self.lines.next_nonblank().ok_or(MocapError::Empty { file: self.f() })?;
-        let first = line.split_ascii_whitespace().next().unwrap_or("");
-        if first != "HIERARCHY" && first.eq_ignore_ascii_case("HIERARCHY") {
-            return Err(self.case(n, first, "HIERARCHY"));
-        }
-        if line.trim() != "HIERARCHY" {
+        if self.keyword(line.trim(), &["HIERARCHY"]).is_none() {
             return Err(MocapError::ExpectedHierarchy {
                 file: self.f(),
                 line: n,
@@ -237,16 +262,17 @@ impl Parser<'_> {
             });
         };
         let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
-        match tokens.first().copied().unwrap_or("") {
-            "ROOT" => {}
-            t if t.eq_ignore_ascii_case("ROOT") => return Err(self.case(n, t, "ROOT")),
-            t => {
+        let first = tokens.first().copied().unwrap_or("");
+        match self.keyword(first, &["ROOT"]) {
+            Some(_) => {}
+            None => {
+                let t = first;
                 return Err(MocapError::UnknownKeyword {
                     file: self.f(),
                     line: n,
                     found: t.to_owned(),
                     expected: "ROOT",
-                })
+                });
             }
         }
         let name = self.name(&tokens, n, "ROOT")?;
@@ -264,7 +290,8 @@ impl Parser<'_> {
                 });
             };
             let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
-            let keyword = tokens.first().copied().unwrap_or("");
+            let first = tokens.first().copied().unwrap_or("");
+            let keyword = self.keyword(first, &HIERARCHY_KEYWORDS).unwrap_or(first);
             let misplaced = |what| MocapError::Misplaced {
                 file: file.to_owned(),
                 line: n,
@@ -318,10 +345,7 @@ impl Parser<'_> {
                     stack.push(Open::new(j, n));
                 }
                 "End" => {
-                    if tokens.len() != 2 || tokens[1] != "Site" {
-                        if tokens.len() == 2 && tokens[1].eq_ignore_ascii_case("Site") {
-                            return Err(self.case(n, line.trim(), "End Site"));
-                        }
+                    if tokens.len() != 2 || self.keyword(tokens[1], &["Site"]).is_none() {
                         return Err(MocapError::EndWithoutSite { file: self.f(), line: n });
                     }
                     if top.children {
@@ -366,11 +390,6 @@ impl Parser<'_> {
                     })
                 }
                 other => {
-                    for kw in ["OFFSET", "CHANNELS", "JOINT", "End", "ROOT", "MOTION"] {
-                        if other.eq_ignore_ascii_case(kw) {
-                            return Err(self.case(n, other, kw));
-                        }
-                    }
                     return Err(MocapError::UnknownKeyword {
                         file: self.f(),
                         line: n,
@@ -386,8 +405,20 @@ impl Parser<'_> {
         Ok(())
     }
 
-    fn case(&self, line: usize, found: &str, expected: &'static str) -> MocapError {
-        MocapError::KeywordCase { file: self.f(), line, found: clip(found), expected }
+    /// The canonical spelling of `tok` when it is one of `keywords` in any case; a token
+    /// in another case is noted in `case_fixes`.
+    fn keyword(&mut self, tok: &str, keywords: &[&'static str]) -> Option<&'static str> {
+        let canonical = *keywords.iter().find(|k| k.eq_ignore_ascii_case(tok))?;
+        self.note_case(tok, canonical);
+        Some(canonical)
+    }
+
+    /// Notes where `tok` (a slice of the text) differs in case from `canonical`.
+    fn note_case(&mut self, tok: &str, canonical: &'static str) {
+        if tok != canonical {
+            let at = tok.as_ptr() as usize - self.lines.text.as_ptr() as usize;
+            self.case_fixes.push((at, canonical));
+        }
     }
 
     fn name(
@@ -466,7 +497,7 @@ impl Parser<'_> {
         }
     }
 
-    fn offset(&self, tokens: &[&str], line: usize) -> Result<[f64; 3], MocapError> {
+    fn offset(&mut self, tokens: &[&str], line: usize) -> Result<[f64; 3], MocapError> {
         if tokens.len() != 4 {
             return Err(MocapError::OffsetCount { file: self.f(), line, found: tokens.len() - 1 });
         }
@@ -477,8 +508,10 @@ impl Parser<'_> {
         Ok(out)
     }
 
-    fn number(&self, tok: &str, line: usize, index: usize) -> Result<f64, MocapError> {
-        number_error(parse_number(tok), self.file, line, index, tok)
+    fn number(&mut self, tok: &str, line: usize, index: usize) -> Result<f64, MocapError> {
+        let v = number_error(parse_number(tok), self.file, line, index, tok)?;
+        self.exponents |= has_exponent(tok);
+        Ok(v)
     }
 
     fn channel_list(
@@ -513,6 +546,7 @@ impl Parser<'_> {
                 line,
                 name: clip(name),
             })?;
+            self.note_case(name, c.name());
             if channels.contains(&c) {
                 return Err(MocapError::DuplicateChannel {
                     file: self.f(),
@@ -544,7 +578,8 @@ impl Parser<'_> {
         };
         let (n, line) = self.lines.next_nonblank().ok_or_else(|| truncated(self))?;
         let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
-        let offset = match tokens.first().copied().unwrap_or("") {
+        let first = tokens.first().copied().unwrap_or("");
+        let offset = match self.keyword(first, &["OFFSET"]).unwrap_or(first) {
             "OFFSET" => self.offset(&tokens, n)?,
             "}" => {
                 return Err(MocapError::MissingOffset {
@@ -554,9 +589,6 @@ impl Parser<'_> {
                 })
             }
             other => {
-                if other.eq_ignore_ascii_case("OFFSET") {
-                    return Err(self.case(n, other, "OFFSET"));
-                }
                 return Err(MocapError::UnknownKeyword {
                     file: self.f(),
                     line: n,
@@ -587,12 +619,9 @@ impl Parser<'_> {
             });
         };
         let trimmed = line.trim();
-        if trimmed != "MOTION" {
+        if self.keyword(trimmed, &["MOTION"]).is_none() {
             let first = trimmed.split_ascii_whitespace().next().unwrap_or("");
-            if first.eq_ignore_ascii_case("MOTION") {
-                return Err(self.case(n, first, "MOTION"));
-            }
-            if first == "ROOT" {
+            if first.eq_ignore_ascii_case("ROOT") {
                 return Err(MocapError::SecondRoot { file: self.f(), line: n });
             }
             let found = if first == "}" {
@@ -611,19 +640,18 @@ impl Parser<'_> {
                 found: "the end of the file".into(),
             });
         };
+        let file = self.f();
         let bad_frames = || MocapError::BadFramesLine {
-            file: self.f(),
+            file: file.clone(),
             line: frames_line,
             found: clip(line.trim()),
         };
         let trimmed = line.trim();
-        let Some(rest) = trimmed.strip_prefix("Frames") else {
-            let word = trimmed.get(..6).unwrap_or("");
-            if word.eq_ignore_ascii_case("Frames") {
-                return Err(self.case(frames_line, word, "Frames:"));
-            }
+        let word = trimmed.get(..6).unwrap_or("");
+        if self.keyword(word, &["Frames"]).is_none() {
             return Err(bad_frames());
-        };
+        }
+        let rest = &trimmed[6..];
         let count = rest.trim_start().strip_prefix(':').ok_or_else(bad_frames)?.trim();
         if count.is_empty() || !count.bytes().all(|c| c.is_ascii_digit()) {
             return Err(bad_frames());
@@ -645,19 +673,17 @@ impl Parser<'_> {
             });
         };
         let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
-        if tokens.len() != 3 || tokens[0] != "Frame" || tokens[1] != "Time:" {
-            if tokens.len() >= 2
-                && tokens[0].eq_ignore_ascii_case("Frame")
-                && tokens[1].eq_ignore_ascii_case("Time:")
-            {
-                return Err(self.case(time_line, &tokens[..2].join(" "), "Frame Time:"));
-            }
+        if tokens.len() != 3
+            || self.keyword(tokens[0], &["Frame"]).is_none()
+            || self.keyword(tokens[1], &["Time:"]).is_none()
+        {
             return Err(MocapError::BadFrameTimeLine {
                 file: self.f(),
                 line: time_line,
                 found: clip(line.trim()),
             });
         }
+        self.exponents |= has_exponent(tokens[2]);
         let frame_time = match parse_number(tokens[2]) {
             Ok(t) if crate::FRAME_TIME_RANGE.contains(&t) => t,
             _ => {
@@ -717,6 +743,8 @@ impl Parser<'_> {
             }
             for (k, tok) in line.split_ascii_whitespace().enumerate() {
                 values.push(number_error(parse_number(tok), self.file, n, k + 1, tok)?);
+                // Once one exponent is seen the file uses them: no need to look further.
+                self.exponents = self.exponents || has_exponent(tok);
             }
             rows += 1;
         }
@@ -728,7 +756,14 @@ impl Parser<'_> {
                 expected: frames,
             });
         }
-        Ok(Parsed { skeleton: Skeleton { joints: self.joints }, frame_time, frames, values })
+        Ok(Parsed {
+            skeleton: Skeleton { joints: self.joints },
+            frame_time,
+            frames,
+            values,
+            exponents: self.exponents,
+            case_fixes: self.case_fixes,
+        })
     }
 }
 

@@ -1,8 +1,21 @@
 //! Writing BVH that every reader accepts (METHOD section 10).
 //!
-//! One number routine for the whole file: Rust's `Display` for f64, which prints the shortest
-//! decimal that parses back to the same double and never uses an exponent. So a row copied
-//! from the source comes back bit for bit when the written file is parsed again.
+//! Numbers, one routine for the whole file ([`number`]):
+//! - a copied value (every OFFSET, the frame time, each row of a source; in a post-processed
+//!   Motion the rows `ValueText::computed_rows` does not mark) is printed with the shortest
+//!   decimal that parses back to the same f64 (Rust's `Display`), so it reads back bit for bit;
+//! - a computed value (a row post-processing made) is printed with the shortest decimal that
+//!   parses back to the same f32 (Rust's f32 `Display`, at most 9 significant digits instead
+//!   of 17), unless its exact f64 text is no longer. It is checked: the text parsed as f64 and
+//!   rounded to f32 (what an f32 reader such as three.js's BVHLoader gets) is the value's f32,
+//!   else the exact text is written. The source's own precision (CMU's `%g`, six significant
+//!   digits) is not used: the f32 form is already the shortest text with the same f32, so a
+//!   source-precision text is shorter only where it would change that f32 (it would round
+//!   what post-processing computed to a grid the source never applied to these values);
+//! - exponents only where a source used them (`ValueText::exponents`, recorded at parse
+//!   time): then each value is written in the shorter of its plain and exponent forms (plain
+//!   on a tie, `5.63061e-18` rather than `0.00000000000000000563061`); a source without
+//!   exponents never gets one, for a reader that read it may know no other notation.
 
 use crate::MocapError;
 use reseq_artifacts::{Motion, Skeleton};
@@ -13,10 +26,55 @@ fn bad(msg: String) -> MocapError {
     MocapError::Write(msg)
 }
 
-/// The one number format of the file (callers check finiteness first).
-fn num(out: &mut String, x: f64) {
-    // Display never fails on a String and never writes an exponent, NaN excepted.
+/// Shortest round-trip text of `x` in its own precision: plain, or the shorter of plain and
+/// exponent forms when `exponents` (Display and LowerExp both print the shortest digits).
+fn shortest<T: std::fmt::Display + std::fmt::LowerExp>(out: &mut String, x: T, exponents: bool) {
+    // Writing to a String never fails.
+    let start = out.len();
     let _ = write!(out, "{x}");
+    if exponents {
+        let mid = out.len();
+        let _ = write!(out, "{x:e}");
+        if out.len() - mid < mid - start {
+            out.replace_range(start..mid, "");
+        } else {
+            out.truncate(mid);
+        }
+    }
+}
+
+/// The one number routine of the file (callers check finiteness first): `computed` values to
+/// f32 precision, others exactly; see the module documentation.
+fn number(out: &mut String, x: f64, computed: bool, exponents: bool) {
+    let start = out.len();
+    shortest(out, x, exponents);
+    let single = x as f32;
+    if !computed || !single.is_finite() {
+        return;
+    }
+    let mid = out.len();
+    shortest(out, single, exponents);
+    let shorter = out.len() - mid < mid - start;
+    if shorter && out[mid..].parse::<f64>().is_ok_and(|back| back as f32 == single) {
+        out.replace_range(start..mid, "");
+    } else {
+        out.truncate(mid);
+    }
+}
+
+/// An exact value (OFFSETs, the frame time).
+fn num(out: &mut String, x: f64, exponents: bool) {
+    number(out, x, false, exponents);
+}
+
+/// One motion line without its line break.
+fn row_text(out: &mut String, row: &[f64], computed: bool, exponents: bool) {
+    for (k, &v) in row.iter().enumerate() {
+        if k > 0 {
+            out.push(' ');
+        }
+        number(out, v, computed, exponents);
+    }
 }
 
 /// Checks everything section 10 asks of a hierarchy; returns, per joint, whether it has
@@ -96,7 +154,7 @@ fn indent(out: &mut String, depth: usize) {
     }
 }
 
-fn close_joint(out: &mut String, skeleton: &Skeleton, joint: usize, depth: usize) {
+fn close_joint(out: &mut String, skeleton: &Skeleton, joint: usize, depth: usize, e: bool) {
     if let Some(site) = skeleton.joints[joint].end_site {
         indent(out, depth + 1);
         out.push_str("End Site\n");
@@ -106,7 +164,7 @@ fn close_joint(out: &mut String, skeleton: &Skeleton, joint: usize, depth: usize
         out.push_str("OFFSET");
         for v in site {
             out.push(' ');
-            num(out, v);
+            num(out, v, e);
         }
         out.push('\n');
         indent(out, depth + 1);
@@ -116,7 +174,7 @@ fn close_joint(out: &mut String, skeleton: &Skeleton, joint: usize, depth: usize
     out.push_str("}\n");
 }
 
-fn write_hierarchy(out: &mut String, skeleton: &Skeleton) {
+fn write_hierarchy(out: &mut String, skeleton: &Skeleton, exponents: bool) {
     out.push_str("HIERARCHY\n");
     let mut stack: Vec<usize> = Vec::new();
     for (i, j) in skeleton.joints.iter().enumerate() {
@@ -125,7 +183,7 @@ fn write_hierarchy(out: &mut String, skeleton: &Skeleton) {
                 break;
             }
             stack.pop();
-            close_joint(out, skeleton, top, stack.len());
+            close_joint(out, skeleton, top, stack.len(), exponents);
         }
         let depth = stack.len();
         indent(out, depth);
@@ -138,7 +196,7 @@ fn write_hierarchy(out: &mut String, skeleton: &Skeleton) {
         out.push_str("OFFSET");
         for v in j.offset {
             out.push(' ');
-            num(out, v);
+            num(out, v, exponents);
         }
         out.push('\n');
         indent(out, depth + 1);
@@ -151,14 +209,16 @@ fn write_hierarchy(out: &mut String, skeleton: &Skeleton) {
         stack.push(i);
     }
     while let Some(top) = stack.pop() {
-        close_joint(out, skeleton, top, stack.len());
+        close_joint(out, skeleton, top, stack.len(), exponents);
     }
 }
 
+/// The file: `rows` are (values, computed); `exponents` allows exponent notation.
 fn write_all<'r>(
     skeleton: &Skeleton,
     frame_time: f64,
-    rows: impl ExactSizeIterator<Item = &'r [f64]> + Clone,
+    exponents: bool,
+    rows: impl ExactSizeIterator<Item = (&'r [f64], bool)> + Clone,
 ) -> Result<String, MocapError> {
     check_skeleton(skeleton)?;
     // What the reader accepts, so that every written file reads back.
@@ -172,7 +232,7 @@ fn write_all<'r>(
         return Err(bad("no frames to write".into()));
     }
     let c = skeleton.channel_count();
-    for (r, row) in rows.clone().enumerate() {
+    for (r, (row, _)) in rows.clone().enumerate() {
         if row.len() != c {
             return Err(bad(format!(
                 "row {r} has {} values, the skeleton has {c} channels",
@@ -188,26 +248,21 @@ fn write_all<'r>(
     // for 13 GB at once for a forged 10^7-frame path.
     let mut out =
         String::with_capacity((4096 + n.saturating_mul(c).saturating_mul(10)).min(1 << 26));
-    write_hierarchy(&mut out, skeleton);
+    write_hierarchy(&mut out, skeleton, exponents);
     let _ = writeln!(out, "MOTION\nFrames: {n}");
     out.push_str("Frame Time: ");
-    num(&mut out, frame_time);
+    num(&mut out, frame_time, exponents);
     out.push('\n');
-    for row in rows {
-        for (k, &v) in row.iter().enumerate() {
-            if k > 0 {
-                out.push(' ');
-            }
-            num(&mut out, v);
-        }
+    for (row, computed) in rows {
+        row_text(&mut out, row, computed, exponents);
         out.push('\n');
     }
     Ok(out)
 }
 
 /// BVH text of `motion`'s source hierarchy and the listed frames (motion frame numbers, any
-/// order, repeats allowed), each frame's channel row copied exactly, at the motion's frame
-/// time.
+/// order, repeats allowed) at the motion's frame time: each copied row exactly, each row
+/// `motion.value_text` marks computed to f32 precision (see the module documentation).
 pub fn write_bvh(motion: &Motion, frames: &[usize]) -> Result<String, MocapError> {
     let c = motion.skeleton.channel_count();
     if motion.channels.len() != motion.frames.saturating_mul(c) {
@@ -216,8 +271,9 @@ pub fn write_bvh(motion: &Motion, frames: &[usize]) -> Result<String, MocapError
     if let Some(&f) = frames.iter().find(|&&f| f >= motion.frames) {
         return Err(bad(format!("frame {f} is past the motion's {} frames", motion.frames)));
     }
-    let rows = frames.iter().map(|&f| &motion.channels[f * c..(f + 1) * c]);
-    write_all(&motion.skeleton, motion.frame_time, rows)
+    let text = &motion.value_text;
+    let rows = frames.iter().map(|&f| (&motion.channels[f * c..(f + 1) * c], text.is_computed(f)));
+    write_all(&motion.skeleton, motion.frame_time, text.exponents, rows)
 }
 
 /// The exact length in bytes of the BVH text [`write_bvh`] writes for `motion` and `frames`
@@ -226,11 +282,12 @@ pub fn write_bvh(motion: &Motion, frames: &[usize]) -> Result<String, MocapError
 /// grows, which is what a memory budget should allow for.
 pub fn bvh_bytes(motion: &Motion, frames: &[usize]) -> u128 {
     let c = motion.skeleton.channel_count();
+    let exponents = motion.value_text.exponents;
     let mut head = String::new();
-    write_hierarchy(&mut head, &motion.skeleton);
+    write_hierarchy(&mut head, &motion.skeleton, exponents);
     let _ = writeln!(head, "MOTION\nFrames: {}", frames.len());
     head.push_str("Frame Time: ");
-    num(&mut head, motion.frame_time);
+    num(&mut head, motion.frame_time, exponents);
     head.push('\n');
     let mut row_len: Vec<Option<u64>> = vec![None; motion.frames];
     let mut scratch = String::new();
@@ -239,25 +296,26 @@ pub fn bvh_bytes(motion: &Motion, frames: &[usize]) -> u128 {
         let Some(slot) = row_len.get_mut(f) else { continue };
         let len = *slot.get_or_insert_with(|| {
             scratch.clear();
-            for &v in motion.channels.get(f * c..(f + 1) * c).unwrap_or_default() {
-                num(&mut scratch, v);
-            }
-            // Values, a space between each two, the line break.
-            (scratch.len() + c.saturating_sub(1) + 1) as u64
+            let row = motion.channels.get(f * c..(f + 1) * c).unwrap_or_default();
+            row_text(&mut scratch, row, motion.value_text.is_computed(f), exponents);
+            // The line and its line break.
+            (scratch.len() + 1) as u64
         });
         total += u128::from(len);
     }
     total
 }
 
-/// BVH text of `skeleton` with computed channel rows (e.g. Euler angles from
-/// [`crate::quat_to_euler`]), one row per frame in the skeleton's channel layout.
+/// BVH text of `skeleton` with the given channel rows (e.g. Euler angles from
+/// [`crate::quat_to_euler`]), one row per frame in the skeleton's channel layout, every value
+/// written exactly and without exponents (there is no source text whose notation to follow;
+/// values meant for f32 precision go through a Motion and [`write_bvh`]).
 pub fn write_bvh_rows(
     skeleton: &Skeleton,
     frame_time: f64,
     rows: &[Vec<f64>],
 ) -> Result<String, MocapError> {
-    write_all(skeleton, frame_time, rows.iter().map(Vec::as_slice))
+    write_all(skeleton, frame_time, false, rows.iter().map(|r| (r.as_slice(), false)))
 }
 
 #[cfg(test)]
@@ -330,6 +388,121 @@ mod tests {
             let written = write_bvh(&m, &frames).unwrap();
             assert_eq!(bvh_bytes(&m, &frames), written.len() as u128, "{frames:?}");
         }
+    }
+
+    fn text(x: f64, computed: bool, exponents: bool) -> String {
+        let mut s = String::new();
+        number(&mut s, x, computed, exponents);
+        s
+    }
+
+    #[test]
+    fn numbers_known_answers() {
+        // Computed: the shortest text of the f32, exponents only when the source had them.
+        assert_eq!(text(6.420180000000002, true, false), "6.42018");
+        assert_eq!(text(6.420180000000002, true, true), "6.42018");
+        assert_eq!(text(1.96793e-14, true, true), "1.96793e-14");
+        assert_eq!(text(1.96793e-14, true, false), "0.0000000000000196793");
+        assert_eq!(text(0.30000000000000004, true, false), "0.3");
+        assert_eq!(text(-0.19876482068178747, true, false), "-0.19876482");
+        assert_eq!(text(67.1521066674373, true, false), "67.15211");
+        // The exact text when it is no longer than the f32 one (a value the source had).
+        assert_eq!(text(85.3204, true, false), "85.3204");
+        assert_eq!(text(1.5, true, true), "1.5");
+        assert_eq!(text(-0.0, true, true), "-0");
+        // Past the f32 range: the exact text.
+        assert_eq!(text(1e39, true, true), "1e39");
+        assert_eq!(text(-1e39, true, false), format!("-1{}", "0".repeat(39)));
+        // Copied: exact, in the shorter form when exponents are allowed (plain on a tie).
+        assert_eq!(text(6.420180000000002, false, false), "6.420180000000002");
+        assert_eq!(text(5.63061e-18, false, true), "5.63061e-18");
+        assert_eq!(text(5.63061e-18, false, false), "0.00000000000000000563061");
+        assert_eq!(text(123456789.125, false, true), "123456789.125");
+        assert_eq!(text(1e20, false, true), "1e20");
+        assert_eq!(text(100.0, false, true), "100");
+        assert_eq!(text(0.0, false, true), "0");
+        assert_eq!(text(1e-7, false, true), "1e-7");
+    }
+
+    mod number_property {
+        use super::text;
+        use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig { cases: 4096, failure_persistence: None, ..ProptestConfig::default() })]
+            #[test]
+            fn computed_values_read_back_as_their_f32(bits in any::<u64>(), exponents in any::<bool>()) {
+                let x = f64::from_bits(bits);
+                prop_assume!(x.is_finite());
+                let exact = text(x, false, exponents);
+                let short = text(x, true, exponents);
+                prop_assert!(short.len() <= exact.len(), "{} longer than {}", short, exact);
+                prop_assert!(exponents || !short.contains('e'), "{}", short);
+                prop_assert!(exponents || !exact.contains('e'), "{}", exact);
+                let back: f64 = short.parse().unwrap();
+                if (x as f32).is_finite() {
+                    prop_assert_eq!((back as f32).to_bits(), (x as f32).to_bits(), "{} from {}", short, x);
+                } else {
+                    prop_assert_eq!(back.to_bits(), x.to_bits());
+                }
+                // Copied values come back bit for bit, in either notation.
+                prop_assert_eq!(exact.parse::<f64>().unwrap().to_bits(), x.to_bits());
+            }
+        }
+    }
+
+    /// A parsed clip whose source used exponents, with rows 1 and 3 marked computed and
+    /// given values of 17 significant digits.
+    fn computed_motion() -> Motion {
+        let mut rows = vec![vec![0.25; 15], vec![-1e-7; 15], vec![123456.5; 15], vec![2.5; 15]];
+        rows[0][7] = 5.63061e-18;
+        let text = write_bvh_rows(&skeleton(), 0.0083333, &rows).unwrap();
+        // write_bvh_rows writes no exponent; give the source one.
+        let text = text.replace("0.00000000000000000563061", "5.63061e-18");
+        let keep = crate::ReadOptions { lead_in: crate::LeadIn::Keep, ..Default::default() };
+        let mut m = crate::parse_bvh(text.as_bytes(), "x.bvh", &keep).unwrap();
+        assert!(m.value_text.exponents);
+        let c = m.skeleton.channel_count();
+        for f in [1, 3] {
+            for (k, v) in m.channels[f * c..(f + 1) * c].iter_mut().enumerate() {
+                *v = 6.420180000000002 * (k as f64 - 7.0) + 1.96793e-14;
+            }
+        }
+        m.value_text.computed_rows = vec![false, true, false, true];
+        m
+    }
+
+    #[test]
+    fn copied_rows_exact_computed_rows_to_f32() {
+        let m = computed_motion();
+        let frames = [3, 0, 1, 1, 2, 0];
+        let written = write_bvh(&m, &frames).unwrap();
+        assert_eq!(bvh_bytes(&m, &frames), written.len() as u128);
+        assert!(written.contains(" 5.63061e-18 "), "{written}");
+        assert!(written.contains(" 6.42018 "), "{written}");
+        assert!(!written.contains("6.420180000000002"), "{written}");
+        let keep = crate::ReadOptions { lead_in: crate::LeadIn::Keep, ..Default::default() };
+        let back = crate::parse_bvh(written.as_bytes(), "w.bvh", &keep).unwrap();
+        for (t, &f) in frames.iter().enumerate() {
+            let (ours, theirs) = (back.channel_row(t), m.channel_row(f));
+            if m.value_text.is_computed(f) {
+                for (a, b) in ours.iter().zip(theirs) {
+                    assert_eq!((*a as f32).to_bits(), (*b as f32).to_bits(), "frame {f}");
+                }
+                assert_ne!(ours, theirs, "frame {f}: written to f32 precision");
+            } else {
+                let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(ours), bits(theirs), "frame {f}: a copy, bit for bit");
+            }
+        }
+        // The same motion from a source without exponents gets none.
+        let mut plain = m.clone();
+        plain.value_text.exponents = false;
+        let written = write_bvh(&plain, &frames).unwrap();
+        let motion = written.split("Frame Time: ").nth(1).unwrap();
+        assert!(!motion.contains('e'), "{motion}");
+        assert!(motion.contains(" 0.0000000000000196793 "), "{motion}");
+        assert_eq!(bvh_bytes(&plain, &frames), written.len() as u128);
     }
 
     #[test]

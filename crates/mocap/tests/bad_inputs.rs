@@ -147,17 +147,8 @@ fn cases() -> Vec<(&'static str, Vec<u8>, usize, Check)> {
             9,
             |e| matches!(e, MocapError::UnknownChannel { name, .. } if name == "Wrotation"),
         ),
-        (
-            "lowercase_channel.bvh",
-            with_line(9, "\t\tCHANNELS 3 zrotation xrotation yrotation"),
-            9,
-            |e| matches!(e, MocapError::UnknownChannel { name, .. } if name == "zrotation"),
-        ),
         ("empty.bvh", Vec::new(), 0, |e| matches!(e, MocapError::Empty { .. })),
         ("blank.bvh", b"\n  \r\n\t\n".to_vec(), 0, |e| matches!(e, MocapError::Empty { .. })),
-        ("lowercase_hierarchy.bvh", with_line(1, "hierarchy"), 1, |e| {
-            matches!(e, MocapError::KeywordCase { expected: "HIERARCHY", .. })
-        }),
         ("not_a_bvh.bvh", b"{\"json\": true}\n".to_vec(), 1, |e| {
             matches!(e, MocapError::ExpectedHierarchy { .. })
         }),
@@ -178,9 +169,6 @@ fn cases() -> Vec<(&'static str, Vec<u8>, usize, Check)> {
         }),
         ("end_without_site.bvh", with_line(14, "\t\t\tEnd"), 14, |e| {
             matches!(e, MocapError::EndWithoutSite { .. })
-        }),
-        ("end_site_lowercase.bvh", with_line(14, "\t\t\tEnd site"), 14, |e| {
-            matches!(e, MocapError::KeywordCase { expected: "End Site", .. })
         }),
         (
             "leaf_without_end_site.bvh",
@@ -253,9 +241,6 @@ fn cases() -> Vec<(&'static str, Vec<u8>, usize, Check)> {
             20,
             |e| matches!(e, MocapError::UnclosedJoint { joint, .. } if joint == "hips"),
         ),
-        ("lowercase_frames.bvh", with_line(22, "frames: 3"), 22, |e| {
-            matches!(e, MocapError::KeywordCase { expected: "Frames:", .. })
-        }),
         ("zero_frames.bvh", with_line(22, "Frames: 0"), 22, |e| {
             matches!(e, MocapError::NoFrames { .. })
         }),
@@ -266,6 +251,147 @@ fn cases() -> Vec<(&'static str, Vec<u8>, usize, Check)> {
             matches!(e, MocapError::ExtraMotionLines { expected: 3, .. })
         }),
     ]
+}
+
+/// Keywords and channel names respelled by `respell`, token by token (joint names, numbers
+/// and spacing untouched).
+fn respelled(text: &str, respell: fn(&str) -> String) -> String {
+    const WORDS: [&str; 17] = [
+        "HIERARCHY",
+        "ROOT",
+        "JOINT",
+        "OFFSET",
+        "CHANNELS",
+        "End",
+        "Site",
+        "MOTION",
+        "Frames:",
+        "Frame",
+        "Time:",
+        "Xposition",
+        "Yposition",
+        "Zposition",
+        "Xrotation",
+        "Yrotation",
+        "Zrotation",
+    ];
+    let mut out = String::with_capacity(text.len());
+    let mut token = String::new();
+    let mut flush = |token: &mut String, out: &mut String| {
+        if WORDS.contains(&token.as_str()) {
+            out.push_str(&respell(token));
+        } else {
+            out.push_str(token);
+        }
+        token.clear();
+    };
+    for c in text.chars() {
+        if c.is_ascii_whitespace() {
+            flush(&mut token, &mut out);
+            out.push(c);
+        } else {
+            token.push(c);
+        }
+    }
+    flush(&mut token, &mut out);
+    out
+}
+
+fn lower(s: &str) -> String {
+    s.to_ascii_lowercase()
+}
+
+fn upper(s: &str) -> String {
+    s.to_ascii_uppercase()
+}
+
+/// `XrOtAtIoN`: neither case alone.
+fn mixed(s: &str) -> String {
+    s.chars()
+        .enumerate()
+        .map(|(i, c)| if i % 2 == 1 { c.to_ascii_uppercase() } else { c.to_ascii_lowercase() })
+        .collect()
+}
+
+/// Blender reads keywords and channel names in any case (bvhio 1.5 only in the canonical
+/// one): so do we, to the same Motion. These four lines were fixtures/bad files refused for
+/// their case alone (lowercase_channel, lowercase_hierarchy, end_site_lowercase,
+/// lowercase_frames).
+#[test]
+fn keywords_and_channels_in_any_case_read_as_the_canonical_file() {
+    let keep = ReadOptions { lead_in: LeadIn::Keep, ..ReadOptions::default() };
+    let canonical = parse_bvh(&join(&base()), "x.bvh", &keep).unwrap();
+    for (line, text) in [
+        (9, "\t\tCHANNELS 3 zrotation xrotation yrotation"),
+        (1, "hierarchy"),
+        (14, "\t\t\tEnd site"),
+        (22, "frames: 3"),
+        (23, "FRAME time: 0.0083333"),
+        (5, "\tchannels 6 XPOSITION yposition Zposition zROTATION Yrotation xrotation"),
+        (6, "\tjoint knee"),
+        (8, "\t\toffset 0 -4 0"),
+        (16, "\t\t\t\tOffset 0 -1 2"),
+        (21, "motion"),
+        (2, "Root hips"),
+    ] {
+        let m = parse_bvh(&with_line(line, text), "x.bvh", &keep)
+            .unwrap_or_else(|e| panic!("line {line} `{text}`: {e}"));
+        assert_eq!(m, canonical, "line {line} `{text}`");
+    }
+    // Whole files: the small clip and a fixture clip, every keyword respelled.
+    let walk = std::fs::read_to_string(bad_dir().join("../walk.bvh")).unwrap();
+    let base = String::from_utf8(join(&base())).unwrap();
+    for text in [base.as_str(), walk.as_str()] {
+        let canonical = parse_bvh(text.as_bytes(), "x.bvh", &ReadOptions::default()).unwrap();
+        for respell in [lower, upper, mixed] {
+            let variant = respelled(text, respell);
+            assert_ne!(variant, text);
+            let m = parse_bvh(variant.as_bytes(), "x.bvh", &ReadOptions::default()).unwrap();
+            assert_eq!(m, canonical, "{}", &variant[..200]);
+            // And what we write from it is canonical again.
+            let all: Vec<usize> = (0..m.frames).collect();
+            let written = reseq_mocap::write_bvh(&m, &all).unwrap();
+            assert_eq!(written, reseq_mocap::write_bvh(&canonical, &all).unwrap());
+        }
+    }
+    // Joint names keep their case: `Knee` is another joint than `knee`.
+    let renamed = with_line(6, "\tJOINT Knee");
+    assert_eq!(parse_bvh(&renamed, "x.bvh", &keep).unwrap().skeleton.joints[1].name, "Knee");
+    // Not more lenient than Blender: `End Site` is still two words, a keyword still whole.
+    let err = parse_bvh(&with_line(14, "\t\t\tendsite"), "x.bvh", &keep).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "x.bvh:14: unknown keyword `endsite` (expected OFFSET, CHANNELS, JOINT, End Site or })"
+    );
+    let err =
+        parse_bvh(&with_line(9, "\t\tCHANNELS 3 Z_rotation Xrotation Yrotation"), "x.bvh", &keep)
+            .unwrap_err();
+    assert!(matches!(err, MocapError::UnknownChannel { line: 9, .. }), "{err:?}");
+}
+
+/// Each bad file refused for another reason than case is refused with the very same message
+/// when its keywords and channel names are written in another case.
+#[test]
+fn bad_files_in_another_case_give_the_same_message() {
+    let mut checked = 0;
+    for (name, bytes, _, _) in cases() {
+        let Ok(text) = std::str::from_utf8(&bytes) else { continue };
+        let expected = parse_bvh(&bytes, name, &ReadOptions::default()).unwrap_err().to_string();
+        for respell in [lower, upper, mixed] {
+            let variant = respelled(text, respell);
+            if variant == text {
+                continue;
+            }
+            let err = match parse_bvh(variant.as_bytes(), name, &ReadOptions::default()) {
+                Ok(_) => panic!("{name}: accepted in another case"),
+                Err(e) => e.to_string(),
+            };
+            assert_eq!(err, expected, "{name}");
+            checked += 1;
+        }
+    }
+    // 34 of the files are UTF-8 text with keywords in them.
+    assert!(checked >= 3 * 34, "only {checked} variants checked");
 }
 
 #[test]
@@ -292,6 +418,17 @@ fn the_base_clip_is_valid() {
     let m = parse_bvh(&join(&base()), "base.bvh", &ReadOptions::default()).unwrap();
     assert_eq!((m.frames, m.joint_count(), m.skeleton.channel_count()), (3, 3, 12));
     assert_eq!(m.channel_row(1)[6], 10.25);
+    // No number has an exponent; one in an OFFSET, the frame time or a motion line is noted.
+    assert!(!m.value_text.exponents);
+    assert!(m.value_text.computed_rows.is_empty());
+    for (line, text) in [
+        (8, "\t\tOFFSET 0 -4E0 0"),
+        (23, "Frame Time: 8.3333e-3"),
+        (26, "0.7 80.75 -2.8 0.2 0.4 0.6 10.5 -2 0.25 5 6 7e+0"),
+    ] {
+        let m = parse_bvh(&with_line(line, text), "e.bvh", &ReadOptions::default()).unwrap();
+        assert!(m.value_text.exponents, "line {line}");
+    }
 }
 
 #[test]

@@ -180,8 +180,9 @@ fn concat_of_subject_07_walks() {
     assert!(matches!(concat(vec![a, other]), Err(MocapError::ConcatMismatch { .. })));
 }
 
-/// What section 10 asks of written text.
-fn check_written(name: &str, text: &str, frames: usize) {
+/// What section 10 asks of written text; a number has an exponent only when the source's
+/// text used them (`exponents`) and that form is shorter than the plain one.
+fn check_written(name: &str, text: &str, frames: usize, exponents: bool) {
     assert!(text.starts_with("HIERARCHY\n"), "{name}");
     assert!(text.ends_with('\n') && !text.ends_with("\n\n"), "{name}");
     assert!(!text.contains('\r'), "{name}");
@@ -189,10 +190,15 @@ fn check_written(name: &str, text: &str, frames: usize) {
     let lines: Vec<&str> = text.lines().collect();
     for (i, l) in lines.iter().enumerate() {
         assert!(!l.ends_with(' ') && !l.ends_with('\t'), "{name}:{}: trailing space", i + 1);
-        // Numbers never carry an exponent (no keyword or channel name has digits before `e`).
+        // No keyword or channel name has digits before `e`.
         for tok in l.split_whitespace() {
             if tok.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '.') {
-                assert!(!tok.contains(['e', 'E']) && tok.parse::<f64>().unwrap().is_finite());
+                let v = tok.parse::<f64>().unwrap();
+                assert!(v.is_finite());
+                if tok.contains(['e', 'E']) {
+                    assert!(exponents, "{name}:{}: `{tok}` from a source without exponents", i + 1);
+                    assert!(tok.len() < format!("{v}").len(), "{name}:{}: `{tok}`", i + 1);
+                }
             }
         }
     }
@@ -211,7 +217,7 @@ fn round_trip_is_exact_on_every_clip() {
         let m = read_bvh_file(&bvh.join(name), &keep).unwrap();
         let all: Vec<usize> = (0..m.frames).collect();
         let text = write_bvh(&m, &all).unwrap();
-        check_written(name, &text, frames);
+        check_written(name, &text, frames, m.value_text.exponents);
         let back = parse_bvh(text.as_bytes(), name, &keep).unwrap();
         assert_eq!(back.skeleton, m.skeleton, "{name}");
         assert_eq!(back.frame_time, m.frame_time, "{name}");
@@ -226,7 +232,7 @@ fn round_trip_is_exact_on_every_clip() {
     let m = read_bvh_file(&bvh.join("09_01.bvh"), &ReadOptions::default()).unwrap();
     let pick = [5, 4, 4, 100, 0, m.frames - 1];
     let text = write_bvh(&m, &pick).unwrap();
-    check_written("09_01 subset", &text, pick.len());
+    check_written("09_01 subset", &text, pick.len(), m.value_text.exponents);
     let back = parse_bvh(
         text.as_bytes(),
         "subset",

@@ -513,6 +513,7 @@ mod tests {
             frame_time: 1.0 / 30.0,
             frames: rows.len(),
             channels: rows.iter().flatten().copied().collect(),
+            value_text: Default::default(),
             rotations,
             root_positions: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(),
             height: 20.0,

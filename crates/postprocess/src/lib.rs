@@ -679,6 +679,12 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
     let mut channels: Vec<f64> = Vec::with_capacity(n * c);
     let mut rotations: Vec<Quat> = Vec::with_capacity(n * m);
     let mut root_positions = Vec::with_capacity(n);
+    // A row is a copy only when nothing here touched it and it was a copy in the source.
+    let computed_rows: Vec<bool> = frames
+        .iter()
+        .zip(shown)
+        .map(|(&f, pose)| pose.is_some() || source.value_text.is_computed(f))
+        .collect();
     for (t, (&f, pose)) in frames.iter().zip(shown).enumerate() {
         let mut row = source.channel_row(f).to_vec();
         if let Some(pose) = pose {
@@ -747,6 +753,10 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
         frame_time: source.frame_time,
         frames: n,
         channels,
+        value_text: reseq_artifacts::ValueText {
+            exponents: source.value_text.exponents,
+            computed_rows,
+        },
         rotations,
         root_positions,
         height: source.height,

@@ -67,6 +67,7 @@ fn clip(skeleton: Skeleton, frames: Vec<([f64; 3], Vec<Quat>)>) -> Motion {
         frame_time: DT,
         frames: n,
         channels,
+        value_text: Default::default(),
         rotations,
         root_positions,
         height: H,

@@ -37,6 +37,7 @@ pub(crate) fn walker(frames: usize) -> Motion {
         frame_time: 1.0 / 30.0,
         frames,
         channels: vec![0.0; frames * 9],
+        value_text: Default::default(),
         rotations,
         root_positions,
         height: 1.6,

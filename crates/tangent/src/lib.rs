@@ -125,6 +125,7 @@ mod tests {
             frame_time: 1.0 / 120.0,
             frames: n,
             channels: Vec::new(),
+            value_text: Default::default(),
             rotations: rots.iter().flatten().copied().collect(),
             root_positions: pos.to_vec(),
             height,
