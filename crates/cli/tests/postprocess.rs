@@ -232,3 +232,80 @@ fn bad_post_settings_are_usage_errors() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("no forward path from frame 10 to frame 0"), "{}", text(&o));
 }
+
+/// Significant digits of a plain decimal token (`-0.0012340` has 5).
+fn significant_digits(tok: &str) -> usize {
+    let digits: String = tok.chars().filter(char::is_ascii_digit).collect();
+    let trimmed = digits.trim_start_matches('0').trim_end_matches('0');
+    trimmed.len().max(1)
+}
+
+/// The default command on the walk fixture (no exponents, four decimals), its keywords and
+/// channel names lowercased: read as the canonical file (the same output, byte for byte), and
+/// the rows post-processing computed written with at most 9 significant digits (f32's
+/// shortest round trip), never an exponent, each reading back as the computed value's f32.
+#[test]
+fn lowercase_input_same_output_and_computed_rows_to_f32() {
+    let dir = tempfile::tempdir().unwrap();
+    let canonical = std::fs::read_to_string(fixture("walk.bvh")).unwrap();
+    let mut lower = String::new();
+    for line in canonical.split_inclusive('\n') {
+        let t = line.trim_start();
+        let words = ["HIERARCHY", "ROOT", "JOINT", "OFFSET", "CHANNELS", "End", "MOTION", "Frame"];
+        if words.iter().any(|w| t.starts_with(w)) {
+            // Joint names stay as they are: only the first word, and channel names.
+            let (head, rest) = line.split_at(line.len() - t.len());
+            let (word, tail) = t.split_at(t.find([' ', '\n']).unwrap_or(t.len()));
+            let tail = if word == "CHANNELS" || word == "End" || word == "Frame" {
+                tail.to_ascii_lowercase()
+            } else {
+                tail.to_owned()
+            };
+            lower.push_str(&format!("{head}{}{tail}", word.to_ascii_lowercase()));
+        } else {
+            lower.push_str(&line.replacen("Frames:", "frames:", 1));
+        }
+    }
+    assert!(lower.contains("channels 6 xposition") && lower.contains("end site"));
+    assert!(lower.contains("frames: 360") && lower.contains("frame time:"));
+    let lower_path = dir.path().join("walk_lower.bvh");
+    std::fs::write(&lower_path, &lower).unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for (input, out) in [(fixture("walk.bvh"), &a), (lower_path.to_str().unwrap().to_owned(), &b)] {
+        ok(&[
+            "run",
+            &input,
+            "--start",
+            "10",
+            "--end",
+            "200",
+            "--frames",
+            "720",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+    }
+    let bvh = std::fs::read_to_string(a.join("resequenced.bvh")).unwrap();
+    assert_eq!(std::fs::read_to_string(b.join("resequenced.bvh")).unwrap(), bvh);
+
+    let (_, output, _) =
+        reseq_artifacts::read::<reseq_artifacts::Motion>(&a.join("output.art")).unwrap();
+    assert!(!output.value_text.exponents);
+    let rows: Vec<&str> = bvh.split("Frame Time: ").nth(1).unwrap().lines().skip(1).collect();
+    assert_eq!(rows.len(), output.frames);
+    let mut computed = 0;
+    for (t, row) in rows.iter().enumerate() {
+        let values: Vec<f64> = row.split(' ').map(|v| v.parse().unwrap()).collect();
+        assert!(!row.contains('e'), "row {t}: {row}");
+        if output.value_text.is_computed(t) {
+            computed += 1;
+            for (tok, (&v, &ours)) in row.split(' ').zip(values.iter().zip(output.channel_row(t))) {
+                assert!(significant_digits(tok) <= 9, "row {t}: {tok}");
+                assert_eq!((v as f32).to_bits(), (ours as f32).to_bits(), "row {t}: {tok}");
+            }
+        } else {
+            assert_eq!(values.as_slice(), output.channel_row(t), "copied row {t}");
+        }
+    }
+    assert!(computed > rows.len() / 10, "{computed} computed rows of {}", rows.len());
+}
