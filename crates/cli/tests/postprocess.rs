@@ -254,7 +254,7 @@ fn lowercase_input_same_output_and_computed_rows_to_f32() {
         let words = ["HIERARCHY", "ROOT", "JOINT", "OFFSET", "CHANNELS", "End", "MOTION", "Frame"];
         if words.iter().any(|w| t.starts_with(w)) {
             // Joint names stay as they are: only the first word, and channel names.
-            let (head, rest) = line.split_at(line.len() - t.len());
+            let head = &line[..line.len() - t.len()];
             let (word, tail) = t.split_at(t.find([' ', '\n']).unwrap_or(t.len()));
             let tail = if word == "CHANNELS" || word == "End" || word == "Frame" {
                 tail.to_ascii_lowercase()

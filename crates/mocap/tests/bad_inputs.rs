@@ -277,7 +277,7 @@ fn respelled(text: &str, respell: fn(&str) -> String) -> String {
     ];
     let mut out = String::with_capacity(text.len());
     let mut token = String::new();
-    let mut flush = |token: &mut String, out: &mut String| {
+    let flush = |token: &mut String, out: &mut String| {
         if WORDS.contains(&token.as_str()) {
             out.push_str(&respell(token));
         } else {
