@@ -3,23 +3,37 @@
 //! A joint's rotation channels are applied in the order listed, each about the joint's own
 //! (already rotated) axes: `Zrotation Yrotation Xrotation` is `Rz * Ry * Rx` (METHOD
 //! section 1). Angles are degrees in the file.
+//!
+//! The rotations are nalgebra's (`UnitQuaternion`, `Rotation3`, `Vector3`). What stays
+//! hand-written, and why: nalgebra's `from_euler_angles` / `euler_angles` are the one order
+//! Z-Y-X (`Rz * Ry * Rx`), while a BVH joint may list any of the six orders (or one or two
+//! rotation channels), so a rotation is built as the product of its channels' axis rotations
+//! and taken apart by the closed forms below. `Rotation3::euler_angles_ordered` handles any
+//! order, but takes the middle angle from an `acos` (ill-conditioned near gimbal lock, where
+//! our `atan2` is not), and at gimbal lock sets the third angle to 0 where we keep the
+//! previous frame's; nor does it choose, of the two solutions, the one nearest the previous
+//! frame, the sign-continuity rule that keeps a written clip free of 360-degree jumps.
 
 use crate::quat::{self, Quat};
 use crate::{Channel, Joint};
+use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
 
-const AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+/// The unit axis of channel axis index `axis` (0 = X, 1 = Y, 2 = Z).
+fn axis(axis: usize) -> Unit<Vector3<f64>> {
+    Unit::new_unchecked(Vector3::ith(axis, 1.0))
+}
 
 /// The rotation of one joint from its channel values (`values[k]` belongs to `channels[k]`):
 /// the product, left to right, of the rotation channels' axis rotations. Position channels
 /// are skipped; a joint without rotation channels gets the identity.
 pub fn joint_rotation(channels: &[Channel], values: &[f64]) -> Quat {
-    let mut q = quat::IDENTITY;
+    let mut q = UnitQuaternion::identity();
     for (c, &v) in channels.iter().zip(values) {
         if c.is_rotation() {
-            q = quat::mul(q, quat::from_axis_angle(AXES[c.axis()], v.to_radians()));
+            q *= UnitQuaternion::from_axis_angle(&axis(c.axis()), v.to_radians());
         }
     }
-    q
+    quat::from_na(q.quaternion())
 }
 
 /// The quaternion `[w, x, y, z]` of Euler angles in degrees, `degrees[k]` about `order[k]`,
@@ -56,57 +70,32 @@ pub fn joint_angles(q: Quat, rotation: &[Channel], previous: Option<&[f64]>) -> 
     }
     let prev = |i: usize| previous.and_then(|p| p.get(i).copied());
     let unwrap = |x: f64, i: usize| prev(i).map_or(x, |p| unwrap_near(x, p));
-    let q = quat::normalize(q);
-    let twist = |q: Quat, axis: usize| {
-        let [w, x, y, z] = q;
-        2.0 * [x, y, z][axis].atan2(w)
-    };
+    let q = quat::unit(quat::normalize(q));
+    // The swing-twist decomposition's twist about a coordinate axis (nalgebra has none).
+    let twist = |q: &UnitQuaternion<f64>, axis: usize| 2.0 * q.imag()[axis].atan2(q.w);
     match *rotation {
-        [a] => Some(vec![unwrap(twist(q, a.axis()).to_degrees(), 0)]),
+        [a] => Some(vec![unwrap(twist(&q, a.axis()).to_degrees(), 0)]),
         [a, b] if a.axis() != b.axis() => {
-            let (ea, eb) = (AXES[a.axis()], AXES[b.axis()]);
-            let v = quat::rotate(q, eb);
-            let c = [
-                ea[1] * eb[2] - ea[2] * eb[1],
-                ea[2] * eb[0] - ea[0] * eb[2],
-                ea[0] * eb[1] - ea[1] * eb[0],
-            ];
-            let dot = |u: [f64; 3], w: [f64; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
-            let alpha = dot(v, c).atan2(dot(v, eb));
-            let rest = quat::mul(quat::from_axis_angle(ea, -alpha), q);
-            let beta = twist(rest, b.axis());
+            let (ea, eb) = (axis(a.axis()), axis(b.axis()));
+            let v = q * eb.into_inner();
+            let c = ea.cross(&eb);
+            let alpha = v.dot(&c).atan2(v.dot(&eb));
+            let rest = UnitQuaternion::from_axis_angle(&ea, -alpha) * q;
+            let beta = twist(&rest, b.axis());
             Some(vec![unwrap(alpha.to_degrees(), 0), unwrap(beta.to_degrees(), 1)])
         }
         [a, b, c] => {
             let p = previous.filter(|p| p.len() == 3).map(|p| [p[0], p[1], p[2]]);
-            let e = quat_to_euler(q, [a, b, c], p);
+            let e = quat_to_euler(quat::from_na(q.quaternion()), [a, b, c], p);
             e.iter().all(|v| v.is_finite()).then(|| e.to_vec())
         }
         _ => None,
     }
 }
 
-fn matrix(q: Quat) -> [[f64; 3]; 3] {
-    let [w, x, y, z] = quat::normalize(q);
-    [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ]
-}
-
-fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut out = [[0.0; 3]; 3];
-    for (r, row) in out.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
-            *v = (0..3).map(|k| a[r][k] * b[k][c]).sum();
-        }
-    }
-    out
-}
-
-fn axis_matrix(axis: usize, angle: f64) -> [[f64; 3]; 3] {
-    matrix(quat::from_axis_angle(AXES[axis], angle))
+/// The rotation matrix of `q`, normalised first.
+fn matrix(q: Quat) -> Rotation3<f64> {
+    quat::unit(quat::normalize(q)).to_rotation_matrix()
 }
 
 /// Moves `x` by a multiple of 360 to the value closest to `near`.
@@ -134,20 +123,23 @@ pub fn quat_to_euler(
     if order.iter().any(|c| !c.is_rotation()) || i == j || j == k || i == k {
         return [f64::NAN; 3];
     }
-    let r = matrix(q);
+    let rot = matrix(q);
+    let r: &Matrix3<f64> = rot.matrix();
     // Even permutations (XYZ, YZX, ZXY) have s = 1.
     let s = if j == (i + 1) % 3 { 1.0 } else { -1.0 };
-    let cos_b = (r[i][i] * r[i][i] + r[i][j] * r[i][j]).sqrt();
-    let b = (s * r[i][k]).clamp(-1.0, 1.0).atan2(cos_b);
+    let cos_b = (r[(i, i)] * r[(i, i)] + r[(i, j)] * r[(i, j)]).sqrt();
+    let b = (s * r[(i, k)]).clamp(-1.0, 1.0).atan2(cos_b);
     let (a, c) = if cos_b > 1e-9 {
-        ((-s * r[j][k]).atan2(r[k][k]), (-s * r[i][j]).atan2(r[i][i]))
+        ((-s * r[(j, k)]).atan2(r[(k, k)]), (-s * r[(i, j)]).atan2(r[(i, i)]))
     } else {
         // Gimbal lock: only a + c (or a - c) is defined. Keep c and solve for a from
         // Ra(a) = R Rc(-c) Rb(-b).
         let c = previous_degrees.map_or(0.0, |p| p[2].to_radians());
-        let m = mat_mul(&mat_mul(&r, &axis_matrix(k, -c)), &axis_matrix(j, -b));
+        let m = rot
+            * Rotation3::from_axis_angle(&axis(k), -c)
+            * Rotation3::from_axis_angle(&axis(j), -b);
         let (p, n) = ((i + 2) % 3, (i + 1) % 3);
-        (m[p][n].atan2(m[n][n]), c)
+        (m[(p, n)].atan2(m[(n, n)]), c)
     };
     let first = [a.to_degrees(), b.to_degrees(), c.to_degrees()];
     let Some(prev) = previous_degrees else {
@@ -192,6 +184,16 @@ mod tests {
             Z => [[co, -s, 0.0], [s, co, 0.0], [0.0, 0.0, 1.0]],
             _ => unreachable!(),
         }
+    }
+
+    fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+        let mut out = [[0.0; 3]; 3];
+        for (r, row) in out.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = (0..3).map(|k| a[r][k] * b[k][c]).sum();
+            }
+        }
+        out
     }
 
     fn apply(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {

@@ -4,9 +4,14 @@
 //! local rotation; its position is its parent's position plus the parent's world rotation
 //! applied to its offset. The root sits at its offset plus the root translation. Position
 //! channels of non-root joints are not used (METHOD section 1).
+//!
+//! Each joint's world transform is a nalgebra `Isometry3` (a unit quaternion and a
+//! translation), the parent's composed with the joint's own `(offset, local rotation)`: the
+//! product `parent * local` is exactly that rule.
 
 use crate::quat::{self, Quat};
 use crate::{Motion, Skeleton};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 
 /// World positions of one pose.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,30 +22,34 @@ pub struct Pose {
     pub end_sites: Vec<Option<[f64; 3]>>,
 }
 
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
 /// World positions for local `rotations` (one per joint) and the root's translation.
 ///
 /// `rotations` must have one entry per joint; joints are in file order, so a parent is
 /// always computed before its children.
 pub fn pose(skeleton: &Skeleton, rotations: &[Quat], root_translation: [f64; 3]) -> Pose {
     let m = skeleton.joints.len().min(rotations.len());
-    let mut world_rot = vec![quat::IDENTITY; m];
-    let mut joints = vec![[0.0; 3]; m];
+    let root = Isometry3::from_parts(
+        Translation3::from(Vector3::from(root_translation)),
+        quat::unit(quat::IDENTITY),
+    );
+    let mut world: Vec<Isometry3<f64>> = Vec::with_capacity(m);
     let mut end_sites = vec![None; m];
     for (j, joint) in skeleton.joints.iter().take(m).enumerate() {
-        let (parent_rot, parent_pos) = match joint.parent {
-            Some(p) if p < j => (world_rot[p], joints[p]),
-            _ => (quat::IDENTITY, root_translation),
+        let parent = match joint.parent {
+            Some(p) if p < j => &world[p],
+            _ => &root,
         };
-        joints[j] = add(parent_pos, quat::rotate(parent_rot, joint.offset));
-        world_rot[j] = quat::mul(parent_rot, rotations[j]);
+        let local = Isometry3::from_parts(
+            Translation3::from(Vector3::from(joint.offset)),
+            quat::unit(rotations[j]),
+        );
+        let w = parent * local;
         if let Some(e) = joint.end_site {
-            end_sites[j] = Some(add(joints[j], quat::rotate(world_rot[j], e)));
+            end_sites[j] = Some((w * Point3::from(e)).coords.into());
         }
+        world.push(w);
     }
+    let joints = world.iter().map(|w| w.translation.vector.into()).collect();
     Pose { joints, end_sites }
 }
 
@@ -73,6 +82,60 @@ mod tests {
                 j("lower", Some(1), [2.0, 0.0, 0.0], Some([3.0, 0.0, 0.0])),
             ],
         }
+    }
+
+    #[test]
+    fn isometry_chain_matches_the_bvh_rule_written_out() {
+        // A branching skeleton (root, a chain of two, a second child of the root with an End
+        // Site) in a rotated pose, against position = parent position + parent world rotation
+        // applied to the offset, world rotation = parent world rotation * local, by hand.
+        let j = |name: &str, parent, offset, end| Joint {
+            name: name.into(),
+            parent,
+            offset,
+            channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
+            end_site: end,
+        };
+        let skeleton = Skeleton {
+            joints: vec![
+                j("root", None, [0.5, 1.0, -0.25], None),
+                j("a", Some(0), [0.0, 2.0, 0.0], None),
+                j("b", Some(1), [1.5, 0.0, 0.5], Some([0.0, 0.0, 2.0])),
+                j("c", Some(0), [-1.0, 0.0, 0.0], Some([0.0, -1.0, 0.0])),
+            ],
+        };
+        let rot = |axis: [f64; 3], angle: f64| {
+            let n = quat::norm3(axis);
+            quat::from_axis_angle(axis.map(|a| a / n), angle)
+        };
+        let rotations = [
+            rot([0.0, 1.0, 0.2], 0.8),
+            rot([1.0, 0.0, 0.0], -1.1),
+            rot([0.3, 0.4, 0.5], 2.3),
+            rot([0.0, 0.0, 1.0], 0.6),
+        ];
+        let root = [10.0, 85.0, -3.0];
+        let p = pose(&skeleton, &rotations, root);
+        let sandwich = |q: Quat, v: [f64; 3]| {
+            let r = quat::mul(quat::mul(q, [0.0, v[0], v[1], v[2]]), quat::conj(q));
+            [r[1], r[2], r[3]]
+        };
+        let add = |a: [f64; 3], b: [f64; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        let mut world = [quat::IDENTITY; 4];
+        let mut at = [[0.0; 3]; 4];
+        for (k, joint) in skeleton.joints.iter().enumerate() {
+            let (pr, pp) = joint.parent.map_or((quat::IDENTITY, root), |q| (world[q], at[q]));
+            at[k] = add(pp, sandwich(pr, joint.offset));
+            world[k] = quat::mul(pr, rotations[k]);
+        }
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
+        for k in 0..4 {
+            assert!(close(p.joints[k], at[k]), "joint {k}: {:?} vs {:?}", p.joints[k], at[k]);
+        }
+        let end_b = add(at[2], sandwich(world[2], [0.0, 0.0, 2.0]));
+        let end_c = add(at[3], sandwich(world[3], [0.0, -1.0, 0.0]));
+        assert!(close(p.end_sites[2].unwrap(), end_b) && close(p.end_sites[3].unwrap(), end_c));
+        assert_eq!((p.end_sites[0], p.end_sites[1]), (None, None));
     }
 
     #[test]

@@ -1,39 +1,64 @@
-//! Unit-quaternion arithmetic shared by the stages that read a [`crate::Motion`].
+//! Unit-quaternion arithmetic shared by the stages that read a [`crate::Motion`], on
+//! nalgebra's `Quaternion` / `UnitQuaternion` / `Vector3`.
 //!
-//! Quaternions are `[w, x, y, z]`. The logarithm is the HALF-angle map of METHOD section 2:
-//! for `q = (cos a, u sin a)`, `log q = a u`, so a rotation by angle `t` has a log of norm
-//! `t / 2`. (nalgebra's `UnitQuaternion::ln` is the full-angle map; it is not used here.)
+//! Quaternions are stored and passed as `[w, x, y, z]` arrays (the artifact format and every
+//! caller use that order; nalgebra stores `[x, y, z, w]`, so [`na`] and [`from_na`] convert).
+//!
+//! The logarithm is the HALF-angle map of METHOD section 2: for `q = (cos a, u sin a)`,
+//! `log q = a u`, so a rotation by angle `t` has a log of norm `t / 2`, and [`exp`] is its
+//! inverse, nalgebra's exponential of the pure quaternion `(0, v)`. nalgebra's
+//! `UnitQuaternion::ln` is the FULL-angle map (`t u`, its `scaled_axis`) and folds the sign,
+//! so it is not used; nor is `Quaternion::ln`, whose `acos(w)` loses about half the digits
+//! near the identity, where frame-to-frame rotations live, and whose `normalize` of a zero
+//! vector makes the identity's log NaN: [`log`] stays hand-written (atan2 with a series).
+
+use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 
 pub type Quat = [f64; 4];
 
 pub const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
 
+/// nalgebra's quaternion of a `[w, x, y, z]` array.
+pub(crate) fn na(q: Quat) -> Quaternion<f64> {
+    Quaternion::new(q[0], q[1], q[2], q[3])
+}
+
+/// The `[w, x, y, z]` array of a nalgebra quaternion.
+pub(crate) fn from_na(q: &Quaternion<f64>) -> Quat {
+    [q.w, q.i, q.j, q.k]
+}
+
+/// `q` as a unit quaternion, without normalising: every rotation a [`crate::Motion`] holds is
+/// unit (`Payload::validate` checks it), and a renormalisation here would move the last bits
+/// of every product.
+pub(crate) fn unit(q: Quat) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_unchecked(na(q))
+}
+
 /// Hamilton product `a * b`.
 pub fn mul(a: Quat, b: Quat) -> Quat {
-    let [aw, ax, ay, az] = a;
-    let [bw, bx, by, bz] = b;
-    [
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ]
+    from_na(&(na(a) * na(b)))
 }
 
 /// The inverse of a unit quaternion (its conjugate).
 pub fn conj(q: Quat) -> Quat {
-    [q[0], -q[1], -q[2], -q[3]]
+    from_na(&na(q).conjugate())
 }
 
+/// The 4-D dot product, summed in `w, x, y, z` order. Hand-written: nalgebra's
+/// `Quaternion::dot` sums `(x x + z z) + (y y + w w)`, and this product feeds the Lee distance
+/// `arccos |q_i . q_j|` of every distance artifact, whose values should not move in their
+/// last bits for a change of library.
 pub fn dot(a: Quat, b: Quat) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 }
 
 pub fn neg(q: Quat) -> Quat {
-    [-q[0], -q[1], -q[2], -q[3]]
+    from_na(&-na(q))
 }
 
-/// The shortest-arc representative: `q` with `w >= 0`.
+/// The shortest-arc representative: `q` with `w >= 0` (a hemisphere rule nalgebra has no
+/// name for).
 pub fn fold(q: Quat) -> Quat {
     if q[0] < 0.0 {
         neg(q)
@@ -42,9 +67,9 @@ pub fn fold(q: Quat) -> Quat {
     }
 }
 
+/// `q / |q|` (NaN for the zero quaternion, which the callers' validation refuses).
 pub fn normalize(q: Quat) -> Quat {
-    let n = dot(q, q).sqrt();
-    [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+    from_na(&na(q).normalize())
 }
 
 /// `a^-1 * b`, the rotation that takes `a` to `b`.
@@ -56,10 +81,13 @@ pub fn relative(a: Quat, b: Quat) -> Quat {
 ///
 /// The sign of `q` is respected (no folding): callers fold first when they want the
 /// shortest arc. Near the identity the series `a / sin a ~ 1 + s^2 / 6` avoids 0/0.
+/// Hand-written (see the module notes): nalgebra's logarithms are the full-angle map or lose
+/// precision near the identity.
 pub fn log(q: Quat) -> [f64; 3] {
-    let v = [q[1], q[2], q[3]];
-    let s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    let w = q[0].clamp(-1.0, 1.0);
+    let q = na(q);
+    let v = q.imag();
+    let s = v.norm();
+    let w = q.w.clamp(-1.0, 1.0);
     let scale = if s < 1e-8 {
         // a = atan2(s, w) with w ~ 1: a / s = 1 + s^2/6 + ...
         if w >= 0.0 {
@@ -71,28 +99,26 @@ pub fn log(q: Quat) -> [f64; 3] {
     } else {
         s.atan2(w) / s
     };
-    [v[0] * scale, v[1] * scale, v[2] * scale]
+    (v * scale).into()
 }
 
-/// Half-angle exponential: `v -> (cos |v|, v/|v| sin |v|)`.
+/// Half-angle exponential: `v -> (cos |v|, v/|v| sin |v|)`, the exponential of the pure
+/// quaternion `(0, v)` (nalgebra's `Quaternion::exp`, which gives the identity below
+/// `|v| = f64::EPSILON`, where `cos |v|` is 1 and `v` is below the last bit of `w`).
 pub fn exp(v: [f64; 3]) -> Quat {
-    let a = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    // sin(a)/a ~ 1 - a^2/6 near zero.
-    let sinc = if a < 1e-8 { 1.0 - a * a / 6.0 } else { a.sin() / a };
-    [a.cos(), v[0] * sinc, v[1] * sinc, v[2] * sinc]
+    from_na(&Quaternion::from_imag(Vector3::from(v)).exp())
 }
 
 /// Rotation by `angle` radians about a unit `axis`.
 pub fn from_axis_angle(axis: [f64; 3], angle: f64) -> Quat {
-    let h = angle / 2.0;
-    let s = h.sin();
-    [h.cos(), axis[0] * s, axis[1] * s, axis[2] * s]
+    let axis = Unit::new_unchecked(Vector3::from(axis));
+    from_na(UnitQuaternion::from_axis_angle(&axis, angle).quaternion())
 }
 
-/// Rotates vector `v` by the unit quaternion `q`.
 /// The yaw (radians about world Y, BVH's up) of a rotation: the angle of the twist of its
 /// swing-twist decomposition about Y, `2 atan2(y, w)`. A half turn about a horizontal axis has
-/// no defined twist; it is called no yaw.
+/// no defined twist; it is called no yaw. Hand-written: nalgebra has no swing-twist
+/// decomposition, and its `euler_angles` are the Z-Y-X order, whose "yaw" is about Z.
 pub fn yaw(q: Quat) -> f64 {
     if q[0].abs() < 1e-12 && q[2].abs() < 1e-12 {
         return 0.0;
@@ -100,13 +126,14 @@ pub fn yaw(q: Quat) -> f64 {
     2.0 * q[2].atan2(q[0])
 }
 
+/// Rotates vector `v` by the unit quaternion `q` (nalgebra's `UnitQuaternion * Vector3`:
+/// `v + w t + u x t` with `t = 2 u x v`, cheaper than the product `q (0, v) q^-1`).
 pub fn rotate(q: Quat, v: [f64; 3]) -> [f64; 3] {
-    let p = mul(mul(q, [0.0, v[0], v[1], v[2]]), conj(q));
-    [p[1], p[2], p[3]]
+    (unit(q) * Vector3::from(v)).into()
 }
 
 pub fn norm3(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    Vector3::from(v).norm()
 }
 
 #[cfg(test)]
@@ -155,6 +182,75 @@ mod tests {
                 assert!((back[i] - v[i]).abs() < 1e-12, "{v:?} -> {back:?}");
             }
         }
+    }
+
+    /// Unit quaternions away from any special case, for the comparisons below.
+    fn samples() -> Vec<Quat> {
+        let mut out = Vec::new();
+        for k in 0..24 {
+            let t = f64::from(k);
+            let axis = [(0.7 * t).sin(), (1.3 * t + 0.2).cos(), 0.5 + (0.4 * t).sin()];
+            let n = norm3(axis);
+            out.push(from_axis_angle(axis.map(|a| a / n), -3.0 + 0.26 * t));
+        }
+        out
+    }
+
+    #[test]
+    fn log_is_half_of_nalgebras_full_angle_log() {
+        // nalgebra's UnitQuaternion::ln (and scaled_axis) is axis times the whole angle, with
+        // the sign folded; ours is the half angle of METHOD section 2 and keeps the sign.
+        for q in samples() {
+            let full = unit(q).scaled_axis();
+            let nl = unit(q).ln().imag();
+            let l = log(fold(q));
+            for i in 0..3 {
+                assert!((2.0 * l[i] - full[i]).abs() < 1e-12, "{q:?}: {l:?} vs {full:?}");
+                assert!((nl[i] - full[i]).abs() < 1e-12, "{q:?}: ln {nl:?} vs {full:?}");
+            }
+            // Unfolded, the other hemisphere's log is the long way round, of norm pi - |l|.
+            let long = log(neg(fold(q)));
+            assert!((norm3(long) - (std::f64::consts::PI - norm3(l))).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn log_keeps_its_digits_near_the_identity() {
+        // A frame-to-frame rotation of 2e-7 rad about (0.6, 0, 0.8): the log is 1e-7 along
+        // it, to the last few bits (an acos of w would keep about half of them).
+        let q = from_axis_angle([0.6, 0.0, 0.8], 2e-7);
+        let l = log(q);
+        assert!((l[0] - 0.6e-7).abs() < 1e-21 && (l[2] - 0.8e-7).abs() < 1e-21, "{l:?}");
+        assert_eq!(l[1], 0.0);
+        assert_eq!(exp([0.0; 3]), IDENTITY);
+    }
+
+    #[test]
+    fn rotate_matches_the_sandwich_product() {
+        // nalgebra's q * v (two cross products) against q (0, v) q^-1 written out.
+        for q in samples() {
+            for v in [[1.0, 0.0, 0.0], [0.0, -2.0, 0.5], [3.25, 1.5, -7.0]] {
+                let p = mul(mul(q, [0.0, v[0], v[1], v[2]]), conj(q));
+                let r = rotate(q, v);
+                for i in 0..3 {
+                    assert!((r[i] - p[i + 1]).abs() < 1e-12, "{q:?} {v:?}: {r:?} vs {p:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn products_are_hamiltons() {
+        // i j = k, j i = -k, and the product is associative on the samples.
+        let (i, j) = ([0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(mul(i, j), [0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(mul(j, i), [0.0, 0.0, 0.0, -1.0]);
+        let s = samples();
+        for w in s.windows(3) {
+            let (a, b) = (mul(mul(w[0], w[1]), w[2]), mul(w[0], mul(w[1], w[2])));
+            assert!((0..4).all(|k| (a[k] - b[k]).abs() < 1e-12), "{a:?} vs {b:?}");
+        }
+        assert!(s.iter().all(|&q| (dot(normalize(q), normalize(q)) - 1.0).abs() < 1e-15));
     }
 
     #[test]
