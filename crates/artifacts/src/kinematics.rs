@@ -129,9 +129,10 @@ mod tests {
             world[k] = quat::mul(pr, rotations[k]);
         }
         let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
-        for k in 0..4 {
-            assert!(close(p.joints[k], at[k]), "joint {k}: {:?} vs {:?}", p.joints[k], at[k]);
+        for (k, (&got, &want)) in p.joints.iter().zip(&at).enumerate() {
+            assert!(close(got, want), "joint {k}: {got:?} vs {want:?}");
         }
+        assert_eq!(p.joints.len(), 4);
         let end_b = add(at[2], sandwich(world[2], [0.0, 0.0, 2.0]));
         let end_c = add(at[3], sandwich(world[3], [0.0, -1.0, 0.0]));
         assert!(close(p.end_sites[2].unwrap(), end_b) && close(p.end_sites[3].unwrap(), end_c));
