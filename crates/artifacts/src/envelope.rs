@@ -10,7 +10,7 @@ use std::path::Path as FsPath;
 /// The first eight bytes of every artifact file.
 pub const MAGIC: [u8; 8] = *b"RESEQ\x00AR";
 /// The envelope and payload layout this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Largest artifact file this build will read or decode (16 GiB).
 pub const MAX_ARTIFACT_BYTES: u64 = 16 << 30;
 

@@ -21,7 +21,8 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// World positions for local `rotations` (one per joint) and the root's translation.
+/// World positions for local `rotations` (one per joint) and the root's translation, in the
+/// skeleton's own axes.
 ///
 /// `rotations` must have one entry per joint; joints are in file order, so a parent is
 /// always computed before its children.
@@ -44,13 +45,20 @@ pub fn pose(skeleton: &Skeleton, rotations: &[Quat], root_translation: [f64; 3])
     Pose { joints, end_sites }
 }
 
-/// World positions of frame `frame` of a motion.
+/// World positions of frame `frame` of a motion, in Y-up coordinates whatever the file's up
+/// axis ([`crate::Up`]: the same points as [`pose`] of the motion's [`Motion::y_up`] view).
 pub fn motion_pose(motion: &Motion, frame: usize) -> Pose {
     let m = motion.joint_count();
     let start = frame * m;
     let rotations = motion.rotations.get(start..start + m).unwrap_or(&[]);
     let root = motion.root_positions.get(frame).copied().unwrap_or([0.0; 3]);
-    pose(&motion.skeleton, rotations, root)
+    let mut p = pose(&motion.skeleton, rotations, root);
+    if motion.up != crate::Up::Y {
+        for v in p.joints.iter_mut().chain(p.end_sites.iter_mut().flatten()) {
+            *v = motion.up.to_y_up(*v);
+        }
+    }
+    p
 }
 
 #[cfg(test)]

@@ -21,6 +21,7 @@ mod payloads;
 pub mod profiles;
 pub mod quat;
 mod settings;
+mod up;
 
 pub use envelope::{
     decode, digest, encode, kind_of, read, read_any_header, read_bytes, read_header, write,
@@ -32,6 +33,7 @@ pub use payloads::{
     Tangent,
 };
 pub use settings::{Connectivity, GlobalDof, Method, Metric, StVariant};
+pub use up::Up;
 
 use serde::{de::DeserializeOwned, Serialize};
 

@@ -142,6 +142,10 @@ pub struct Motion {
     pub lead_in_dropped: Vec<usize>,
     /// Keep every N-th frame.
     pub every: usize,
+    /// The file's vertical axis ([`crate::Up`]); read figures through [`Motion::y_up`].
+    pub up: crate::Up,
+    /// True when `up` was given (`--up`), false when detected from the rest pose.
+    pub up_given: bool,
 }
 
 impl Motion {

@@ -87,6 +87,23 @@ pub struct ManArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The file's vertical axis (`--up`).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpArg {
+    Y,
+    /// Z up, as Blender exports.
+    Z,
+}
+
+impl UpArg {
+    pub fn axis(self) -> reseq_artifacts::Up {
+        match self {
+            UpArg::Y => reseq_artifacts::Up::Y,
+            UpArg::Z => reseq_artifacts::Up::Z,
+        }
+    }
+}
+
 /// What a clip read from standard input (`-`) is.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputFormat {
@@ -111,6 +128,10 @@ pub struct MotionOpts {
     /// (`HIERARCHY` starts a BVH, `:bonedata` marks an .asf, else an .amc after an .asf).
     #[arg(long, value_enum)]
     pub format: Option<InputFormat>,
+    /// The clip's vertical axis [default: detected from the rest pose, from the feet to the
+    /// head; Y when undecidable].
+    #[arg(long, value_enum)]
+    pub up: Option<UpArg>,
     #[command(flatten)]
     pub limits: LimitOpts,
 }

@@ -13,13 +13,16 @@ pub fn inspect(path: &Path, json: bool) -> Result<()> {
         ArtifactKind::Motion => {
             let (_, m, _) = artifacts::decode::<artifacts::Motion>(&bytes).map_err(wrap)?;
             format!(
-                "{} frames x {} channels, {} joints, frame time {} s, clips {:?}, lead-in dropped {:?}",
+                "{} frames x {} channels, {} joints, frame time {} s, clips {:?}, lead-in dropped \
+                 {:?}, {} up ({})",
                 m.frames,
                 m.skeleton.channel_count(),
                 m.joint_count(),
                 m.frame_time,
                 m.clip_starts,
-                m.lead_in_dropped
+                m.lead_in_dropped,
+                m.up,
+                if m.up_given { "given" } else { "detected" }
             )
         }
         ArtifactKind::Tangent => {

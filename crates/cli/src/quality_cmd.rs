@@ -28,6 +28,9 @@ pub struct QualityArgs {
     /// LeftAnkle/RightAnkle or lfoot/rfoot, whichever pair the skeleton has).
     #[arg(long)]
     pub feet: Option<String>,
+    /// The clip's vertical axis [default: detected from the rest pose].
+    #[arg(long, value_enum)]
+    pub up: Option<crate::args::UpArg>,
     /// Print the figures as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -55,6 +58,7 @@ pub fn run(a: &QualityArgs) -> Result<()> {
     let opts = reseq_mocap::ReadOptions {
         lead_in: lead_in(&a.lead_in)?,
         frame_time: a.frame_time,
+        up: a.up.map(crate::args::UpArg::axis),
         ..reseq_mocap::ReadOptions::default()
     };
     opts.validate()?;

@@ -37,6 +37,10 @@ pub struct RenderArgs {
     /// Frames in the contact sheet.
     #[arg(long, default_value_t = 12)]
     pub sheet_frames: usize,
+    /// A clip's vertical axis [default: detected from the rest pose]; a run folder's is the
+    /// one its motion.art records.
+    #[arg(long, value_enum)]
+    pub up: Option<crate::args::UpArg>,
 }
 
 #[derive(Args, Debug)]
@@ -61,6 +65,12 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     };
     let sheet = SheetOptions { count: a.sheet_frames, ..SheetOptions::default() };
     let is_run = a.input.is_dir();
+    if a.up.is_some() && is_run {
+        bail!(
+            "--up applies to a clip; {} is a run folder, whose motion.art records its up axis",
+            a.input.display()
+        );
+    }
     if a.compare && !is_run {
         bail!("--compare needs a run folder (source and result); {} is a clip", a.input.display());
     }
@@ -82,7 +92,11 @@ pub fn render(a: &RenderArgs) -> Result<()> {
             vec![run.result()]
         }
     } else {
-        clip = reseq_mocap::read_bvh_file(&a.input, &reseq_mocap::ReadOptions::default())?;
+        let opts = reseq_mocap::ReadOptions {
+            up: a.up.map(crate::args::UpArg::axis),
+            ..reseq_mocap::ReadOptions::default()
+        };
+        clip = reseq_mocap::read_bvh_file(&a.input, &opts)?;
         let name = a
             .input
             .file_name()

@@ -95,6 +95,11 @@ pub struct Report {
     /// Frames dropped at the start of each clip as lead-in.
     pub lead_in_dropped: Vec<usize>,
     pub frame_time: f64,
+    /// The clip's vertical axis, `y` or `z`, and whether `--up` gave it (else detected).
+    pub up: String,
+    pub up_given: bool,
+    /// Said when the clip is Z up or `--up` was given (null otherwise).
+    pub up_note: Option<String>,
     /// The k the graph was built with, and the smallest k that connects it (0: none up to
     /// the neighbours kept, when the metric stage kept lists).
     pub k: usize,
@@ -191,6 +196,9 @@ impl Report {
             frames: motion.frames,
             lead_in_dropped: motion.lead_in_dropped.clone(),
             frame_time: motion.frame_time,
+            up: motion.up.name().to_owned(),
+            up_given: motion.up_given,
+            up_note: motion.up_note(),
             k: graph.k,
             min_k: graph.min_k,
             components: graph.components,

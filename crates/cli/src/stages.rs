@@ -96,6 +96,7 @@ fn read_options(o: &MotionOpts) -> Result<reseq_mocap::ReadOptions> {
             max_depth: l.max_depth,
             max_channels: l.max_channels,
         },
+        up: o.up.map(crate::args::UpArg::axis),
     })
 }
 
@@ -891,6 +892,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             frame_time: None,
             every: 1,
             format: None,
+            up: None,
             limits: LimitOpts::default(),
         },
         tangent: TangentOpts { global: GlobalArg::Exclude },

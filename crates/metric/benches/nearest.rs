@@ -74,6 +74,8 @@ fn case(n: usize) -> (Motion, Tangent) {
         source_frames: (0..n).collect(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     };
     (motion, Tangent { frames: n, dim, values, global: GlobalDof::Exclude })
 }

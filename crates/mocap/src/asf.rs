@@ -22,7 +22,7 @@ use crate::parse::{parse_number, NumError};
 use crate::{Limits, MocapError};
 use reseq_artifacts::euler::joint_rotation;
 use reseq_artifacts::quat::Quat;
-use reseq_artifacts::Channel;
+use reseq_artifacts::{Channel, Up};
 use std::collections::BTreeMap;
 
 /// One degree of freedom: a rotation or translation about/along axis 0..3, or a stretch.
@@ -99,22 +99,26 @@ impl Asf {
         self.names.get(name).copied()
     }
 
-    /// An error naming this file when its rest pose has no height (every bone end at one Y),
-    /// which no motion can fix: the first zero-length bone and its line, or the file when
-    /// the bones are merely all horizontal. Checked before the AMC is read, so the message
-    /// blames the ASF, not the AMC.
+    /// An error naming this file when its rest pose has no height (every bone end at one Y,
+    /// and at one Z: either may be up), which no motion can fix: the first zero-length bone
+    /// and its line, or the file when the bones are merely all horizontal. Checked before the
+    /// AMC is read, so the message blames the ASF, not the AMC; the height along the up axis
+    /// is checked again once the motion is built.
     pub fn check_rest_height(&self) -> Result<(), MocapError> {
         let mut ends = vec![[0.0f64; 3]; self.bones.len()];
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for &b in &self.preorder {
             let bone = &self.bones[b];
             let base = bone.parent.map_or(self.position, |p| ends[p]);
             ends[b] = [0, 1, 2].map(|k| base[k] + bone.vector[k]);
-            lo = lo.min(ends[b][1]);
-            hi = hi.max(ends[b][1]);
+            for k in [1, 2] {
+                lo[k] = lo[k].min(ends[b][k]);
+                hi[k] = hi[k].max(ends[b][k]);
+            }
         }
-        let height = hi - lo;
-        if height.is_finite() && height > 0.0 {
+        let height = hi[1] - lo[1];
+        let positive = |h: f64| h.is_finite() && h > 0.0;
+        if positive(height) || positive(hi[2] - lo[2]) {
             return Ok(());
         }
         let zero =
@@ -129,7 +133,7 @@ impl Asf {
                     b.name
                 ),
             ),
-            None => MocapError::ZeroHeight { file: self.file.clone(), height },
+            None => MocapError::ZeroHeight { file: self.file.clone(), height, up: Up::Y },
         })
     }
 }

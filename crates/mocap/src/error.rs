@@ -156,8 +156,11 @@ pub enum MocapError {
     NoAmcFrames { file: String },
 
     // ----- skeleton and settings ----------------------------------------------------------
-    #[error("{file}: rest-pose height {height} is not positive (the skeleton is flat in Y)")]
-    ZeroHeight { file: String, height: f64 },
+    #[error(
+        "{file}: rest-pose height {height} is not positive (the skeleton is flat along its up \
+         axis, {up})"
+    )]
+    ZeroHeight { file: String, height: f64, up: reseq_artifacts::Up },
     #[error("{file}: cannot drop {drop} lead-in frames from a clip of {frames}")]
     LeadInTooLong { file: String, drop: usize, frames: usize },
     #[error("invalid setting: {0}")]

@@ -13,15 +13,17 @@ mod asf_amc;
 mod backend;
 mod error;
 mod parse;
+mod up;
 mod write;
 
 pub use asf_amc::{parse_asf_amc, read_asf_amc_files};
 pub use error::MocapError;
 pub use reseq_artifacts::euler::{euler_to_quat, quat_to_euler, rotation_order};
+pub use up::detect_up;
 pub use write::{bvh_bytes, write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
-use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton};
+use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton, Up};
 use std::path::Path;
 
 /// How the reference-pose lead-in at the start of a clip is handled (METHOD section 1).
@@ -74,11 +76,19 @@ pub struct ReadOptions {
     /// Keep every N-th frame after the lead-in (N >= 1).
     pub every: usize,
     pub limits: Limits,
+    /// The file's vertical axis; `None` detects it from the rest pose ([`detect_up`]).
+    pub up: Option<Up>,
 }
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions { lead_in: LeadIn::Auto, frame_time: None, every: 1, limits: Limits::default() }
+        ReadOptions {
+            lead_in: LeadIn::Auto,
+            frame_time: None,
+            every: 1,
+            limits: Limits::default(),
+            up: None,
+        }
     }
 }
 
@@ -115,6 +125,7 @@ pub fn header(settings: &ReadOptions) -> Header {
         .setting("max_joints", settings.limits.max_joints)
         .setting("max_depth", settings.limits.max_depth)
         .setting("max_channels", settings.limits.max_channels)
+        .setting("up", settings.up.map_or("auto", Up::name))
 }
 
 /// Reads an input file through the bounded reader (the limit counted from the stream, so a
@@ -207,21 +218,19 @@ fn detect_lead_in(skeleton: &Skeleton, values: &[f64], frames: usize) -> usize {
     dropped
 }
 
-/// Rest-pose height: the Y extent of every joint and End Site with all rotations zero.
-fn rest_height(skeleton: &Skeleton) -> f64 {
-    let mut pos: Vec<[f64; 3]> = Vec::with_capacity(skeleton.joints.len());
+/// Rest-pose height: the extent along the up axis of every joint and End Site with all
+/// rotations zero.
+fn rest_height(skeleton: &Skeleton, up: Up) -> f64 {
+    let a = up.index();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for joint in &skeleton.joints {
-        let base = joint.parent.and_then(|p| pos.get(p).copied()).unwrap_or([0.0; 3]);
-        let p = [base[0] + joint.offset[0], base[1] + joint.offset[1], base[2] + joint.offset[2]];
-        lo = lo.min(p[1]);
-        hi = hi.max(p[1]);
+    for (joint, p) in skeleton.joints.iter().zip(up::rest_positions(skeleton)) {
+        lo = lo.min(p[a]);
+        hi = hi.max(p[a]);
         if let Some(site) = joint.end_site {
-            let y = p[1] + site[1];
+            let y = p[a] + site[a];
             lo = lo.min(y);
             hi = hi.max(y);
         }
-        pos.push(p);
     }
     hi - lo
 }
@@ -232,9 +241,10 @@ fn build_motion(
     opts: &ReadOptions,
 ) -> Result<Motion, MocapError> {
     let parse::Parsed { skeleton, frame_time: file_time, frames: total, values } = parsed;
-    let height = rest_height(&skeleton);
+    let up = opts.up.unwrap_or_else(|| detect_up(&skeleton));
+    let height = rest_height(&skeleton, up);
     if !(height.is_finite() && height > 0.0) {
-        return Err(MocapError::ZeroHeight { file: file.to_owned(), height });
+        return Err(MocapError::ZeroHeight { file: file.to_owned(), height, up });
     }
     let dropped = match opts.lead_in {
         LeadIn::Auto => detect_lead_in(&skeleton, &values, total),
@@ -289,6 +299,8 @@ fn build_motion(
         source_frames,
         lead_in_dropped: vec![dropped],
         every,
+        up,
+        up_given: opts.up.is_some(),
     })
 }
 
@@ -333,6 +345,12 @@ pub fn concat(motions: Vec<Motion>) -> Result<Motion, MocapError> {
                     a.0
                 )));
             }
+        }
+        if next.up != out.up {
+            return Err(mismatch(format!(
+                "up axis {} against {} (give --up to read both alike)",
+                next.up, out.up
+            )));
         }
         if next.every != out.every {
             return Err(mismatch(format!("every {} against {}", next.every, out.every)));

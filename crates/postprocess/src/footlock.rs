@@ -520,6 +520,8 @@ mod tests {
             source_frames: (0..rows.len()).collect(),
             lead_in_dropped: vec![0],
             every: 1,
+            up: reseq_artifacts::Up::Y,
+            up_given: false,
         }
     }
 

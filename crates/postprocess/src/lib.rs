@@ -467,6 +467,11 @@ pub fn postprocess(
     }
     let frames = &path.frames;
     let n = frames.len();
+    // Every edit below takes Y as up: a Z-up clip is edited in its Y-up view, and `build`
+    // turns the computed poses back into the file's axes (copied rows are the file's own).
+    let file = source;
+    let view = file.y_up();
+    let source: &Motion = &view;
     let src = Source { m: source, joints: source.joint_count() };
 
     // Placement of each output frame's run (identity throughout without re-integration).
@@ -582,7 +587,7 @@ pub fn postprocess(
     if settings.foot_lock && !settings.is_off() {
         footlock::lock(source, frames, &mut shown, raw);
     }
-    build(source, frames, &shown)
+    build(file, frames, &shown)
 }
 
 /// The mean heading (circular mean of the root's yaw) of frames `range` of `yaw`.
@@ -669,7 +674,8 @@ fn straighten(
     }
 }
 
-/// The output Motion: copied rows where `shown` is None, computed rows elsewhere.
+/// The output Motion: copied rows where `shown` is None, computed rows elsewhere. `source`
+/// is the motion in its file's axes, `shown` in Y-up axes.
 fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Motion, PostError> {
     let skeleton = &source.skeleton;
     let c = skeleton.channel_count();
@@ -679,9 +685,15 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
     let mut channels: Vec<f64> = Vec::with_capacity(n * c);
     let mut rotations: Vec<Quat> = Vec::with_capacity(n * m);
     let mut root_positions = Vec::with_capacity(n);
+    let up = source.up;
     for (t, (&f, pose)) in frames.iter().zip(shown).enumerate() {
         let mut row = source.channel_row(f).to_vec();
-        if let Some(pose) = pose {
+        // The pose was computed in Y-up axes; the row is written in the file's.
+        let pose = pose.as_ref().map(|p| Pose {
+            rot: p.rot.iter().map(|&q| up.rotation_from_y_up(q)).collect(),
+            pos: up.from_y_up(p.pos),
+        });
+        if let Some(pose) = &pose {
             for (j, joint) in skeleton.joints.iter().enumerate() {
                 let at = offsets[j];
                 let chans = &joint.channels;
@@ -754,6 +766,8 @@ fn build(source: &Motion, frames: &[usize], shown: &[Option<Pose>]) -> Result<Mo
         source_frames: frames.to_vec(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: source.up,
+        up_given: source.up_given,
     })
 }
 

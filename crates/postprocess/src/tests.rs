@@ -58,6 +58,8 @@ fn motion(rows: &[[f64; 9]], clip_starts: Vec<usize>) -> Motion {
         source_frames: (0..rows.len()).collect(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     }
 }
 

@@ -600,6 +600,13 @@ pub fn quality(
             return Err(QualityError::SourceFrames { given: s.len(), frames: output.frames });
         }
     }
+    // Every figure below takes Y as up: a Z-up clip is scored through its Y-up view.
+    // A clip scored against itself stays one motion (the checks below compare pointers).
+    let same = std::ptr::eq(output, reference);
+    let output_view = output.y_up();
+    let reference_view = (!same).then(|| reference.y_up());
+    let output: &Motion = &output_view;
+    let reference: &Motion = reference_view.as_deref().unwrap_or(output);
     let feet_found = feet(&output.skeleton, settings.feet.as_ref())?;
     let (profile, joints) = lee_joints(&output.skeleton)?;
 

@@ -74,6 +74,8 @@ fn clip(skeleton: Skeleton, frames: Vec<([f64; 3], Vec<Quat>)>) -> Motion {
         source_frames: (0..n).collect(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     }
 }
 

@@ -309,6 +309,9 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
         run.path.frames.len(),
         run.path.jumps
     );
+    if let Some(note) = run.motion.up_note() {
+        let _ = writeln!(h, "<p class=\"note\">Up axis: {}.</p>", esc(&note));
+    }
     let obj = report.as_ref().and_then(Value::as_object);
     // The verdict (a list of checks) opens the page; older runs have none (absent or null).
     let verdict = obj.and_then(|m| m.get(VERDICT)).and_then(Value::as_array);

@@ -44,6 +44,8 @@ pub(crate) fn walker(frames: usize) -> Motion {
         source_frames: (0..frames).collect(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     }
 }
 

@@ -104,6 +104,9 @@ fn clip_end(clip_starts: &[usize], total: usize, f: usize) -> usize {
 }
 
 fn features(motion: &Motion) -> Features {
+    // Heights and headings below take Y as up: a Z-up clip is read through its Y-up view.
+    let view = motion.y_up();
+    let motion: &Motion = &view;
     let n = motion.frames;
     let h = if motion.height > 0.0 { motion.height } else { 1.0 };
     // Joints and End Sites: a leaf's End Site is what shows its rotation (a hand, a foot).

@@ -132,6 +132,8 @@ mod tests {
             source_frames: (0..n).collect(),
             lead_in_dropped: vec![0],
             every: 1,
+            up: reseq_artifacts::Up::Y,
+            up_given: false,
         };
         mo.validate().unwrap();
         mo
