@@ -43,6 +43,8 @@ fn tiny_motion() -> Motion {
         source_frames: (0..frames).collect(),
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     }
 }
 

@@ -380,6 +380,8 @@ fn valid_artifacts() -> Result<Vec<(&'static str, Vec<u8>)>> {
         source_frames: vec![0, 1],
         lead_in_dropped: vec![0],
         every: 1,
+        up: reseq_artifacts::Up::Y,
+        up_given: false,
     };
     let d = vec![0.0, 1.5, 1.5, 0.0];
     Ok(vec![
