@@ -1213,8 +1213,12 @@ fn score_output(
     source: &Motion,
     path: &PathArt,
 ) -> std::result::Result<(reseq_quality::Quality, reseq_quality::Quality), String> {
-    let keep =
-        reseq_mocap::ReadOptions { lead_in: reseq_mocap::LeadIn::Keep, ..Default::default() };
+    // Read with the source's up axis: a forced `--up` holds for the output too.
+    let keep = reseq_mocap::ReadOptions {
+        lead_in: reseq_mocap::LeadIn::Keep,
+        up: Some(source.up),
+        ..Default::default()
+    };
     let written = reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep)
         .map_err(|e| e.to_string())?;
     let settings = reseq_quality::QualitySettings::default();

@@ -540,7 +540,10 @@ mod tests {
         assert_eq!(h.settings["lead_in"], "drop:2");
         assert_eq!(h.settings["frame_time"], "0.01");
         assert_eq!(h.settings["every"], "1");
-        assert_eq!(h.settings.len(), 7);
+        assert_eq!(h.settings["up"], "auto");
+        assert_eq!(h.settings.len(), 8);
+        let given = header(&ReadOptions { up: Some(Up::Z), ..ReadOptions::default() });
+        assert_eq!(given.settings["up"], "z");
         assert_eq!(h.kind, ArtifactKind::Motion);
     }
 }
