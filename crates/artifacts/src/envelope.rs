@@ -550,8 +550,11 @@ mod tests {
         flipped[PREFIX_LEN + 3] ^= 0x10;
         assert!(matches!(decode::<Tangent>(&flipped), Err(Problem::Corrupted)));
         let mut newer = bytes.clone();
-        newer[8] = 2;
-        assert!(matches!(decode::<Tangent>(&newer), Err(Problem::NewerVersion { found: 2, .. })));
+        newer[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
+        let found = FORMAT_VERSION + 1;
+        assert!(
+            matches!(decode::<Tangent>(&newer), Err(Problem::NewerVersion { found: f, .. }) if f == found)
+        );
         assert!(matches!(decode::<Tangent>(b"hello"), Err(Problem::NotAnArtifact)));
     }
 
