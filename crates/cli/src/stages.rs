@@ -96,6 +96,7 @@ fn read_options(o: &MotionOpts) -> Result<reseq_mocap::ReadOptions> {
             max_depth: l.max_depth,
             max_channels: l.max_channels,
         },
+        up: o.up.map(crate::args::UpArg::axis),
     })
 }
 
@@ -925,6 +926,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             frame_time: None,
             every: 1,
             format: None,
+            up: None,
             limits: LimitOpts::default(),
         },
         tangent: TangentOpts { global: GlobalArg::Exclude },
@@ -1265,8 +1267,12 @@ fn score_output(
     source: &Motion,
     path: &PathArt,
 ) -> std::result::Result<(reseq_quality::Quality, reseq_quality::Quality), String> {
-    let keep =
-        reseq_mocap::ReadOptions { lead_in: reseq_mocap::LeadIn::Keep, ..Default::default() };
+    // Read with the source's up axis: a forced `--up` holds for the output too.
+    let keep = reseq_mocap::ReadOptions {
+        lead_in: reseq_mocap::LeadIn::Keep,
+        up: Some(source.up),
+        ..Default::default()
+    };
     let written = reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep)
         .map_err(|e| e.to_string())?;
     let settings = reseq_quality::QualitySettings::default();
