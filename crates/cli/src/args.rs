@@ -117,7 +117,7 @@ pub struct MotionOpts {
     /// Lead-in handling: `auto` detects and drops the cgspeed reference pose and ease-in,
     /// `keep` keeps every frame, a number drops exactly that many frames.
     #[arg(long, default_value = "auto")]
-    pub lead_in: String,
+    pub lead_in: reseq_mocap::LeadIn,
     /// Override the file's frame time in seconds (60_01 is labelled 120 Hz but is 60 Hz).
     #[arg(long)]
     pub frame_time: Option<f64>,
@@ -234,7 +234,35 @@ pub struct MetricOpts {
     /// whole matrix up to 5000 frames, above that the nearest 64, or more when --k or
     /// ST-Isomap's window need them. `--neighbors` is the same flag.
     #[arg(long, visible_alias = "neighbors")]
-    pub neighbours: Option<String>,
+    pub neighbours: Option<Keep>,
+}
+
+/// What the metric stage keeps (`--neighbours`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Keep {
+    /// The whole n x n matrix.
+    All,
+    /// The K nearest of each frame.
+    Nearest(usize),
+    /// The whole matrix up to a frame count, else enough nearest for the graph settings
+    /// (`resolve_keep` in stages.rs).
+    Auto,
+}
+
+impl std::str::FromStr for Keep {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "all" => Ok(Keep::All),
+            "auto" => Ok(Keep::Auto),
+            n => match n.parse::<usize>() {
+                Ok(k) if k >= 1 => Ok(Keep::Nearest(k)),
+                _ => Err(format!(
+                    "`{n}` is not `all`, `auto` or a number of neighbours of at least 1"
+                )),
+            },
+        }
+    }
 }
 
 #[derive(Args, Debug, Clone)]
@@ -249,7 +277,7 @@ pub struct GraphOpts {
     /// Neighbours per frame, or `auto` for the minimum k that connects the graph (for the
     /// jenkins variant: Isomap's minimum k with the same metric).
     #[arg(short, long, default_value = "auto")]
-    pub k: String,
+    pub k: reseq_graph::KChoice,
     /// ST-Isomap divisor for adjacent temporal neighbours (default 1 for jenkins, 10 for
     /// reweight).
     #[arg(long)]
@@ -286,7 +314,7 @@ pub struct LandmarkOpts {
 pub struct MdsOpts {
     /// Embedding dimensions 1..=10, or `auto` for the elbow of the residual variance.
     #[arg(long, default_value = "auto")]
-    pub dims: String,
+    pub dims: reseq_mds::Dims,
 }
 
 /// A frame number: a whole number, 0 or more. Negative numbers reach this parser (rather

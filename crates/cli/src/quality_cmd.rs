@@ -4,7 +4,7 @@
 //! discontinuity reference, and with no source frame numbers jumps and backward steps are
 //! unknown (null).
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use reseq_quality::{Quality, QualitySettings};
 use std::path::PathBuf;
@@ -16,7 +16,7 @@ pub struct QualityArgs {
     /// Lead-in handling: `keep` (default) scores every frame as written, `auto` drops the
     /// cgspeed reference pose and ease-in, a number drops exactly that many frames.
     #[arg(long, default_value = "keep")]
-    pub lead_in: String,
+    pub lead_in: reseq_mocap::LeadIn,
     /// Override the file's frame time in seconds (speeds are per second).
     #[arg(long)]
     pub frame_time: Option<f64>,
@@ -36,16 +36,6 @@ pub struct QualityArgs {
     pub json: bool,
 }
 
-fn lead_in(s: &str) -> Result<reseq_mocap::LeadIn> {
-    Ok(match s {
-        "auto" => reseq_mocap::LeadIn::Auto,
-        "keep" => reseq_mocap::LeadIn::Keep,
-        n => reseq_mocap::LeadIn::Drop(n.parse().map_err(|_| {
-            anyhow!("--lead-in must be `auto`, `keep` or a number of frames, not `{n}`")
-        })?),
-    })
-}
-
 fn feet(s: &str) -> Result<[String; 2]> {
     match s.split(',').map(str::trim).collect::<Vec<_>>()[..] {
         [l, r] if !l.is_empty() && !r.is_empty() => Ok([l.to_owned(), r.to_owned()]),
@@ -56,7 +46,7 @@ fn feet(s: &str) -> Result<[String; 2]> {
 pub fn run(a: &QualityArgs) -> Result<()> {
     // Settings first, so a bad flag fails before the file is read.
     let opts = reseq_mocap::ReadOptions {
-        lead_in: lead_in(&a.lead_in)?,
+        lead_in: a.lead_in,
         frame_time: a.frame_time,
         up: a.up.map(crate::args::UpArg::axis),
         ..reseq_mocap::ReadOptions::default()

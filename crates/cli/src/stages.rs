@@ -70,13 +70,7 @@ pub fn set_threads(threads: usize) -> Result<()> {
 // ---------- settings from arguments (validated before any work) ----------
 
 fn read_options(o: &MotionOpts) -> Result<reseq_mocap::ReadOptions> {
-    let lead_in = match o.lead_in.as_str() {
-        "auto" => reseq_mocap::LeadIn::Auto,
-        "keep" => reseq_mocap::LeadIn::Keep,
-        n => reseq_mocap::LeadIn::Drop(n.parse().map_err(|_| {
-            anyhow!("--lead-in must be `auto`, `keep` or a number of frames, not `{n}`")
-        })?),
-    };
+    let lead_in = o.lead_in;
     if let Some(t) = o.frame_time {
         if !(t.is_finite() && t > 0.0) {
             bail!("--frame-time must be a positive number of seconds, not {t}");
@@ -140,34 +134,12 @@ fn metric_settings(o: &MetricOpts) -> Result<reseq_metric::MetricSettings> {
     })
 }
 
-/// What the metric stage keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Keep {
-    /// The whole n x n matrix.
-    All,
-    /// The K nearest of each frame.
-    Nearest(usize),
-    /// `All` up to [`AUTO_ALL_FRAMES`] frames, else enough nearest for the graph settings.
-    Auto,
-}
-
 /// Above this many frames `--neighbours auto` keeps lists: the n x n matrix would be over
 /// 200 MB (and its stages quadratic in time).
 const AUTO_ALL_FRAMES: usize = 5000;
 
 fn keep_choice(o: &MetricOpts, default: Keep) -> Result<Keep> {
-    match o.neighbours.as_deref() {
-        None => Ok(default),
-        Some("all") => Ok(Keep::All),
-        Some("auto") => Ok(Keep::Auto),
-        Some(text) => match text.parse::<usize>() {
-            Ok(0) | Err(_) => bail!(
-                "--neighbours must be `all`, `auto` or a number of neighbours of at least 1, \
-                 not `{text}`"
-            ),
-            Ok(k) => Ok(Keep::Nearest(k)),
-        },
-    }
+    Ok(o.neighbours.unwrap_or(default))
 }
 
 /// `Auto` resolved for a motion of `frames` frames: lists long enough for the graph at a
@@ -229,13 +201,7 @@ fn parse_joint_map(text: &str) -> Result<reseq_metric::JointMap> {
 }
 
 fn graph_settings(o: &GraphOpts) -> Result<reseq_graph::GraphSettings> {
-    let k = match o.k.as_str() {
-        "auto" => reseq_graph::KChoice::Auto,
-        n => match n.parse::<usize>() {
-            Ok(k) if k >= 1 => reseq_graph::KChoice::Fixed(k),
-            _ => bail!("--k must be `auto` or a whole number of neighbours >= 1, not `{n}`"),
-        },
-    };
+    let k = o.k;
     for (name, v) in [("--c-atn", o.c_atn), ("--c-ctn", Some(o.c_ctn))] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
@@ -265,14 +231,7 @@ fn graph_settings(o: &GraphOpts) -> Result<reseq_graph::GraphSettings> {
 }
 
 fn mds_settings(o: &MdsOpts) -> Result<reseq_mds::MdsSettings> {
-    let dims = match o.dims.as_str() {
-        "auto" => reseq_mds::Dims::Auto,
-        n => match n.parse::<usize>() {
-            Ok(d) if (1..=10).contains(&d) => reseq_mds::Dims::Fixed(d),
-            _ => bail!("--dims must be `auto` or a number from 1 to 10, not `{n}`"),
-        },
-    };
-    Ok(reseq_mds::MdsSettings { dims })
+    Ok(reseq_mds::MdsSettings { dims: o.dims })
 }
 
 fn geodesic_settings(o: &LandmarkOpts) -> Result<reseq_geodesic::GeodesicSettings> {
@@ -919,53 +878,29 @@ pub fn run_all(a: &RunArgs) -> Result<()> {
 }
 
 pub fn demo(a: &DemoArgs) -> Result<()> {
-    let run = RunArgs {
-        clips: vec![],
-        motion: MotionOpts {
-            lead_in: "auto".into(),
-            frame_time: None,
-            every: 1,
-            format: None,
-            up: None,
-            limits: LimitOpts::default(),
-        },
-        tangent: TangentOpts { global: GlobalArg::Exclude },
-        metric: MetricOpts {
-            metric: MetricArg::Lee,
-            velocity_weight: 1.0,
-            joint_map: None,
-            neighbours: None,
-        },
-        graph: GraphOpts {
-            method: MethodArg::StIsomap,
-            st_variant: VariantArg::Jenkins,
-            k: "auto".into(),
-            c_atn: None,
-            c_ctn: 10.0,
-            tvwin: None,
-            keep_largest: false,
-            connect: false,
-        },
-        landmarks: LandmarkOpts::default(),
-        mds: MdsOpts { dims: "auto".into() },
-        sequence: SequenceOpts {
-            start: DEMO_START,
-            end: DEMO_END,
-            frames: Some(DEMO_FRAMES),
-            seconds: None,
-            via: vec![],
-            playback: None,
-            jump_cost: 0.0,
-            threshold: reseq_sequence::motion_graph::DEFAULT_THRESHOLD,
-            penalty: reseq_sequence::motion_graph::DEFAULT_PENALTY,
-            dwell: reseq_sequence::motion_graph::DEFAULT_DWELL_SECONDS,
-            seed: 0,
-        },
-        post: PostOpts::default(),
-        mode: ModeOpts::default(),
-        out: a.out.clone(),
-        keep_artifacts: false,
-        memory: MemoryOpts::default(),
+    // `reseq run`'s own defaults (clap's definitions are the one place they are written),
+    // with the demo's request; the clip is the embedded one, so the placeholder is not read.
+    let flags = [
+        "reseq".to_owned(),
+        "run".to_owned(),
+        DEMO_NAME.to_owned(),
+        "--method".to_owned(),
+        "st-isomap".to_owned(),
+        "--metric".to_owned(),
+        "lee".to_owned(),
+        "--start".to_owned(),
+        DEMO_START.to_string(),
+        "--end".to_owned(),
+        DEMO_END.to_string(),
+        "--frames".to_owned(),
+        DEMO_FRAMES.to_string(),
+        "--out".to_owned(),
+        a.out.display().to_string(),
+    ];
+    let cli = <Cli as clap::Parser>::try_parse_from(flags)
+        .map_err(|e| anyhow!("the demo's own settings do not parse: {e}"))?;
+    let Command::Run(run) = cli.command else {
+        bail!("the demo's settings did not make a run");
     };
     let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
     print_summary(&report, &a.out);
@@ -1509,7 +1444,7 @@ mod landmark_tests {
         GraphOpts {
             method,
             st_variant: VariantArg::Jenkins,
-            k: k.into(),
+            k: k.parse().unwrap(),
             c_atn: None,
             c_ctn: 10.0,
             tvwin,

@@ -307,6 +307,40 @@ fn bad_artifacts_and_settings_are_clear_errors() {
 
 /// The command of the "done when", read back by an independent reader (bvhio, in
 /// the venv `.ci/run` creates; `RESEQ_PYTHON` points at its python).
+/// Settings with a few words or a number (`--k`, `--dims`, `--lead-in`, `--neighbours`) are
+/// parsed once, by clap, into the owning crate's type: a bad value is a usage error (exit 2)
+/// that names the flag and says what it takes, on every command that has the flag, before
+/// anything is read or written.
+#[test]
+fn worded_settings_are_typed_values_with_their_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let walk = fixture("walk.bvh");
+    for (flag, value, says) in [
+        ("--k", "x", "`x` is not `auto` or a whole number of neighbours >= 1"),
+        ("--k", "0", "`0` is not `auto` or a whole number of neighbours >= 1"),
+        ("--dims", "11", "`11` is not `auto` or a number of dimensions from 1 to 10"),
+        ("--lead-in", "maybe", "`maybe` is not `auto`, `keep` or a number of frames"),
+        ("--neighbours", "0", "`0` is not `all`, `auto` or a number of neighbours of at least 1"),
+    ] {
+        let o = reseq(&["run", &walk, "-s", "1", "-e", "2", flag, value, "-o", s(&out)]);
+        let all = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {all}");
+        assert!(all.contains(&format!("invalid value '{value}' for '{flag} ")), "{all}");
+        assert!(all.contains(says), "{flag} {value}: {all}");
+        assert!(!out.exists());
+    }
+    let o = reseq(&["quality", &walk, "--lead-in", "maybe"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("`maybe` is not `auto`, `keep` or a number of frames"));
+    // The words and numbers each type takes.
+    for ok in [["--k", "auto"], ["--k", "7"], ["--dims", "10"], ["--lead-in", "keep"]] {
+        let o = reseq(&["run", &walk, "-s", "1", "-e", "30", ok[0], ok[1], "-o", s(&out)]);
+        assert!(o.status.success(), "{ok:?}: {}", text(&o));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
+
 #[test]
 fn walk_16_15_st_isomap_lee_read_by_an_independent_reader() {
     let Some(mocap) = shared_mocap() else { return };

@@ -36,6 +36,24 @@ pub enum KChoice {
     Auto,
 }
 
+/// `--k` text that is neither `auto` nor a whole number >= 1.
+#[derive(Debug, thiserror::Error)]
+#[error("`{0}` is not `auto` or a whole number of neighbours >= 1")]
+pub struct ParseKChoiceError(String);
+
+impl std::str::FromStr for KChoice {
+    type Err = ParseKChoiceError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "auto" => Ok(KChoice::Auto),
+            n => match n.parse::<usize>() {
+                Ok(k) if k >= 1 => Ok(KChoice::Fixed(k)),
+                _ => Err(ParseKChoiceError(n.to_owned())),
+            },
+        }
+    }
+}
+
 impl fmt::Display for KChoice {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

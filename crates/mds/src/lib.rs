@@ -68,6 +68,24 @@ pub enum Dims {
     Auto,
 }
 
+/// `--dims` text that is neither `auto` nor a number from 1 to [`MAX_DIMS`].
+#[derive(Debug, thiserror::Error)]
+#[error("`{0}` is not `auto` or a number of dimensions from 1 to {MAX_DIMS}")]
+pub struct ParseDimsError(String);
+
+impl std::str::FromStr for Dims {
+    type Err = ParseDimsError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "auto" => Ok(Dims::Auto),
+            n => match n.parse::<usize>() {
+                Ok(d) if (1..=MAX_DIMS).contains(&d) => Ok(Dims::Fixed(d)),
+                _ => Err(ParseDimsError(n.to_owned())),
+            },
+        }
+    }
+}
+
 impl fmt::Display for Dims {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

@@ -37,6 +37,22 @@ pub enum LeadIn {
     Drop(usize),
 }
 
+/// `--lead-in` text that is not `auto`, `keep` or a number of frames.
+#[derive(Debug, thiserror::Error)]
+#[error("`{0}` is not `auto`, `keep` or a number of frames")]
+pub struct ParseLeadInError(String);
+
+impl std::str::FromStr for LeadIn {
+    type Err = ParseLeadInError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "auto" => Ok(LeadIn::Auto),
+            "keep" => Ok(LeadIn::Keep),
+            n => n.parse().map(LeadIn::Drop).map_err(|_| ParseLeadInError(n.to_owned())),
+        }
+    }
+}
+
 impl std::fmt::Display for LeadIn {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
