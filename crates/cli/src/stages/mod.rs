@@ -1,0 +1,387 @@
+//! Wiring: settings from arguments, one function per stage, and the commands built on them.
+//! This file holds the stage functions shared by `run` and the stage commands; `settings`,
+//! `budget`, `staging`, `pipeline` and `commands` hold the rest.
+//!
+//! A stage function takes the loaded input artifact(s) and returns the output header and
+//! payload; the commands decide whether the artifact is written to a file or handed on in
+//! memory (`run`). Either way the bytes of every artifact are the same.
+
+use crate::args::*;
+use crate::report::{Report, StageTime};
+use crate::OutputError;
+use anyhow::{anyhow, bail, Context, Result};
+use reseq_artifacts::{
+    self as artifacts, Digest, Embedding, Geodesics, Graph, Header, Motion, Path as PathArt,
+    Payload, Tangent,
+};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+mod budget;
+mod commands;
+mod pipeline;
+mod settings;
+mod staging;
+
+use budget::*;
+use pipeline::*;
+use settings::*;
+use staging::*;
+
+pub use budget::set_threads;
+pub use commands::*;
+pub use pipeline::{demo, run_all};
+
+/// A payload with the header it was written with and its digest.
+pub struct Loaded<P> {
+    pub header: Header,
+    pub payload: P,
+    pub digest: Digest,
+}
+
+impl<P: Payload> Loaded<P> {
+    pub(crate) fn read(path: &Path) -> Result<Loaded<P>> {
+        let (header, payload, digest) = artifacts::read::<P>(path)?;
+        Ok(Loaded { header, payload, digest })
+    }
+
+    /// Computes the digest of the payload's artifact bytes, streamed through the hasher (an
+    /// n x n matrix is not encoded into a second copy in memory).
+    pub(crate) fn new(header: Header, payload: P) -> Result<Loaded<P>> {
+        let digest = artifacts::digest(&header, &payload)
+            .map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
+        Ok(Loaded { header, payload, digest })
+    }
+
+    pub(crate) fn write(&self, path: &Path) -> Result<()> {
+        crate::safe_io::write_artifact(path, &self.header, &self.payload)
+    }
+}
+
+/// Where the BVH text of a clip comes from.
+pub enum Source {
+    Files(Vec<PathBuf>),
+    Embedded { name: &'static str, bytes: &'static [u8] },
+}
+
+pub(crate) fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
+    let read = read_options(opts)?;
+    let mut header = reseq_mocap::header(&read);
+    let motion = match source {
+        Source::Files(paths) => {
+            let mut motions = Vec::with_capacity(paths.len());
+            // An `.amc` takes its skeleton from the nearest `.asf` before it on the command
+            // line, so `05.asf 05_01.amc 05_14.amc` is a two-clip library.
+            let mut skeleton: Option<(String, Vec<u8>)> = None;
+            crate::stdin::check_once(paths)?;
+            for (i, p) in paths.iter().enumerate() {
+                use crate::stdin::Kind;
+                // `-` is standard input, read through the same bounded reader; its kind comes
+                // from --format or its content, a file's from its extension.
+                let (bytes, kind, name) = if crate::stdin::is_stdin(p) {
+                    let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
+                    let kind = crate::stdin::kind(&bytes, opts.format, skeleton.is_some())?;
+                    (bytes, kind, crate::stdin::NAME.to_owned())
+                } else {
+                    let kind = match extension(p).as_str() {
+                        "asf" => Kind::Asf,
+                        "amc" => Kind::Amc,
+                        _ => Kind::Bvh,
+                    };
+                    let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
+                    (bytes, kind, p.display().to_string())
+                };
+                header = header
+                    .setting(&format!("source.{i}"), &name)
+                    .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
+                match kind {
+                    Kind::Asf => skeleton = Some((name, bytes)),
+                    Kind::Amc => {
+                        let Some((asf, asf_bytes)) = &skeleton else {
+                            bail!(
+                                "{name}: an .amc motion needs its .asf skeleton before it on the \
+                                 command line (for example `16.asf 16_15.amc`)"
+                            );
+                        };
+                        motions.push(
+                            reseq_mocap::parse_asf_amc(asf_bytes, asf, &bytes, &name, &read)
+                                .map_err(mocap_error)?,
+                        );
+                    }
+                    Kind::Bvh => motions
+                        .push(reseq_mocap::parse_bvh(&bytes, &name, &read).map_err(mocap_error)?),
+                }
+            }
+            if let (Some((asf, _)), true) = (&skeleton, motions.is_empty()) {
+                bail!("{asf}: an .asf skeleton needs at least one .amc motion after it");
+            }
+            if motions.len() == 1 {
+                motions.pop().ok_or_else(|| anyhow!("no clip given"))?
+            } else {
+                reseq_mocap::concat(motions)?
+            }
+        }
+        Source::Embedded { name, bytes } => {
+            header = header.setting("source.0", name).setting("source.0.blake3", blake3_hex(bytes));
+            reseq_mocap::parse_bvh(bytes, name, &read).map_err(mocap_error)?
+        }
+    };
+    Loaded::new(header, motion)
+}
+
+/// The lower-case extension of a path ("" when it has none).
+pub(crate) fn extension(p: &Path) -> String {
+    p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+}
+
+pub(crate) fn blake3_hex(bytes: &[u8]) -> String {
+    Digest(*blake3::hash(bytes).as_bytes()).to_string()
+}
+
+pub(crate) fn stage_tangent(motion: &Loaded<Motion>, o: &TangentOpts) -> Result<Loaded<Tangent>> {
+    let s = tangent_settings(o);
+    let header = reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
+    Loaded::new(header, reseq_tangent::linearise(&motion.payload, &s)?)
+}
+
+/// What the metric stage made: the whole matrix or the nearest-neighbour lists.
+pub enum PoseDistances {
+    All(Loaded<artifacts::Distances>),
+    Nearest(Loaded<artifacts::Neighbours>),
+}
+
+impl PoseDistances {
+    pub(crate) fn kind(&self) -> artifacts::ArtifactKind {
+        match self {
+            PoseDistances::All(_) => artifacts::ArtifactKind::Distances,
+            PoseDistances::Nearest(_) => artifacts::ArtifactKind::Neighbours,
+        }
+    }
+
+    pub(crate) fn digest(&self) -> Digest {
+        match self {
+            PoseDistances::All(d) => d.digest,
+            PoseDistances::Nearest(d) => d.digest,
+        }
+    }
+
+    /// The file `run` writes it to.
+    pub(crate) fn file_name(&self) -> &'static str {
+        match self {
+            PoseDistances::All(_) => "distances.art",
+            PoseDistances::Nearest(_) => crate::report::NEIGHBOURS_FILE,
+        }
+    }
+
+    pub(crate) fn write(&self, path: &Path) -> Result<()> {
+        match self {
+            PoseDistances::All(d) => d.write(path),
+            PoseDistances::Nearest(d) => d.write(path),
+        }
+    }
+
+    pub(crate) fn kept(&self) -> Option<usize> {
+        match self {
+            PoseDistances::All(_) => None,
+            PoseDistances::Nearest(d) => Some(d.payload.k),
+        }
+    }
+}
+
+/// The header the metric stage writes for `keep` (`All` or `Nearest`).
+pub(crate) fn metric_header(
+    s: &reseq_metric::MetricSettings,
+    keep: Keep,
+    motion: &Loaded<Motion>,
+    tangent: &Loaded<Tangent>,
+) -> Header {
+    let h = match keep {
+        Keep::Nearest(k) => reseq_metric::nearest_header(s, k),
+        _ => reseq_metric::header(s),
+    };
+    h.input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Tangent, tangent.digest)
+}
+
+/// The metric stage; `keep` is `All` or `Nearest` (resolve `Auto` first).
+pub(crate) fn stage_metric(
+    motion: &Loaded<Motion>,
+    tangent: &Loaded<Tangent>,
+    o: &MetricOpts,
+    keep: Keep,
+) -> Result<PoseDistances> {
+    let s = metric_settings(o)?;
+    let header = metric_header(&s, keep, motion, tangent);
+    // The metric crate asks for a joint map; say how to give one here.
+    let explain = |e: reseq_metric::MetricError| match e {
+        reseq_metric::MetricError::NoProfile { .. } => anyhow!(
+            "{e}. Give it with --joint-map 'hips=L,R knees=L,R shoulders=L,R elbows=L,R', or use \
+             --metric l2"
+        ),
+        e => e.into(),
+    };
+    Ok(match keep {
+        Keep::Nearest(k) => {
+            let nb =
+                reseq_metric::nearest(&motion.payload, &tangent.payload, &s, k).map_err(explain)?;
+            PoseDistances::Nearest(Loaded::new(header, nb)?)
+        }
+        _ => {
+            let d =
+                reseq_metric::distances(&motion.payload, &tangent.payload, &s).map_err(explain)?;
+            PoseDistances::All(Loaded::new(header, d)?)
+        }
+    })
+}
+
+pub(crate) fn stage_graph(d: &PoseDistances, o: &GraphOpts) -> Result<Loaded<Graph>> {
+    let s = graph_settings(o)?;
+    let header = reseq_graph::header(&s).input(d.kind(), d.digest());
+    let graph = match d {
+        PoseDistances::All(d) => reseq_graph::build(&d.payload, &s)?,
+        PoseDistances::Nearest(nb) => reseq_graph::build_from_neighbours(&nb.payload, &s)?,
+    };
+    Loaded::new(header, graph)
+}
+
+pub(crate) fn stage_geodesic(g: &Loaded<Graph>, o: &LandmarkOpts) -> Result<Loaded<Geodesics>> {
+    let s = geodesic_settings(o)?;
+    let header = reseq_geodesic::header(&s).input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_geodesic::geodesics(&g.payload, &s)?)
+}
+
+pub(crate) fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> {
+    let s = mds_settings(o)?;
+    let header = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
+    Loaded::new(header, reseq_mds::embed(&geo.payload, &s)?)
+}
+
+/// MDS of the f32 geodesics `run` keeps in memory; the embedding's header names the graph
+/// as its input (there is no geodesics artifact) and records the storage.
+pub(crate) fn stage_mds_f32(
+    geo: reseq_geodesic::CompactGeodesics,
+    g: &Loaded<Graph>,
+    o: &MdsOpts,
+) -> Result<Loaded<Embedding>> {
+    let s = mds_settings(o)?;
+    let header = reseq_mds::header(&s)
+        .setting("geodesics", "all pairs, f32, in memory")
+        .input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_mds::embed_f32(geo.frames, geo.values, &s)?)
+}
+
+/// `table_bytes`: the budget left for the motion-graph planner's exact-length tables.
+pub(crate) fn stage_sequence(
+    g: &Loaded<Graph>,
+    e: &Loaded<Embedding>,
+    motion: Option<&Loaded<Motion>>,
+    s: &reseq_sequence::SequenceSettings,
+    table_bytes: u128,
+) -> Result<Loaded<PathArt>> {
+    let mut header = reseq_sequence::header(s)
+        .input(artifacts::ArtifactKind::Graph, g.digest)
+        .input(artifacts::ArtifactKind::Embedding, e.digest);
+    let path = match (s.playback, motion) {
+        (reseq_sequence::Playback::MotionGraph, Some(m)) => {
+            header = header.input(artifacts::ArtifactKind::Motion, m.digest);
+            reseq_sequence::motion_graph::plan_within(
+                &g.payload,
+                &e.payload,
+                &m.payload,
+                s,
+                table_bytes,
+            )?
+        }
+        (reseq_sequence::Playback::MotionGraph, None) => {
+            bail!(
+                "motion-graph playback compares poses: give the motion artifact with --motion \
+                 motion.art (or choose --playback forward or --paper)"
+            )
+        }
+        _ => reseq_sequence::resequence(&g.payload, &e.payload, s)?,
+    };
+    Loaded::new(header, path)
+}
+
+pub(crate) fn stage_postprocess(
+    motion: &Loaded<Motion>,
+    path: &Loaded<PathArt>,
+    s: &reseq_postprocess::PostSettings,
+) -> Result<Loaded<Motion>> {
+    let header = reseq_postprocess::header(s)
+        .input(artifacts::ArtifactKind::Motion, motion.digest)
+        .input(artifacts::ArtifactKind::Path, path.digest);
+    Loaded::new(header, reseq_postprocess::postprocess(&motion.payload, &path.payload, s)?)
+}
+
+/// BVH text of every frame of a motion, in order (a post-processed output clip).
+pub(crate) fn bvh_text_all(motion: &Motion) -> Result<String> {
+    let frames: Vec<usize> = (0..motion.frames).collect();
+    Ok(reseq_mocap::write_bvh(motion, &frames)?)
+}
+
+pub(crate) fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
+    if path.total_frames != motion.frames {
+        bail!(
+            "the path indexes {} motion frames but the motion has {}: they come from different runs",
+            path.total_frames,
+            motion.frames
+        );
+    }
+    Ok(reseq_mocap::write_bvh(motion, &path.frames)?)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod landmark_tests {
+    use super::*;
+
+    fn graph_opts(method: MethodArg, k: &str, tvwin: Option<usize>) -> GraphOpts {
+        GraphOpts {
+            method,
+            st_variant: VariantArg::Jenkins,
+            k: k.parse().unwrap(),
+            c_atn: None,
+            c_ctn: 10.0,
+            tvwin,
+            keep_largest: false,
+            connect: false,
+        }
+    }
+
+    #[test]
+    fn auto_keeps_the_matrix_up_to_5000_frames_then_enough_neighbours() {
+        let dt = 1.0 / 120.0;
+        let iso = graph_opts(MethodArg::Isomap, "auto", None);
+        assert_eq!(resolve_keep(Keep::Auto, 5000, dt, Some(&iso)).unwrap(), Keep::All);
+        assert_eq!(resolve_keep(Keep::Auto, 5001, dt, Some(&iso)).unwrap(), Keep::Nearest(64));
+        let iso = graph_opts(MethodArg::Isomap, "100", None);
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&iso)).unwrap(), Keep::Nearest(100));
+        // ST-Isomap at 120 Hz: tvwin = 18, so k + 1 windows of 37 frames.
+        let st = graph_opts(MethodArg::StIsomap, "10", None);
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(407));
+        let st = graph_opts(MethodArg::StIsomap, "2", Some(3));
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(64));
+        // Without graph settings (`reseq metric`), and explicit choices untouched.
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, None).unwrap(), Keep::Nearest(64));
+        assert_eq!(resolve_keep(Keep::All, 9000, dt, Some(&st)).unwrap(), Keep::All);
+        assert_eq!(resolve_keep(Keep::Nearest(5), 10, dt, None).unwrap(), Keep::Nearest(5));
+    }
+
+    #[test]
+    fn landmark_settings_and_memory_checks() {
+        assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
+        let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
+        assert_eq!(s.landmarks, Some(7));
+        // 100k nodes: all pairs needs over 8e10 bytes, 500 landmarks over 500 x 1e5 x 8 = 4e8
+        // (the scratch beside them is a few MB).
+        let budget = MemoryOpts { max_memory: Some(1_000_000_000) };
+        assert!(check_geodesic_memory(100_000, None, "g", &budget).is_err());
+        check_geodesic_memory(100_000, Some(500), "g", &budget).unwrap();
+        let tight = MemoryOpts { max_memory: Some(400_000_000) };
+        assert!(check_geodesic_memory(100_000, Some(500), "g", &tight).is_err());
+        check_mds_memory(100_000, Some(500), "g", &budget).unwrap();
+        assert!(check_mds_memory(100_000, Some(500), "g", &tight).is_err());
+        assert!(check_mds_memory(100_000, None, "g", &budget).is_err());
+    }
+}

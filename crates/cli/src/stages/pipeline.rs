@@ -1,0 +1,322 @@
+//! `reseq run` and `reseq demo`: the whole chain in memory, the report and the summary.
+
+use super::*;
+
+/// The synthetic walk that `reseq demo` runs on, so that it works on a fresh machine.
+pub(crate) const DEMO_CLIP: &[u8] = include_bytes!("../../../../fixtures/walk.bvh");
+
+pub(crate) const DEMO_NAME: &str = "walk.bvh (built-in synthetic fixture)";
+
+/// The demo's request: the default command lengthening the walk (360 frames) three times,
+/// ending before it starts.
+pub(crate) const DEMO_START: usize = 200;
+
+pub(crate) const DEMO_END: usize = 40;
+
+pub(crate) const DEMO_FRAMES: usize = 1080;
+
+pub fn run_all(a: &RunArgs) -> Result<()> {
+    let report = run_pipeline(&Source::Files(a.clips.clone()), a)?;
+    print_summary(&report, &a.out);
+    Ok(())
+}
+
+pub fn demo(a: &DemoArgs) -> Result<()> {
+    // `reseq run`'s own defaults (clap's definitions are the one place they are written),
+    // with the demo's request; the clip is the embedded one, so the placeholder is not read.
+    let flags = [
+        "reseq".to_owned(),
+        "run".to_owned(),
+        DEMO_NAME.to_owned(),
+        "--method".to_owned(),
+        "st-isomap".to_owned(),
+        "--metric".to_owned(),
+        "lee".to_owned(),
+        "--start".to_owned(),
+        DEMO_START.to_string(),
+        "--end".to_owned(),
+        DEMO_END.to_string(),
+        "--frames".to_owned(),
+        DEMO_FRAMES.to_string(),
+        "--out".to_owned(),
+        a.out.display().to_string(),
+    ];
+    let cli = <Cli as clap::Parser>::try_parse_from(flags)
+        .map_err(|e| anyhow!("the demo's own settings do not parse: {e}"))?;
+    let Command::Run(run) = cli.command else {
+        bail!("the demo's settings did not make a run");
+    };
+    let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
+    print_summary(&report, &a.out);
+    println!(
+        "Open {} in Blender (File > Import > Motion Capture (.bvh)) to watch it.",
+        a.out.join("resequenced.bvh").display()
+    );
+    Ok(())
+}
+
+pub(crate) fn print_summary(r: &Report, out: &Path) {
+    println!(
+        "{} frames ({} dropped as lead-in), k = {} (minimum {}), {} dims (elbow {}), path of {} \
+         frames with {} jumps, cost {:.4}",
+        r.frames,
+        r.lead_in_dropped.iter().sum::<usize>(),
+        r.k,
+        r.min_k,
+        r.dims,
+        r.elbow,
+        r.path.len(),
+        r.jumps,
+        r.path_cost
+    );
+    match (&r.quality, &r.source_quality) {
+        (Some(q), Some(src)) => println!(
+            "quality (source in brackets): backward steps {}, discontinuity mean {:.3} max {:.3} \
+             [{:.3} {:.3}], root sliding {:.4} [{:.4}] body heights/s",
+            q.backward_steps.unwrap_or(0),
+            q.discontinuity_mean,
+            q.discontinuity_max,
+            src.discontinuity_mean,
+            src.discontinuity_max,
+            q.root_sliding,
+            src.root_sliding
+        ),
+        _ => {
+            if let Some(note) = &r.quality_note {
+                println!("quality figures not computed: {note}");
+            }
+        }
+    }
+    if let Some(checks) = &r.verdict {
+        let applies: Vec<_> = checks.iter().filter_map(|c| c.pass.map(|p| (c.figure, p))).collect();
+        let failed: Vec<&str> = applies.iter().filter(|c| !c.1).map(|c| c.0).collect();
+        let passed = applies.len() - failed.len();
+        match failed.is_empty() {
+            true => println!("verdict: {passed} of {} checks pass", applies.len()),
+            false => println!(
+                "verdict: {passed} of {} checks pass; failing: {}",
+                applies.len(),
+                failed.join(", ")
+            ),
+        }
+    }
+    for note in &r.path_notes {
+        println!("note: {note}");
+    }
+    let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
+    if r.settings.neighbours.is_some() {
+        for f in &mut files {
+            if *f == "distances.art" {
+                *f = crate::report::NEIGHBOURS_FILE;
+            }
+        }
+    }
+    if r.settings.post_processed {
+        let at = files.iter().position(|f| *f == "resequenced.bvh").unwrap_or(files.len());
+        files.insert(at, crate::report::POSTPROCESS_FILE);
+    }
+    // Above 5000 nodes the n x n artifacts are written only with --keep-artifacts.
+    files.retain(|f| out.join(f).is_file());
+    println!("Wrote {}: {}", out.display(), files.join(", "));
+    // All-pairs geodesics and full MDS grow as n^2 to n^3: past a few thousand nodes say
+    // what the landmark method would save.
+    if r.settings.landmarks.is_none() && r.kept_frames > LANDMARK_HINT_NODES {
+        let seconds: f64 = r
+            .stage_seconds
+            .iter()
+            .filter(|s| s.stage == "geodesic" || s.stage == "mds")
+            .map(|s| s.seconds)
+            .sum();
+        println!(
+            "note: all-pairs geodesics and full MDS on {} nodes took {seconds:.1} s; landmark \
+             Isomap (--landmarks 500) needs memory and time linear in the nodes",
+            r.kept_frames
+        );
+    }
+}
+
+/// Above this many nodes `run` (without --keep-artifacts) writes no n x n artifact: the n x n
+/// f64 files would be over 200 MB, and nobody reads them but the stage commands.
+pub(crate) const COMPACT_NODES: usize = 5000;
+
+/// Above this many nodes a run without landmarks prints what `--landmarks` would save.
+pub(crate) const LANDMARK_HINT_NODES: usize = 5000;
+
+pub(crate) fn timed<T>(
+    times: &mut Vec<StageTime>,
+    stage: &'static str,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let t0 = Instant::now();
+    let value = with_spinner(stage, f).with_context(|| format!("{stage} stage"));
+    times.push(StageTime { stage, seconds: t0.elapsed().as_secs_f64() });
+    value
+}
+
+/// Runs `f` under a spinner with the stage's name and elapsed time, on stderr; indicatif
+/// draws nothing when stderr is not a terminal, so scripts, tests and CI logs see no
+/// progress output.
+pub(crate) fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
+    let spinner = indicatif::ProgressBar::new_spinner().with_message(format!("{stage}..."));
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}") {
+        spinner.set_style(style);
+    }
+    spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+    let value = f();
+    spinner.finish_and_clear();
+    value
+}
+
+pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
+    // Validate every setting before reading anything.
+    read_options(&a.motion)?;
+    metric_settings(&a.metric)?;
+    graph_settings(&a.graph)?;
+    geodesic_settings(&a.landmarks)?;
+    mds_settings(&a.mds)?;
+    let early = sequence_settings(&a.sequence, a.mode, None)?;
+    let post = post_settings(&a.post, a.mode, early.playback)?;
+    let staging = Staging::new(&a.out)?;
+    let mut times = Vec::new();
+
+    let keep = keep_choice(&a.metric, Keep::Auto)?;
+    let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
+    check_frames(&a.sequence, motion.payload.frames)?;
+    let seq = sequence_settings(&a.sequence, a.mode, Some(motion.payload.frame_time))?;
+    // The node count after --keep-largest is not known yet; the frame count bounds it.
+    let frames = motion.payload.frames;
+    let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
+    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
+    check_run_memory(frames, tangent.payload.dim, keep, a)?;
+    let distances =
+        timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric, keep))?;
+    let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
+    // Above COMPACT_NODES the n x n artifacts are not written unless asked for: all-pairs
+    // geodesics stay in memory in f32 and the embedding never forms B.
+    let compact = a.landmarks.landmarks.is_none()
+        && !a.keep_artifacts
+        && graph.payload.nodes() > COMPACT_NODES;
+    let (geodesics, embedding) = if compact {
+        let geo =
+            timed(&mut times, "geodesic", || Ok(reseq_geodesic::all_pairs_f32(&graph.payload)?))?;
+        let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &a.mds))?;
+        (None, embedding)
+    } else {
+        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
+        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
+        (Some(geodesics), embedding)
+    };
+    // What the run keeps in memory through the sequence stage: the pose distances and the
+    // geodesics (written at the end).
+    let held = match &distances {
+        PoseDistances::All(d) => 8 * d.payload.values.len() as u128,
+        PoseDistances::Nearest(_) => 0,
+    } + geodesics.as_ref().map_or(0, |g| 8 * g.payload.values.len() as u128);
+    let table_bytes = match seq.playback {
+        reseq_sequence::Playback::MotionGraph => {
+            check_sequence_memory(&motion.payload, &graph.payload, held, "the motion", &a.memory)?
+        }
+        _ => u128::MAX,
+    };
+    let path = timed(&mut times, "sequence", || {
+        stage_sequence(&graph, &embedding, Some(&motion), &seq, table_bytes)
+    })?;
+    let path_frames = path.payload.frames.len();
+    if !post.is_off() {
+        check_postprocess_memory(&motion.payload, path_frames, "path.art", &a.memory)?;
+    }
+    let output = if post.is_off() {
+        None
+    } else {
+        Some(timed(&mut times, "postprocess", || stage_postprocess(&motion, &path, &post))?)
+    };
+    let bvh = timed(&mut times, "write-bvh", || match &output {
+        Some(out) => bvh_text_all(&out.payload),
+        None => bvh_text(&motion.payload, &path.payload),
+    })?;
+
+    let t0 = Instant::now();
+    // A failed write names the folder the user asked for, not only the staged file; the
+    // staging folder is removed on the way out, so nothing of the run is left.
+    let staged = || -> Result<()> {
+        motion.write(&staging.path("motion.art"))?;
+        tangent.write(&staging.path("tangent.art"))?;
+        if !(compact && matches!(distances, PoseDistances::All(_))) {
+            distances.write(&staging.path(distances.file_name()))?;
+        }
+        graph.write(&staging.path("graph.art"))?;
+        if let Some(geodesics) = &geodesics {
+            geodesics.write(&staging.path("geodesics.art"))?;
+        }
+        embedding.write(&staging.path("embedding.art"))?;
+        path.write(&staging.path("path.art"))?;
+        if let Some(out) = &output {
+            out.write(&staging.path(crate::report::POSTPROCESS_FILE))?;
+        }
+        write_text(&staging.path("resequenced.bvh"), &bvh)?;
+        Ok(())
+    };
+    let not_written = || format!("{}: the run was not written", a.out.display());
+    staged().with_context(not_written)?;
+    times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
+
+    let forward_tvwin = (seq.playback != reseq_sequence::Playback::Paper)
+        .then(|| reseq_sequence::forward_tvwin(&graph.payload));
+    let mut report = Report::new(
+        a,
+        &seq,
+        &post,
+        &motion.payload,
+        &graph.payload,
+        &embedding.payload,
+        &path.payload,
+        forward_tvwin,
+        times,
+    );
+    report.settings.neighbours = distances.kept();
+    match score_output(&bvh, &motion.payload, &path.payload) {
+        Ok((output, source)) => {
+            let ratio = output.frames as f64 / source.frames as f64;
+            report.verdict = Some(reseq_quality::verdict(&output, &source, ratio));
+            report.quality = Some(output);
+            report.source_quality = Some(source);
+        }
+        // The figures describe the result; a skeleton they cannot score is no reason to fail.
+        Err(note) => report.quality_note = Some(note),
+    }
+    let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
+    write_text(&staging.path("report.json"), &(json + "\n")).with_context(not_written)?;
+    // report.html reads the staged artifacts and report.json, so it comes last.
+    let html =
+        reseq_render::report_html(staging.dir.path()).context("cannot render report.html")?;
+    write_text(&staging.path(reseq_render::REPORT_FILE), &html).with_context(not_written)?;
+    staging.commit()?;
+    Ok(report)
+}
+
+/// Quality figures of the written BVH (re-read, so they score exactly what is in the file,
+/// post-processed rows included) and of the source as a baseline, scored with source frames
+/// `0..n` (its copied segments are then its clips, its jumps and backward steps 0).
+pub(crate) fn score_output(
+    bvh: &str,
+    source: &Motion,
+    path: &PathArt,
+) -> std::result::Result<(reseq_quality::Quality, reseq_quality::Quality), String> {
+    // Read with the source's up axis: a forced `--up` holds for the output too.
+    let keep = reseq_mocap::ReadOptions {
+        lead_in: reseq_mocap::LeadIn::Keep,
+        up: Some(source.up),
+        ..Default::default()
+    };
+    let written = reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep)
+        .map_err(|e| e.to_string())?;
+    let settings = reseq_quality::QualitySettings::default();
+    let output = reseq_quality::quality(&written, Some(&path.frames), source, &settings)
+        .map_err(|e| e.to_string())?;
+    let every_frame: Vec<usize> = (0..source.frames).collect();
+    let baseline = reseq_quality::quality(source, Some(&every_frame), source, &settings)
+        .map_err(|e| e.to_string())?;
+    Ok((output, baseline))
+}
+
+// ---------- one subcommand per stage ----------
