@@ -21,6 +21,7 @@ mod payloads;
 pub mod profiles;
 pub mod quat;
 mod settings;
+pub mod tvwin;
 mod up;
 
 pub use envelope::{

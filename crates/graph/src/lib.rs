@@ -21,6 +21,7 @@
 use petgraph::graph::DiGraph;
 use petgraph::unionfind::UnionFind;
 use rayon::prelude::*;
+use reseq_artifacts::tvwin::default_tvwin;
 use reseq_artifacts::{
     ArtifactKind, Connectivity, Distances, Graph, Header, Method, Neighbours, Payload, StVariant,
 };
@@ -510,11 +511,6 @@ fn prepare_settings(s: &GraphSettings, frame_time: f64) -> Result<Params, GraphE
 /// The temporal window the settings give at `frame_time`: `tvwin`, or its default.
 pub fn resolved_tvwin(s: &GraphSettings, frame_time: f64) -> usize {
     s.tvwin.unwrap_or_else(|| default_tvwin(frame_time))
-}
-
-/// `floor(0.15 s / dt)`, at least 1, with an allowance for rounding (see the crate docs).
-fn default_tvwin(frame_time: f64) -> usize {
-    ((0.15 / frame_time + 1e-9).floor() as usize).max(1)
 }
 
 /// Orders `(distance, index)` keys: by distance, ties by lower index. Distances are validated

@@ -610,9 +610,8 @@ pub fn quality(
     let feet_found = feet(&output.skeleton, settings.feet.as_ref())?;
     let (profile, joints) = lee_joints(&output.skeleton)?;
 
-    let tvwin = settings
-        .tvwin
-        .unwrap_or_else(|| ((0.15 / output.frame_time + 1e-9).floor() as usize).max(1));
+    let tvwin =
+        settings.tvwin.unwrap_or_else(|| reseq_artifacts::tvwin::default_tvwin(output.frame_time));
     let (jumps, backward_steps) = match source_frames {
         Some(s) => {
             let jumps = s.windows(2).filter(|w| Some(w[1]) != w[0].checked_add(1)).count();

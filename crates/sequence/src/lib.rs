@@ -197,12 +197,7 @@ pub fn forward_tvwin(g: &Graph) -> usize {
     if g.tvwin > 0 {
         return g.tvwin;
     }
-    if !(g.frame_time.is_finite() && g.frame_time > 0.0) {
-        return 1;
-    }
-    let w = (0.15 / g.frame_time + 1e-9).floor();
-    // Saturating float-to-int cast; a huge window only means every neighbour is trivial.
-    (w as usize).max(1)
+    reseq_artifacts::tvwin::default_tvwin(g.frame_time)
 }
 
 /// The paper-mode path from `s.start` through `s.via` to `s.end` (METHOD section 7).

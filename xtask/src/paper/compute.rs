@@ -205,7 +205,7 @@ pub fn all_cells(loaded: &[Loaded]) -> Result<Vec<(Cell, Distances)>> {
             let min_k = MinKs::compute(&d)
                 .with_context(|| format!("minimum k of {} {}", l.key, metric_name(metric)))?;
             let rate = RATES.iter().find(|r| r.0 == l.every).map_or("?", |r| r.1);
-            let tvwin = ((0.15 / d.frame_time + 1e-9).floor() as usize).max(1);
+            let tvwin = reseq_artifacts::tvwin::default_tvwin(d.frame_time);
             let cell = Cell {
                 motion: l.key,
                 metric: metric_name(metric),
