@@ -15,11 +15,11 @@ pub fn cmd_parse(a: &ParseArgs) -> Result<()> {
 }
 
 pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
+    let s = tangent_settings(&a.tangent);
     let motion = Loaded::<Motion>::read(&a.motion)?;
-    let expected = reseq_tangent::header(&tangent_settings(&a.tangent))
-        .input(artifacts::ArtifactKind::Motion, motion.digest);
+    let expected = reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
-        stage_tangent(&motion, &a.tangent)
+        stage_tangent(&motion, &s)
             .with_context(|| format!("tangent stage on {}", a.motion.display()))
     })
 }
@@ -38,10 +38,9 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
         return Ok(());
     }
     check_metric_memory(frames, tangent.payload.dim, keep, &a.memory)?;
-    let made = with_spinner("metric", || stage_metric(&motion, &tangent, &a.metric, keep))
-        .with_context(|| {
-            format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
-        })?;
+    let made = with_spinner("metric", || stage_metric(&motion, &tangent, &s, keep)).with_context(
+        || format!("metric stage on {} and {}", a.motion.display(), a.tangent.display()),
+    )?;
     with_spinner("writing", || made.write(&a.out))?;
     println!("ran {} -> {}", made.kind(), a.out.display());
     Ok(())
@@ -67,8 +66,7 @@ pub fn cmd_graph(a: &GraphArgs) -> Result<()> {
     drop(bytes);
     let expected = reseq_graph::header(&s).input(d.kind(), d.digest());
     stage_cmd(&a.out, a.reuse, expected, || {
-        stage_graph(&d, &a.graph)
-            .with_context(|| format!("graph stage on {}", a.distances.display()))
+        stage_graph(&d, &s).with_context(|| format!("graph stage on {}", a.distances.display()))
     })
 }
 
@@ -79,8 +77,7 @@ pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
     stage_cmd(&a.out, a.reuse, expected, || {
         let n = g.payload.nodes();
         check_geodesic_memory(n, s.landmarks, &a.graph.display().to_string(), &a.memory)?;
-        stage_geodesic(&g, &a.landmarks)
-            .with_context(|| format!("geodesic stage on {}", a.graph.display()))
+        stage_geodesic(&g, &s).with_context(|| format!("geodesic stage on {}", a.graph.display()))
     })
 }
 
@@ -92,7 +89,7 @@ pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
         let n = geo.payload.nodes();
         let landmarks = geo.payload.sources.as_ref().map(Vec::len);
         check_mds_memory(n, landmarks, &a.geodesics.display().to_string(), &a.memory)?;
-        stage_mds(&geo, &a.mds).with_context(|| format!("mds stage on {}", a.geodesics.display()))
+        stage_mds(&geo, &s).with_context(|| format!("mds stage on {}", a.geodesics.display()))
     })
 }
 
@@ -168,13 +165,13 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
 
 pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
+    let metric_s = metric_settings(&a.metric)?;
     let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
-    let tangent = stage_tangent(&motion, &a.tangent).context("tangent stage")?;
+    let tangent = stage_tangent(&motion, &tangent_settings(&a.tangent)).context("tangent stage")?;
     check_metric_memory(motion.payload.frames, tangent.payload.dim, Keep::All, &a.memory)?;
     // The search probes every k up to n - 1: it needs the whole matrix.
-    let d =
-        reseq_metric::distances(&motion.payload, &tangent.payload, &metric_settings(&a.metric)?)
-            .context("metric stage")?;
+    let d = reseq_metric::distances(&motion.payload, &tangent.payload, &metric_s)
+        .context("metric stage")?;
     let connectivity = match a.connectivity {
         ConnectivityArg::Union => artifacts::Connectivity::Union,
         ConnectivityArg::Strong => artifacts::Connectivity::Strong,

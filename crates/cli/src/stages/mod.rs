@@ -138,10 +138,12 @@ pub(crate) fn blake3_hex(bytes: &[u8]) -> String {
     Digest(*blake3::hash(bytes).as_bytes()).to_string()
 }
 
-pub(crate) fn stage_tangent(motion: &Loaded<Motion>, o: &TangentOpts) -> Result<Loaded<Tangent>> {
-    let s = tangent_settings(o);
-    let header = reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
-    Loaded::new(header, reseq_tangent::linearise(&motion.payload, &s)?)
+pub(crate) fn stage_tangent(
+    motion: &Loaded<Motion>,
+    s: &reseq_tangent::TangentSettings,
+) -> Result<Loaded<Tangent>> {
+    let header = reseq_tangent::header(s).input(artifacts::ArtifactKind::Motion, motion.digest);
+    Loaded::new(header, reseq_tangent::linearise(&motion.payload, s)?)
 }
 
 /// What the metric stage made: the whole matrix or the nearest-neighbour lists.
@@ -207,11 +209,10 @@ pub(crate) fn metric_header(
 pub(crate) fn stage_metric(
     motion: &Loaded<Motion>,
     tangent: &Loaded<Tangent>,
-    o: &MetricOpts,
+    s: &reseq_metric::MetricSettings,
     keep: Keep,
 ) -> Result<PoseDistances> {
-    let s = metric_settings(o)?;
-    let header = metric_header(&s, keep, motion, tangent);
+    let header = metric_header(s, keep, motion, tangent);
     // The metric crate asks for a joint map; say how to give one here.
     let explain = |e: reseq_metric::MetricError| match e {
         reseq_metric::MetricError::NoProfile { .. } => anyhow!(
@@ -223,37 +224,43 @@ pub(crate) fn stage_metric(
     Ok(match keep {
         Keep::Nearest(k) => {
             let nb =
-                reseq_metric::nearest(&motion.payload, &tangent.payload, &s, k).map_err(explain)?;
+                reseq_metric::nearest(&motion.payload, &tangent.payload, s, k).map_err(explain)?;
             PoseDistances::Nearest(Loaded::new(header, nb)?)
         }
         _ => {
             let d =
-                reseq_metric::distances(&motion.payload, &tangent.payload, &s).map_err(explain)?;
+                reseq_metric::distances(&motion.payload, &tangent.payload, s).map_err(explain)?;
             PoseDistances::All(Loaded::new(header, d)?)
         }
     })
 }
 
-pub(crate) fn stage_graph(d: &PoseDistances, o: &GraphOpts) -> Result<Loaded<Graph>> {
-    let s = graph_settings(o)?;
-    let header = reseq_graph::header(&s).input(d.kind(), d.digest());
+pub(crate) fn stage_graph(
+    d: &PoseDistances,
+    s: &reseq_graph::GraphSettings,
+) -> Result<Loaded<Graph>> {
+    let header = reseq_graph::header(s).input(d.kind(), d.digest());
     let graph = match d {
-        PoseDistances::All(d) => reseq_graph::build(&d.payload, &s)?,
-        PoseDistances::Nearest(nb) => reseq_graph::build_from_neighbours(&nb.payload, &s)?,
+        PoseDistances::All(d) => reseq_graph::build(&d.payload, s)?,
+        PoseDistances::Nearest(nb) => reseq_graph::build_from_neighbours(&nb.payload, s)?,
     };
     Loaded::new(header, graph)
 }
 
-pub(crate) fn stage_geodesic(g: &Loaded<Graph>, o: &LandmarkOpts) -> Result<Loaded<Geodesics>> {
-    let s = geodesic_settings(o)?;
-    let header = reseq_geodesic::header(&s).input(artifacts::ArtifactKind::Graph, g.digest);
-    Loaded::new(header, reseq_geodesic::geodesics(&g.payload, &s)?)
+pub(crate) fn stage_geodesic(
+    g: &Loaded<Graph>,
+    s: &reseq_geodesic::GeodesicSettings,
+) -> Result<Loaded<Geodesics>> {
+    let header = reseq_geodesic::header(s).input(artifacts::ArtifactKind::Graph, g.digest);
+    Loaded::new(header, reseq_geodesic::geodesics(&g.payload, s)?)
 }
 
-pub(crate) fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<Embedding>> {
-    let s = mds_settings(o)?;
-    let header = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
-    Loaded::new(header, reseq_mds::embed(&geo.payload, &s)?)
+pub(crate) fn stage_mds(
+    geo: &Loaded<Geodesics>,
+    s: &reseq_mds::MdsSettings,
+) -> Result<Loaded<Embedding>> {
+    let header = reseq_mds::header(s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
+    Loaded::new(header, reseq_mds::embed(&geo.payload, s)?)
 }
 
 /// MDS of the f32 geodesics `run` keeps in memory; the embedding's header names the graph
@@ -261,13 +268,12 @@ pub(crate) fn stage_mds(geo: &Loaded<Geodesics>, o: &MdsOpts) -> Result<Loaded<E
 pub(crate) fn stage_mds_f32(
     geo: reseq_geodesic::CompactGeodesics,
     g: &Loaded<Graph>,
-    o: &MdsOpts,
+    s: &reseq_mds::MdsSettings,
 ) -> Result<Loaded<Embedding>> {
-    let s = mds_settings(o)?;
-    let header = reseq_mds::header(&s)
+    let header = reseq_mds::header(s)
         .setting("geodesics", "all pairs, f32, in memory")
         .input(artifacts::ArtifactKind::Graph, g.digest);
-    Loaded::new(header, reseq_mds::embed_f32(geo.frames, geo.values, &s)?)
+    Loaded::new(header, reseq_mds::embed_f32(geo.frames, geo.values, s)?)
 }
 
 /// `table_bytes`: the budget left for the motion-graph planner's exact-length tables.

@@ -170,10 +170,12 @@ pub(crate) fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
 pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     // Validate every setting before reading anything.
     read_options(&a.motion)?;
-    metric_settings(&a.metric)?;
-    graph_settings(&a.graph)?;
-    geodesic_settings(&a.landmarks)?;
-    mds_settings(&a.mds)?;
+    // Every stage's settings, built once from the flags and checked before anything is read.
+    let tangent_s = tangent_settings(&a.tangent);
+    let metric_s = metric_settings(&a.metric)?;
+    let graph_s = graph_settings(&a.graph)?;
+    let geodesic_s = geodesic_settings(&a.landmarks)?;
+    let mds_s = mds_settings(&a.mds)?;
     let early = sequence_settings(&a.sequence, a.mode, None)?;
     let post = post_settings(&a.post, a.mode, early.playback)?;
     let staging = Staging::new(&a.out)?;
@@ -186,11 +188,11 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     // The node count after --keep-largest is not known yet; the frame count bounds it.
     let frames = motion.payload.frames;
     let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
-    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &a.tangent))?;
+    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &tangent_s))?;
     check_run_memory(frames, tangent.payload.dim, keep, a)?;
     let distances =
-        timed(&mut times, "metric", || stage_metric(&motion, &tangent, &a.metric, keep))?;
-    let graph = timed(&mut times, "graph", || stage_graph(&distances, &a.graph))?;
+        timed(&mut times, "metric", || stage_metric(&motion, &tangent, &metric_s, keep))?;
+    let graph = timed(&mut times, "graph", || stage_graph(&distances, &graph_s))?;
     // Above COMPACT_NODES the n x n artifacts are not written unless asked for: all-pairs
     // geodesics stay in memory in f32 and the embedding never forms B.
     let compact = a.landmarks.landmarks.is_none()
@@ -199,11 +201,11 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let (geodesics, embedding) = if compact {
         let geo =
             timed(&mut times, "geodesic", || Ok(reseq_geodesic::all_pairs_f32(&graph.payload)?))?;
-        let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &a.mds))?;
+        let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &mds_s))?;
         (None, embedding)
     } else {
-        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &a.landmarks))?;
-        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &a.mds))?;
+        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &geodesic_s))?;
+        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &mds_s))?;
         (Some(geodesics), embedding)
     };
     // What the run keeps in memory through the sequence stage: the pose distances and the
