@@ -75,14 +75,18 @@ mod tests {
     use super::*;
     use crate::{Channel, Joint};
 
-    fn arm() -> Skeleton {
-        let j = |name: &str, parent, offset, end| Joint {
+    /// A joint with the usual rotation channels.
+    fn j(name: &str, parent: Option<usize>, offset: [f64; 3], end: Option<[f64; 3]>) -> Joint {
+        Joint {
             name: name.into(),
             parent,
             offset,
             channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
             end_site: end,
-        };
+        }
+    }
+
+    fn arm() -> Skeleton {
         Skeleton {
             joints: vec![
                 j("root", None, [0.0, 0.0, 0.0], None),
@@ -97,13 +101,6 @@ mod tests {
         // A branching skeleton (root, a chain of two, a second child of the root with an End
         // Site) in a rotated pose, against position = parent position + parent world rotation
         // applied to the offset, world rotation = parent world rotation * local, by hand.
-        let j = |name: &str, parent, offset, end| Joint {
-            name: name.into(),
-            parent,
-            offset,
-            channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
-            end_site: end,
-        };
         let skeleton = Skeleton {
             joints: vec![
                 j("root", None, [0.5, 1.0, -0.25], None),
