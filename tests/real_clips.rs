@@ -14,7 +14,8 @@ fn read(name: &str) -> Option<reseq_artifacts::Motion> {
 /// starts and ends where asked, is at least as long as asked, copies source frames exactly,
 /// and is BVH that the strictest reader accepts.
 fn all_combinations(clip: &str, start: usize, end: usize, min_frames: usize) {
-    let Some(motion) = read(clip) else { return };
+    let Some(dir) = shared_mocap() else { return };
+    let clips = [dir.join("cmu/bvh").join(clip)];
     for method in [Method::Isomap, Method::StIsomap] {
         for metric in [Metric::L2, Metric::Lee] {
             for global in [GlobalDof::Include, GlobalDof::Exclude] {
@@ -26,8 +27,8 @@ fn all_combinations(clip: &str, start: usize, end: usize, min_frames: usize) {
                     end,
                     min_frames: Some(min_frames),
                 };
-                let out = run_stages(&motion, s);
-                let frames = &out.path.frames;
+                let out = run_stages(&clips, s);
+                let (frames, motion) = (&out.path.frames, &out.motion);
                 assert_eq!(frames.first(), Some(&start), "{clip} {s:?}");
                 assert_eq!(frames.last(), Some(&end), "{clip} {s:?}");
                 assert!(frames.len() >= min_frames, "{clip} {s:?}: {} frames", frames.len());
@@ -70,7 +71,8 @@ fn dance_05_20_end_to_end_every_combination() {
 
 #[test]
 fn pipeline_is_deterministic() {
-    let Some(motion) = read("16_15.bvh") else { return };
+    let Some(dir) = shared_mocap() else { return };
+    let clips = [dir.join("cmu/bvh/16_15.bvh")];
     let s = RunSettings {
         method: Method::StIsomap,
         metric: Metric::Lee,
@@ -79,8 +81,8 @@ fn pipeline_is_deterministic() {
         end: 400,
         min_frames: None,
     };
-    let a = run_stages(&motion, s);
-    let b = run_stages(&motion, s);
+    let a = run_stages(&clips, s);
+    let b = run_stages(&clips, s);
     assert_eq!(a.bvh, b.bvh);
     assert_eq!(a.embedding, b.embedding);
 }

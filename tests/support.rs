@@ -30,7 +30,8 @@ pub fn through_artifact<P: Payload + PartialEq + std::fmt::Debug>(
     back
 }
 
-/// Settings of one end-to-end run.
+/// Settings of one end-to-end run (the paper's method: these are the reproduction's
+/// end-to-end checks), given to `reseq run`'s chain as its flags.
 #[derive(Clone, Copy, Debug)]
 pub struct RunSettings {
     pub method: artifacts::Method,
@@ -42,49 +43,38 @@ pub struct RunSettings {
 }
 
 pub struct RunOutput {
+    pub motion: artifacts::Motion,
     pub graph: artifacts::Graph,
     pub embedding: artifacts::Embedding,
     pub path: artifacts::Path,
     pub bvh: String,
 }
 
-/// Runs every stage after parsing, each output passing through its artifact encoding.
-pub fn run_stages(motion: &artifacts::Motion, s: RunSettings) -> RunOutput {
-    let ts = reseq_tangent::TangentSettings { global: s.global };
-    let tangent = through_artifact(
-        reseq_tangent::header(&ts),
-        reseq_tangent::linearise(motion, &ts).unwrap(),
-    );
-    let ms =
-        reseq_metric::MetricSettings { metric: s.metric, velocity_weight: 1.0, joint_map: None };
-    let d = through_artifact(
-        reseq_metric::header(&ms),
-        reseq_metric::distances(motion, &tangent, &ms).unwrap(),
-    );
-    let gs = reseq_graph::GraphSettings { method: s.method, ..Default::default() };
-    let graph = through_artifact(reseq_graph::header(&gs), reseq_graph::build(&d, &gs).unwrap());
-    let geo = through_artifact(
-        reseq_geodesic::header(&reseq_geodesic::GeodesicSettings::default()),
-        reseq_geodesic::all_pairs(&graph).unwrap(),
-    );
-    let mdss = reseq_mds::MdsSettings { dims: reseq_mds::Dims::Auto };
-    let embedding =
-        through_artifact(reseq_mds::header(&mdss), reseq_mds::embed(&geo, &mdss).unwrap());
-    let ss = reseq_sequence::SequenceSettings {
-        start: s.start,
-        end: s.end,
-        min_frames: s.min_frames,
-        via: vec![],
-        // The paper's method: these are the reproduction's end-to-end checks.
-        playback: reseq_sequence::Playback::Paper,
-        ..Default::default()
-    };
-    let path = through_artifact(
-        reseq_sequence::header(&ss),
-        reseq_sequence::resequence(&graph, &embedding, &ss).unwrap(),
-    );
-    let bvh = reseq_mocap::write_bvh(motion, &path.frames).unwrap();
-    RunOutput { graph, embedding, path, bvh }
+/// Runs `reseq run`'s own chain in memory ([`reseq_cli::chain::run`]) on `clips` with `s`
+/// as flags; the graph, embedding and path also pass through their artifact encoding.
+pub fn run_stages(clips: &[PathBuf], s: RunSettings) -> RunOutput {
+    let (start, end) = (s.start.to_string(), s.end.to_string());
+    let (method, metric, global) =
+        (s.method.to_string(), s.metric.to_string(), s.global.to_string());
+    let frames = s.min_frames.map(|f| f.to_string());
+    let mut flags: Vec<&str> = clips.iter().map(|c| c.to_str().unwrap()).collect();
+    flags.extend(["--paper", "--method", &method, "--metric", &metric, "--global", &global]);
+    flags.extend(["--start", &start, "--end", &end, "-o", "unused"]);
+    if let Some(frames) = &frames {
+        flags.extend(["--frames", frames]);
+    }
+    let (settings, _) = reseq_cli::chain::settings_from_flags(&flags).unwrap();
+    let chain = reseq_cli::chain::run(&reseq_cli::Source::Files(clips.to_vec()), settings).unwrap();
+    RunOutput {
+        graph: through_artifact(chain.graph.header.clone(), chain.graph.payload.clone()),
+        embedding: through_artifact(
+            chain.embedding.header.clone(),
+            chain.embedding.payload.clone(),
+        ),
+        path: through_artifact(chain.tail.path.header.clone(), chain.tail.path.payload.clone()),
+        motion: chain.motion.payload,
+        bvh: chain.tail.bvh,
+    }
 }
 
 /// Checks the rules of METHOD section 10 that can be seen in the text; a motion value has an

@@ -16,9 +16,8 @@ mod compute;
 use aggregate::{aggregate, mean_of, percent_change, Aggregate};
 use anyhow::{bail, Result};
 use compute::{
-    global_name, method_name, metric_name, post_name, Baseline, Kind, Prep, Record, CLIPS,
-    DEFAULT_GLOBAL, DEFAULT_METHOD, DEFAULT_METRIC, GLOBALS, LONG_FACTOR, METHODS, METRICS, PAIRS,
-    PLAYBACKS, POSTS, VERSUS,
+    default_combination, global_name, method_name, metric_name, post_name, Baseline, Kind, Prep,
+    Record, CLIPS, GLOBALS, LONG_FACTOR, METHODS, METRICS, PAIRS, PLAYBACKS, POSTS, VERSUS,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -172,9 +171,9 @@ pub fn run(root: &Path) -> Result<()> {
             long_min_frames: format!(
                 "{LONG_FACTOR} x the clip's frames, for {} with {} {} global {}",
                 VERSUS.map(|(p, post)| format!("{} + {}", p.name(), post_name(post))).join(" and "),
-                method_name(DEFAULT_METHOD),
-                metric_name(DEFAULT_METRIC),
-                global_name(DEFAULT_GLOBAL)
+                method_name(default_combination().0),
+                metric_name(default_combination().1),
+                global_name(default_combination().2)
             ),
             jump_cost: 0.0,
             post: format!(
@@ -245,9 +244,9 @@ fn row_of(records: &[Record], sel: &Sel) -> Row {
 fn versus(clip: &'static str, playback: reseq_sequence::Playback, post: bool) -> Sel {
     Sel {
         clip: Some(clip),
-        method: Some(method_name(DEFAULT_METHOD)),
-        metric: Some(metric_name(DEFAULT_METRIC)),
-        global: Some(global_name(DEFAULT_GLOBAL)),
+        method: Some(method_name(default_combination().0)),
+        metric: Some(metric_name(default_combination().1)),
+        global: Some(global_name(default_combination().2)),
         playback: Some(playback.name()),
         post: Some(post_name(post)),
     }
@@ -719,9 +718,9 @@ fn render_versus(
          {}x as long as the source: 5x, less the 2% by which a requested length may be met); \
          `failing`: each failing check with the number of runs it fails in. Segments in \
          seconds; `back. root`: fraction of frames whose root moves against the facing.\n",
-        method_name(DEFAULT_METHOD),
-        metric_name(DEFAULT_METRIC),
-        global_name(DEFAULT_GLOBAL),
+        method_name(default_combination().0),
+        metric_name(default_combination().1),
+        global_name(default_combination().2),
         PAIRS.len(),
         LONG_FACTOR,
         LONG_FACTOR,

@@ -70,9 +70,40 @@ impl Header {
         self
     }
 
+    /// Records every field of a stage's settings under its serde name, so that a field added
+    /// to the settings is recorded without touching the header code: text as it is, numbers
+    /// and booleans as their JSON text, a list comma separated, an unset optional value (the
+    /// stage's default applies) as `default`.
+    ///
+    /// # Panics
+    /// If `settings` does not serialize as a struct with plain fields: a programming error in
+    /// the stage's settings type, which every stage's header test exercises.
+    pub fn settings_of<S: Serialize>(mut self, settings: &S) -> Header {
+        match serde_json::to_value(settings) {
+            Ok(serde_json::Value::Object(fields)) => {
+                for (key, value) in fields {
+                    self.settings.insert(key, setting_text(&value));
+                }
+                self
+            }
+            other => panic!("stage settings must serialize as a struct, not {other:?}"),
+        }
+    }
+
     pub fn input(mut self, kind: ArtifactKind, digest: Digest) -> Header {
         self.inputs.push(InputRef { kind, digest: digest.to_string() });
         self
+    }
+}
+
+/// One setting's text in a header (see [`Header::settings_of`]).
+fn setting_text(value: &serde_json::Value) -> String {
+    use serde_json::Value as V;
+    match value {
+        V::Null => "default".to_owned(),
+        V::String(text) => text.clone(),
+        V::Array(items) => items.iter().map(setting_text).collect::<Vec<_>>().join(","),
+        other => other.to_string(),
     }
 }
 

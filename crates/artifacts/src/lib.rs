@@ -20,7 +20,7 @@ pub mod memory;
 mod payloads;
 pub mod profiles;
 pub mod quat;
-mod settings;
+pub mod settings;
 pub mod tvwin;
 mod up;
 
@@ -33,7 +33,7 @@ pub use payloads::{
     Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,
     Tangent, ValueText,
 };
-pub use settings::{Connectivity, GlobalDof, Method, Metric, StVariant};
+pub use settings::{Connectivity, GlobalDof, InvalidSetting, Method, Metric, StVariant};
 pub use up::Up;
 
 use serde::{de::DeserializeOwned, Serialize};

@@ -17,9 +17,12 @@ use std::borrow::Cow;
 
 /// The file's vertical axis (always the positive direction).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum Up {
     #[default]
     Y,
+    /// Z up, as Blender exports.
     Z,
 }
 

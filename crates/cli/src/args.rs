@@ -1,6 +1,15 @@
 //! Command-line arguments. Every flag documents its default here, so `--help` is the manual.
+//!
+//! A stage's flags are one `*Opts` group, and its `settings()` turns them into the stage
+//! crate's settings type, field for field: the crates own the defaults (read here through their
+//! `Default`s and constants), the value types (`KChoice`, `Dims`, `LeadIn`, the setting enums,
+//! parsed by clap) and the range checks (`check()`, whose errors `stages::settings::flagged`
+//! names by flag). `--paper`, a preset of several stages' flags, is resolved here too.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use reseq_artifacts::{Connectivity, GlobalDof, Method, Metric, StVariant, Up};
+use reseq_postprocess::{Blend, RootMode};
+use reseq_sequence::Playback;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -87,23 +96,6 @@ pub struct ManArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The file's vertical axis (`--up`).
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum UpArg {
-    Y,
-    /// Z up, as Blender exports.
-    Z,
-}
-
-impl UpArg {
-    pub fn axis(self) -> reseq_artifacts::Up {
-        match self {
-            UpArg::Y => reseq_artifacts::Up::Y,
-            UpArg::Z => reseq_artifacts::Up::Z,
-        }
-    }
-}
-
 /// What a clip read from standard input (`-`) is.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputFormat {
@@ -116,13 +108,13 @@ pub enum InputFormat {
 pub struct MotionOpts {
     /// Lead-in handling: `auto` detects and drops the cgspeed reference pose and ease-in,
     /// `keep` keeps every frame, a number drops exactly that many frames.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value_t = reseq_mocap::ReadOptions::default().lead_in)]
     pub lead_in: reseq_mocap::LeadIn,
     /// Override the file's frame time in seconds (60_01 is labelled 120 Hz but is 60 Hz).
     #[arg(long)]
     pub frame_time: Option<f64>,
     /// Keep every N-th frame after the lead-in (30 Hz from 120 Hz is 4).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = reseq_mocap::ReadOptions::default().every)]
     pub every: usize,
     /// The format of a clip given as `-` (standard input); default: told from its content
     /// (`HIERARCHY` starts a BVH, `:bonedata` marks an .asf, else an .amc after an .asf).
@@ -131,37 +123,45 @@ pub struct MotionOpts {
     /// The clip's vertical axis [default: detected from the rest pose, from the feet to the
     /// head; Y when undecidable].
     #[arg(long, value_enum)]
-    pub up: Option<UpArg>,
+    pub up: Option<Up>,
     #[command(flatten)]
     pub limits: LimitOpts,
+}
+
+impl MotionOpts {
+    pub fn settings(&self) -> reseq_mocap::ReadOptions {
+        let l = &self.limits;
+        reseq_mocap::ReadOptions {
+            lead_in: self.lead_in,
+            frame_time: self.frame_time,
+            every: self.every,
+            limits: reseq_mocap::Limits {
+                max_file_bytes: l.max_file_bytes,
+                max_joints: l.max_joints,
+                max_depth: l.max_depth,
+                max_channels: l.max_channels,
+            },
+            up: self.up,
+        }
+    }
 }
 
 /// Size limits on a BVH file, checked before anything large is allocated.
 #[derive(Args, Debug, Clone)]
 pub struct LimitOpts {
     /// Largest BVH file read: bytes, or with a unit K, M, G (powers of 1024), e.g. 512M.
-    #[arg(long, default_value_t = 1 << 30, value_parser = crate::size::bytes)]
+    #[arg(long, default_value_t = reseq_mocap::Limits::DEFAULT.max_file_bytes,
+          value_parser = crate::size::bytes)]
     pub max_file_bytes: u64,
     /// Most joints a skeleton may have.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = reseq_mocap::Limits::DEFAULT.max_joints)]
     pub max_joints: usize,
     /// Deepest joint nesting a hierarchy may have.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = reseq_mocap::Limits::DEFAULT.max_depth)]
     pub max_depth: usize,
     /// Most channels a skeleton may have (in all).
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(long, default_value_t = reseq_mocap::Limits::DEFAULT.max_channels)]
     pub max_channels: usize,
-}
-
-impl Default for LimitOpts {
-    fn default() -> Self {
-        LimitOpts {
-            max_file_bytes: 1 << 30,
-            max_joints: 10_000,
-            max_depth: 256,
-            max_channels: 100_000,
-        }
-    }
 }
 
 /// The memory budget of the stages whose memory grows with their input.
@@ -178,55 +178,31 @@ pub struct MemoryOpts {
     pub max_memory: Option<u64>,
 }
 
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MethodArg {
-    Isomap,
-    StIsomap,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VariantArg {
-    Jenkins,
-    Reweight,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MetricArg {
-    L2,
-    Lee,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GlobalArg {
-    Include,
-    Exclude,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ConnectivityArg {
-    Union,
-    Strong,
-}
-
 #[derive(Args, Debug, Clone)]
 pub struct TangentOpts {
     /// Include or exclude the root's orientation and translation (global degrees of freedom).
-    #[arg(long, value_enum, default_value = "exclude")]
-    pub global: GlobalArg,
+    #[arg(long, value_enum, default_value_t = reseq_tangent::TangentSettings::default().global)]
+    pub global: GlobalDof,
+}
+
+impl TangentOpts {
+    pub fn settings(&self) -> reseq_tangent::TangentSettings {
+        reseq_tangent::TangentSettings { global: self.global }
+    }
 }
 
 #[derive(Args, Debug, Clone)]
 pub struct MetricOpts {
     /// Pose distance: `l2` on the linearised frame vectors, or the Lee metric.
-    #[arg(long, value_enum, default_value = "l2")]
-    pub metric: MetricArg,
+    #[arg(long, value_enum, default_value_t = reseq_metric::MetricSettings::default().metric)]
+    pub metric: Metric,
     /// Weight of the velocity term of the Lee metric.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = reseq_metric::DEFAULT_VELOCITY_WEIGHT)]
     pub velocity_weight: f64,
     /// The Lee metric's weighted joints, for a skeleton no built-in naming profile fits:
     /// `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left then right).
     #[arg(long)]
-    pub joint_map: Option<String>,
+    pub joint_map: Option<reseq_metric::JointMap>,
     /// Keep only each frame's K nearest frames (neighbours.art, n x K numbers) instead of
     /// the whole n x n matrix (distances.art), for long clips and libraries; the graph stage
     /// then needs k <= K (ST-Isomap: enough non-trivial neighbours among the K). `all`: the
@@ -237,6 +213,16 @@ pub struct MetricOpts {
     pub neighbours: Option<Keep>,
 }
 
+impl MetricOpts {
+    pub fn settings(&self) -> reseq_metric::MetricSettings {
+        reseq_metric::MetricSettings {
+            metric: self.metric,
+            velocity_weight: self.velocity_weight,
+            joint_map: self.joint_map.clone(),
+        }
+    }
+}
+
 /// What the metric stage keeps (`--neighbours`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Keep {
@@ -245,8 +231,19 @@ pub enum Keep {
     /// The K nearest of each frame.
     Nearest(usize),
     /// The whole matrix up to a frame count, else enough nearest for the graph settings
-    /// (`resolve_keep` in stages.rs).
+    /// (`resolve_keep` in stages/settings.rs).
     Auto,
+}
+
+/// Recorded as report.json spells it: `all`, `auto` or the number kept.
+impl serde::Serialize for Keep {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Keep::All => s.serialize_str("all"),
+            Keep::Auto => s.serialize_str("auto"),
+            Keep::Nearest(k) => s.serialize_u64(*k as u64),
+        }
+    }
 }
 
 impl std::str::FromStr for Keep {
@@ -268,22 +265,22 @@ impl std::str::FromStr for Keep {
 #[derive(Args, Debug, Clone)]
 pub struct GraphOpts {
     /// Neighbourhood graph: plain Isomap or ST-Isomap.
-    #[arg(long, value_enum, default_value = "isomap")]
-    pub method: MethodArg,
+    #[arg(long, value_enum, default_value_t = reseq_graph::GraphSettings::default().method)]
+    pub method: Method,
     /// ST-Isomap variant: `jenkins` (time chain + non-trivial neighbours) or `reweight`
     /// (the paper's adjusted distance matrix).
-    #[arg(long, value_enum, default_value = "jenkins")]
-    pub st_variant: VariantArg,
+    #[arg(long, value_enum, default_value_t = reseq_graph::GraphSettings::default().variant)]
+    pub st_variant: StVariant,
     /// Neighbours per frame, or `auto` for the minimum k that connects the graph (for the
     /// jenkins variant: Isomap's minimum k with the same metric).
-    #[arg(short, long, default_value = "auto")]
+    #[arg(short, long, default_value_t = reseq_graph::GraphSettings::default().k)]
     pub k: reseq_graph::KChoice,
     /// ST-Isomap divisor for adjacent temporal neighbours (default 1 for jenkins, 10 for
     /// reweight).
     #[arg(long)]
     pub c_atn: Option<f64>,
     /// ST-Isomap divisor for non-trivial neighbours.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = reseq_graph::DEFAULT_C_CTN)]
     pub c_ctn: f64,
     /// ST-Isomap temporal window in frames (default floor(0.15 s / frame time), at least 1).
     #[arg(long)]
@@ -298,6 +295,21 @@ pub struct GraphOpts {
     pub connect: bool,
 }
 
+impl GraphOpts {
+    pub fn settings(&self) -> reseq_graph::GraphSettings {
+        reseq_graph::GraphSettings {
+            method: self.method,
+            variant: self.st_variant,
+            k: self.k,
+            c_atn: self.c_atn,
+            c_ctn: self.c_ctn,
+            tvwin: self.tvwin,
+            keep_largest: self.keep_largest,
+            connect: self.connect,
+        }
+    }
+}
+
 /// Landmark Isomap (METHOD section 6): geodesics from a few landmarks instead of all pairs.
 #[derive(Args, Debug, Clone, Default)]
 pub struct LandmarkOpts {
@@ -310,11 +322,23 @@ pub struct LandmarkOpts {
     pub landmarks: Option<usize>,
 }
 
+impl LandmarkOpts {
+    pub fn settings(&self) -> reseq_geodesic::GeodesicSettings {
+        reseq_geodesic::GeodesicSettings { landmarks: self.landmarks }
+    }
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct MdsOpts {
     /// Embedding dimensions 1..=10, or `auto` for the elbow of the residual variance.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value_t = reseq_mds::MdsSettings::default().dims)]
     pub dims: reseq_mds::Dims,
+}
+
+impl MdsOpts {
+    pub fn settings(&self) -> reseq_mds::MdsSettings {
+        reseq_mds::MdsSettings { dims: self.dims }
+    }
 }
 
 /// A frame number: a whole number, 0 or more. Negative numbers reach this parser (rather
@@ -336,7 +360,7 @@ pub struct SequenceOpts {
     pub end: usize,
     /// Output length in frames. Motion-graph playback meets it within 2%; paper and forward
     /// playback take it as a minimum (keyframes are added as waypoints to reach it).
-    #[arg(long, conflicts_with = "seconds")]
+    #[arg(id = "min_frames", long = "frames", conflicts_with = "seconds")]
     pub frames: Option<usize>,
     /// Output length in seconds (the frames it makes at the clip's frame time, rounded).
     #[arg(long)]
@@ -350,10 +374,10 @@ pub struct SequenceOpts {
     /// any non-trivial graph neighbour, shortest in the embedding. `paper` (the default with
     /// --paper): shortest path over the graph's edges in either direction, as in the paper.
     #[arg(long, value_enum)]
-    pub playback: Option<PlaybackArg>,
+    pub playback: Option<Playback>,
     /// Forward playback: extra cost of each transition, in embedding units, on top of its
     /// embedding distance (0: the shortest forward path; larger: fewer jumps).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = reseq_sequence::SequenceSettings::default().jump_cost)]
     pub jump_cost: f64,
     /// Motion-graph playback: the largest window distance of a transition, in units of the
     /// clip's own median step between consecutive windows.
@@ -368,28 +392,29 @@ pub struct SequenceOpts {
     pub dwell: f64,
     /// Motion-graph playback: 0 gives the cheapest path; another seed a variation of the same
     /// request (deterministic per seed).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = reseq_sequence::SequenceSettings::default().seed)]
     pub seed: u64,
 }
 
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlaybackArg {
-    Paper,
-    Forward,
-    MotionGraph,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RootArg {
-    Source,
-    Reintegrate,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BlendArg {
-    None,
-    Inertialize,
-    Crossfade,
+impl SequenceOpts {
+    /// The sequence stage's settings; `--seconds` is resolved by the caller, which knows the
+    /// frame time (`stages::settings::resolve_length`).
+    pub fn settings(&self, mode: ModeOpts) -> reseq_sequence::SequenceSettings {
+        let playback =
+            self.playback.unwrap_or(if mode.paper { Playback::Paper } else { Playback::default() });
+        reseq_sequence::SequenceSettings {
+            start: self.start,
+            end: self.end,
+            min_frames: self.frames,
+            via: self.via.clone(),
+            playback,
+            jump_cost: self.jump_cost,
+            threshold: self.threshold,
+            penalty: self.penalty,
+            dwell: self.dwell,
+            seed: self.seed,
+        }
+    }
 }
 
 /// Post-processing of the re-sequenced clip (beyond the paper). By default the root is
@@ -401,14 +426,14 @@ pub struct PostOpts {
     /// sequence, each transition aligned in the floor plane) or `source` (copied from each
     /// frame, the paper; the default with --paper).
     #[arg(long, value_enum)]
-    pub root: Option<RootArg>,
+    pub root: Option<RootMode>,
     /// Smoothing at every jump: `inertialize` (the default: Bollo, the offset to the new frame
     /// decays to zero over the window), `crossfade` (Kovar: slerp from the old clip's
     /// continuation to the new clip over the window) or `none` (the default with --paper).
     #[arg(long, value_enum)]
-    pub blend: Option<BlendArg>,
+    pub blend: Option<Blend>,
     /// Length of a blend in seconds.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = reseq_postprocess::DEFAULT_BLEND_WINDOW)]
     pub blend_window: f64,
     /// With --root reintegrate: `match-source` (the default) brings the output's net turn to
     /// the source's with a slow constant yaw rate (at most 8 degrees/s), so that a lengthened
@@ -435,14 +460,24 @@ pub enum HeadingArg {
     Free,
 }
 
-impl Default for PostOpts {
-    fn default() -> Self {
-        PostOpts {
-            root: None,
-            blend: None,
-            blend_window: 0.2,
-            heading: HeadingArg::MatchSource,
-            foot_lock: None,
+impl PostOpts {
+    /// The post-process settings: re-integrated root and inertialized jumps unless --paper;
+    /// feet locked unless the path is of the paper's playback.
+    pub fn settings(&self, mode: ModeOpts, playback: Playback) -> reseq_postprocess::PostSettings {
+        let paper_playback = playback == Playback::Paper;
+        reseq_postprocess::PostSettings {
+            root: self.root.unwrap_or(if mode.paper {
+                RootMode::Source
+            } else {
+                RootMode::Reintegrate
+            }),
+            blend: self.blend.unwrap_or(if mode.paper { Blend::None } else { Blend::Inertialize }),
+            blend_window: self.blend_window,
+            match_heading: self.heading == HeadingArg::MatchSource,
+            foot_lock: self.foot_lock.map_or_else(
+                || reseq_postprocess::default_foot_lock(paper_playback),
+                |s| s == Switch::On,
+            ),
         }
     }
 }
@@ -648,8 +683,8 @@ pub struct MinKArgs {
     #[command(flatten)]
     pub graph: GraphOpts,
     /// Connectivity judged on the union graph or as strong connectivity of the directed one.
-    #[arg(long, value_enum, default_value = "union")]
-    pub connectivity: ConnectivityArg,
+    #[arg(long, value_enum, default_value_t = Connectivity::Union)]
+    pub connectivity: Connectivity,
     #[command(flatten)]
     pub memory: MemoryOpts,
     /// Print `{"k": K, "connectivity": ..., "frames": N}` as JSON instead of the number alone.

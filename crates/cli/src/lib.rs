@@ -15,6 +15,9 @@ mod report;
 mod safe_io;
 mod size;
 mod stages;
+
+/// The chain in memory, as `reseq run` wires it, for the xtask and the cross-crate tests.
+pub use stages::{chain, Loaded, PoseDistances, RunSettings, Source};
 mod stdin;
 
 use anyhow::Result;

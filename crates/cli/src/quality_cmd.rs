@@ -30,7 +30,7 @@ pub struct QualityArgs {
     pub feet: Option<String>,
     /// The clip's vertical axis [default: detected from the rest pose].
     #[arg(long, value_enum)]
-    pub up: Option<crate::args::UpArg>,
+    pub up: Option<reseq_artifacts::Up>,
     /// Print the figures as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -48,10 +48,10 @@ pub fn run(a: &QualityArgs) -> Result<()> {
     let opts = reseq_mocap::ReadOptions {
         lead_in: a.lead_in,
         frame_time: a.frame_time,
-        up: a.up.map(crate::args::UpArg::axis),
+        up: a.up,
         ..reseq_mocap::ReadOptions::default()
     };
-    opts.validate()?;
+    opts.check().map_err(crate::stages::flagged)?;
     let settings = QualitySettings {
         tvwin: None,
         foot_height: a.foot_height,

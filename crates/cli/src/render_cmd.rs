@@ -40,7 +40,7 @@ pub struct RenderArgs {
     /// A clip's vertical axis [default: detected from the rest pose]; a run folder's is the
     /// one its motion.art records.
     #[arg(long, value_enum)]
-    pub up: Option<crate::args::UpArg>,
+    pub up: Option<reseq_artifacts::Up>,
 }
 
 #[derive(Args, Debug)]
@@ -92,10 +92,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
             vec![run.result()]
         }
     } else {
-        let opts = reseq_mocap::ReadOptions {
-            up: a.up.map(crate::args::UpArg::axis),
-            ..reseq_mocap::ReadOptions::default()
-        };
+        let opts = reseq_mocap::ReadOptions { up: a.up, ..reseq_mocap::ReadOptions::default() };
         clip = reseq_mocap::read_bvh_file(&a.input, &opts)?;
         let name = a
             .input

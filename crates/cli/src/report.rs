@@ -1,6 +1,6 @@
 //! `report.json`: what a run did, in one file a person or a script can read.
 
-use crate::args::RunArgs;
+use crate::stages::RunSettings;
 use reseq_artifacts::{Embedding, Graph, Motion, Path};
 use serde::Serialize;
 
@@ -21,7 +21,7 @@ pub const OUTPUT_FILES: [&str; 10] = [
 
 /// The version of report.json's layout: raised whenever a key is removed or renamed or its
 /// meaning changes (keys only added keep it). README's "report.json" section documents it.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// What `reseq run` writes instead of distances.art when it keeps neighbour lists.
 pub const NEIGHBOURS_FILE: &str = "neighbours.art";
@@ -35,49 +35,13 @@ pub struct StageTime {
     pub seconds: f64,
 }
 
+/// report.json's `settings`: every setting of the run, with the keys and values its artifact
+/// headers record (the stage crates' settings types, serialized), and whether a post-process
+/// was on.
 #[derive(Serialize)]
 pub struct Settings {
-    pub clips: Vec<String>,
-    pub lead_in: String,
-    pub frame_time_override: Option<f64>,
-    pub every: usize,
-    pub global: String,
-    pub metric: String,
-    pub velocity_weight: f64,
-    pub method: String,
-    pub st_variant: Option<String>,
-    pub k: String,
-    pub c_atn: Option<f64>,
-    pub c_ctn: f64,
-    pub tvwin: Option<usize>,
-    pub keep_largest: bool,
-    pub dims: String,
-    /// Landmark Isomap: geodesics from this many landmarks (null: all pairs).
-    pub landmarks: Option<usize>,
-    /// The metric stage kept this many nearest frames per frame (neighbours.art); null: the
-    /// whole distance matrix (distances.art).
-    pub neighbours: Option<usize>,
-    pub start: usize,
-    pub end: usize,
-    /// The requested length in frames (from --frames, or --seconds at the frame time).
-    pub min_frames: Option<usize>,
-    pub via: Vec<usize>,
-    /// True with --paper: the paper's method unless flags said otherwise.
-    pub paper: bool,
-    /// `motion-graph`, `forward` or `paper`.
-    pub playback: String,
-    pub jump_cost: f64,
-    /// Motion-graph playback: transition threshold and penalty (source steps), dwell
-    /// (seconds) and seed; null in the other modes.
-    pub threshold: Option<f64>,
-    pub penalty: Option<f64>,
-    pub dwell: Option<f64>,
-    pub seed: Option<u64>,
-    /// Root post-process: `source` or `reintegrate`.
-    pub root: String,
-    /// Blend at jumps: `none`, `inertialize` or `crossfade`.
-    pub blend: String,
-    pub blend_window: f64,
+    #[serde(flatten)]
+    pub run: RunSettings,
     /// True when a post-process was on: output.art was written and resequenced.bvh is made
     /// from it.
     pub post_processed: bool,
@@ -141,11 +105,8 @@ pub struct Report {
 }
 
 impl Report {
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        a: &RunArgs,
-        seq: &reseq_sequence::SequenceSettings,
-        post: &reseq_postprocess::PostSettings,
+        settings: RunSettings,
         motion: &Motion,
         graph: &Graph,
         embedding: &Embedding,
@@ -153,46 +114,11 @@ impl Report {
         forward_tvwin: Option<usize>,
         stage_seconds: Vec<StageTime>,
     ) -> Report {
-        let post_processed = !post.is_off();
-        let graph_mode = seq.playback == reseq_sequence::Playback::MotionGraph;
-        let st = a.graph.method == crate::args::MethodArg::StIsomap;
+        let post_processed = !settings.post.is_off();
         Report {
             schema_version: SCHEMA_VERSION,
             tool_version: env!("CARGO_PKG_VERSION"),
-            settings: Settings {
-                clips: motion.sources.clone(),
-                lead_in: a.motion.lead_in.to_string(),
-                frame_time_override: a.motion.frame_time,
-                every: a.motion.every,
-                global: graph_name(&a.tangent.global),
-                metric: graph_name(&a.metric.metric),
-                velocity_weight: a.metric.velocity_weight,
-                method: graph_name(&a.graph.method),
-                st_variant: st.then(|| graph_name(&a.graph.st_variant)),
-                k: a.graph.k.to_string(),
-                c_atn: a.graph.c_atn,
-                c_ctn: a.graph.c_ctn,
-                tvwin: a.graph.tvwin,
-                keep_largest: a.graph.keep_largest,
-                dims: a.mds.dims.to_string(),
-                landmarks: a.landmarks.landmarks,
-                neighbours: None,
-                start: a.sequence.start,
-                end: a.sequence.end,
-                min_frames: seq.min_frames,
-                via: seq.via.clone(),
-                paper: a.mode.paper,
-                playback: seq.playback.name().to_owned(),
-                jump_cost: seq.jump_cost,
-                threshold: graph_mode.then_some(seq.threshold),
-                penalty: graph_mode.then_some(seq.penalty),
-                dwell: graph_mode.then_some(seq.dwell),
-                seed: graph_mode.then_some(seq.seed),
-                root: post.root.name().to_owned(),
-                blend: post.blend.name().to_owned(),
-                blend_window: post.blend_window,
-                post_processed,
-            },
+            settings: Settings { run: settings, post_processed },
             frames: motion.frames,
             lead_in_dropped: motion.lead_in_dropped.clone(),
             frame_time: motion.frame_time,
@@ -222,9 +148,4 @@ impl Report {
             stage_seconds,
         }
     }
-}
-
-/// The command-line spelling of a value-enum argument.
-pub fn graph_name<T: clap::ValueEnum>(v: &T) -> String {
-    v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_default()
 }

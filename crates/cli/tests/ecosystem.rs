@@ -210,7 +210,7 @@ fn report_json_carries_the_tool_and_schema_versions() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["tool_version"].as_str(), Some(env!("CARGO_PKG_VERSION")));
-    assert_eq!(report["schema_version"].as_u64(), Some(1));
+    assert_eq!(report["schema_version"].as_u64(), Some(2));
 }
 
 #[test]

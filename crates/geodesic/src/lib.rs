@@ -17,22 +17,31 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
 pub struct GeodesicSettings {
     /// `Some(L)`: only the geodesics from `L` max-min landmarks (`L x n`), for Landmark MDS.
     pub landmarks: Option<usize>,
 }
 
-/// The header of a geodesics artifact, recording the algorithm. The landmark setting is
-/// recorded only when set, so all-pairs headers (and digests) are what they always were.
+impl GeodesicSettings {
+    /// Checks the settings themselves (the node count is checked by [`landmarks`]).
+    pub fn check(&self) -> Result<(), reseq_artifacts::InvalidSetting> {
+        match self.landmarks {
+            Some(l) => reseq_artifacts::settings::at_least_one("landmarks", l),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The header of a geodesics artifact: the settings, the algorithm, and with landmarks the
+/// rule that chose them.
 pub fn header(settings: &GeodesicSettings) -> Header {
     let h = Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .settings_of(settings)
         .setting("algorithm", "dijkstra-binary-heap")
         .setting("symmetrise", "min");
     match settings.landmarks {
-        Some(l) => {
-            h.setting("landmarks", l).setting("landmark_choice", "maxmin-from-farthest-of-0")
-        }
+        Some(_) => h.setting("landmark_choice", "maxmin-from-farthest-of-0"),
         None => h,
     }
 }

@@ -163,6 +163,11 @@ fn header_records_the_algorithm() {
     let h = header(&GeodesicSettings::default());
     assert_eq!(h.kind, ArtifactKind::Geodesics);
     assert_eq!(h.settings["algorithm"], "dijkstra-binary-heap");
+    assert_eq!(h.settings["landmarks"], "default");
+    assert!(!h.settings.contains_key("landmark_choice"));
+    let h = header(&GeodesicSettings { landmarks: Some(500) });
+    assert_eq!(h.settings["landmarks"], "500");
+    assert_eq!(h.settings["landmark_choice"], "maxmin-from-farthest-of-0");
 }
 
 /// A connected random graph: a random spanning tree plus extra edges.
@@ -334,7 +339,7 @@ fn all_nodes_as_landmarks_and_bad_counts() {
     let s = GeodesicSettings { landmarks: Some(3) };
     assert_eq!(geodesics(&g, &s).unwrap().sources.map(|s| s.len()), Some(3));
     assert_eq!(header(&s).settings["landmarks"], "3");
-    assert!(!header(&GeodesicSettings::default()).settings.contains_key("landmarks"));
+    assert_eq!(header(&GeodesicSettings::default()).settings["landmarks"], "default");
 }
 
 // ---------- f32 storage ----------

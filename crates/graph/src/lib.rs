@@ -23,7 +23,8 @@ use petgraph::unionfind::UnionFind;
 use rayon::prelude::*;
 use reseq_artifacts::tvwin::default_tvwin;
 use reseq_artifacts::{
-    ArtifactKind, Connectivity, Distances, Graph, Header, Method, Neighbours, Payload, StVariant,
+    ArtifactKind, Connectivity, Distances, Graph, Header, InvalidSetting, Method, Neighbours,
+    Payload, StVariant,
 };
 use std::cmp::Ordering;
 use std::collections::BTreeSet;
@@ -55,6 +56,12 @@ impl std::str::FromStr for KChoice {
     }
 }
 
+impl serde::Serialize for KChoice {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 impl fmt::Display for KChoice {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -64,16 +71,20 @@ impl fmt::Display for KChoice {
     }
 }
 
-/// Settings of the graph stage.
-#[derive(Debug, Clone, PartialEq)]
+/// ST-Isomap's divisor of non-trivial-neighbour distances when none is given.
+pub const DEFAULT_C_CTN: f64 = 10.0;
+
+/// Settings of the graph stage (the header records every field, [`header`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct GraphSettings {
     pub method: Method,
     /// Used only when `method` is `StIsomap`.
+    #[serde(rename = "st_variant")]
     pub variant: StVariant,
     pub k: KChoice,
     /// Divisor of temporal-neighbour distances; `None`: 1 for `jenkins`, 10 for `reweight`.
     pub c_atn: Option<f64>,
-    /// Divisor of non-trivial-neighbour distances (default 10).
+    /// Divisor of non-trivial-neighbour distances ([`DEFAULT_C_CTN`]).
     pub c_ctn: f64,
     /// Temporal window in frames; `None`: `floor(0.15 s / dt)`, at least 1.
     pub tvwin: Option<usize>,
@@ -92,7 +103,7 @@ impl Default for GraphSettings {
             variant: StVariant::Jenkins,
             k: KChoice::Auto,
             c_atn: None,
-            c_ctn: 10.0,
+            c_ctn: DEFAULT_C_CTN,
             tvwin: None,
             keep_largest: false,
             connect: false,
@@ -108,25 +119,49 @@ impl GraphSettings {
             StVariant::Reweight => 10.0,
         })
     }
+
+    /// Checks the settings themselves (every entry point calls it first).
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        use reseq_artifacts::settings::{at_least_one, positive};
+        if let Some(c_atn) = self.c_atn {
+            positive("c_atn", c_atn)?;
+        }
+        positive("c_ctn", self.c_ctn)?;
+        if let Some(tvwin) = self.tvwin {
+            at_least_one("tvwin", tvwin)?;
+        }
+        if let KChoice::Fixed(k) = self.k {
+            at_least_one("k", k)?;
+        }
+        Ok(())
+    }
+
+    /// How many nearest frames per frame the metric stage must keep for these settings at
+    /// `frame_time` when it keeps lists: k (a guess of 8 when k is searched), for ST-Isomap
+    /// k + 1 times its window of 2 tvwin + 1 frames (each chosen neighbour's window is
+    /// skipped), and at least 64, so that a minimum-k search has room.
+    pub fn neighbours_needed(&self, frame_time: f64) -> usize {
+        let k = match self.k {
+            KChoice::Fixed(k) => k,
+            KChoice::Auto => 8,
+        };
+        let want = match self.method {
+            Method::Isomap => k,
+            Method::StIsomap => {
+                let window = 2 * resolved_tvwin(self, frame_time) + 1;
+                (k + 1).saturating_mul(window)
+            }
+        };
+        want.max(64)
+    }
 }
 
 /// The header of a graph artifact, with every setting (the effective `c_atn`; `tvwin` as
-/// given, or `auto`, the resolved value being in [`Graph::tvwin`]).
+/// given, or `default`, the resolved value being in [`Graph::tvwin`]).
 pub fn header(s: &GraphSettings) -> Header {
-    let h = Header::new(ArtifactKind::Graph, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("method", s.method)
-        .setting("st-variant", s.variant)
-        .setting("k", s.k)
-        .setting("c-atn", s.effective_c_atn())
-        .setting("c-ctn", s.c_ctn)
-        .setting("tvwin", s.tvwin.map_or_else(|| "auto".to_owned(), |t| t.to_string()))
-        .setting("keep-largest", s.keep_largest);
-    // Recorded only when set, so the headers (and digests) of other graphs are unchanged.
-    if s.connect {
-        h.setting("connect", "shortest-inter-component-pairs")
-    } else {
-        h
-    }
+    let used = GraphSettings { c_atn: Some(s.effective_c_atn()), ..s.clone() };
+    Header::new(ArtifactKind::Graph, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .settings_of(&used)
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -139,10 +174,8 @@ pub enum GraphError {
     ZeroK,
     #[error("k = {k} must be less than the number of frames ({n})")]
     KTooLarge { k: usize, n: usize },
-    #[error("{name} = {value} must be a positive finite number")]
-    BadDivisor { name: &'static str, value: f64 },
-    #[error("tvwin must be at least 1 frame")]
-    ZeroTvwin,
+    #[error("invalid setting: {0}")]
+    Setting(#[from] InvalidSetting),
     #[error(
         "the edge between frames {i} and {j} has weight {weight}: its distance {distance} \
          divided by c_atn = {c_atn} or c_ctn = {c_ctn} is not finite; use larger divisors \
@@ -484,18 +517,8 @@ fn check_frames(n: usize) -> Result<(), GraphError> {
 
 /// Validates the settings and resolves the defaults against the frame time.
 fn prepare_settings(s: &GraphSettings, frame_time: f64) -> Result<Params, GraphError> {
+    s.check()?;
     let c_atn = s.effective_c_atn();
-    for (name, value) in [("c_atn", c_atn), ("c_ctn", s.c_ctn)] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(GraphError::BadDivisor { name, value });
-        }
-    }
-    if s.tvwin == Some(0) {
-        return Err(GraphError::ZeroTvwin);
-    }
-    if let KChoice::Fixed(0) = s.k {
-        return Err(GraphError::ZeroK);
-    }
     if s.connect && s.keep_largest {
         return Err(GraphError::ConnectAndKeepLargest);
     }

@@ -2,6 +2,7 @@
 
 use super::*;
 use proptest::prelude::*;
+use reseq_artifacts::InvalidSetting;
 
 fn dist(n: usize, values: Vec<f64>, clip_starts: Vec<usize>) -> Distances {
     Distances {
@@ -231,16 +232,22 @@ fn bad_k_and_settings_are_errors() {
     let d = line(&[0.0, 1.0, 2.0, 3.0, 4.0]);
     let e = build(&d, &isomap(5)).unwrap_err();
     assert_eq!(e.to_string(), "k = 5 must be less than the number of frames (5)");
-    assert!(matches!(build(&d, &isomap(0)), Err(GraphError::ZeroK)));
+    assert!(matches!(
+        build(&d, &isomap(0)),
+        Err(GraphError::Setting(InvalidSetting { key: "k", .. }))
+    ));
     assert!(matches!(
         component_count(&d, &isomap(1), 7, Connectivity::Union),
         Err(GraphError::KTooLarge { k: 7, n: 5 })
     ));
     let s = GraphSettings { c_ctn: 0.0, ..isomap(1) };
-    assert!(matches!(build(&d, &s), Err(GraphError::BadDivisor { name: "c_ctn", .. })));
+    assert!(matches!(build(&d, &s), Err(GraphError::Setting(InvalidSetting { key: "c_ctn", .. }))));
     let s = GraphSettings { c_atn: Some(f64::NAN), ..isomap(1) };
-    assert!(matches!(build(&d, &s), Err(GraphError::BadDivisor { name: "c_atn", .. })));
-    assert!(matches!(build(&d, &st(StVariant::Jenkins, 1, 0)), Err(GraphError::ZeroTvwin)));
+    assert!(matches!(build(&d, &s), Err(GraphError::Setting(InvalidSetting { key: "c_atn", .. }))));
+    assert!(matches!(
+        build(&d, &st(StVariant::Jenkins, 1, 0)),
+        Err(GraphError::Setting(InvalidSetting { key: "tvwin", .. }))
+    ));
     let mut asym = d.clone();
     asym.values[1] = 1.5;
     assert!(matches!(build(&asym, &isomap(1)), Err(GraphError::InvalidDistances(_))));
@@ -294,15 +301,32 @@ fn default_tvwin_and_header() {
     let h = header(&GraphSettings::default());
     assert_eq!(h.kind, ArtifactKind::Graph);
     assert_eq!(h.settings["k"], "auto");
-    assert_eq!(h.settings["c-atn"], "1");
-    assert_eq!(h.settings["tvwin"], "auto");
+    assert_eq!(h.settings["c_atn"], "1.0");
+    assert_eq!(h.settings["c_ctn"], "10.0");
+    assert_eq!(h.settings["tvwin"], "default");
+    assert_eq!(h.settings["keep_largest"], "false");
+    assert_eq!(h.settings["connect"], "false");
     let h = header(&st(StVariant::Reweight, 4, 3));
-    assert_eq!(h.settings["c-atn"], "10");
+    assert_eq!(h.settings["c_atn"], "10.0");
     assert_eq!(h.settings["k"], "4");
     assert_eq!(h.settings["tvwin"], "3");
     assert_eq!(h.settings["method"], "st-isomap");
-    assert_eq!(h.settings["st-variant"], "reweight");
-    assert_eq!(h.settings.len(), 7);
+    assert_eq!(h.settings["st_variant"], "reweight");
+    assert_eq!(h.settings.len(), 8);
+}
+
+#[test]
+fn neighbours_needed_covers_k_and_st_isomaps_windows() {
+    let at_30_hz = 1.0 / 30.0; // tvwin 4: a window of 9 frames
+    let fixed = |k| GraphSettings { k: KChoice::Fixed(k), ..GraphSettings::default() };
+    assert_eq!(fixed(10).neighbours_needed(at_30_hz), 64, "at least 64");
+    assert_eq!(fixed(100).neighbours_needed(at_30_hz), 100);
+    let st = GraphSettings { method: Method::StIsomap, ..fixed(10) };
+    assert_eq!(st.neighbours_needed(at_30_hz), 11 * 9);
+    let given = GraphSettings { tvwin: Some(1), ..st.clone() };
+    assert_eq!(given.neighbours_needed(at_30_hz), 64);
+    let auto = GraphSettings { method: Method::StIsomap, ..GraphSettings::default() };
+    assert_eq!(auto.neighbours_needed(at_30_hz), 9 * 9, "k auto guesses 8");
 }
 
 #[test]

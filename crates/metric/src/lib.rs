@@ -11,13 +11,16 @@ use faer::{Accum, Mat, Par};
 use rayon::prelude::*;
 use reseq_artifacts::profiles;
 use reseq_artifacts::{
-    quat, ArtifactKind, Distances, GlobalDof, Header, Metric, Motion, Neighbours, Payload,
-    Skeleton, Tangent,
+    quat, ArtifactKind, Distances, GlobalDof, Header, InvalidSetting, Metric, Motion, Neighbours,
+    Payload, Skeleton, Tangent,
 };
 use std::fmt;
 
-/// How the distance matrix is computed.
-#[derive(Debug, Clone, PartialEq)]
+/// The Lee metric's velocity weight `nu_w` when none is given.
+pub const DEFAULT_VELOCITY_WEIGHT: f64 = 1.0;
+
+/// How the distance matrix is computed (the header records every field, [`header`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MetricSettings {
     pub metric: Metric,
     /// `nu_w`, the weight of the velocity term of the Lee metric (default 1; unused by L2).
@@ -27,10 +30,22 @@ pub struct MetricSettings {
     pub joint_map: Option<JointMap>,
 }
 
+/// L2 on the linearised frame vectors, with the Lee metric's defaults for when it is chosen.
+impl Default for MetricSettings {
+    fn default() -> Self {
+        MetricSettings::new(Metric::L2)
+    }
+}
+
 impl MetricSettings {
     /// `metric` with the defaults: `nu_w = 1`, joints found through the naming profiles.
     pub fn new(metric: Metric) -> MetricSettings {
-        MetricSettings { metric, velocity_weight: 1.0, joint_map: None }
+        MetricSettings { metric, velocity_weight: DEFAULT_VELOCITY_WEIGHT, joint_map: None }
+    }
+
+    /// Checks the settings themselves (the stage's entry points call it first).
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        reseq_artifacts::settings::non_negative("velocity_weight", self.velocity_weight)
     }
 }
 
@@ -61,6 +76,54 @@ impl JointMap {
     }
 }
 
+impl serde::Serialize for JointMap {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// Text that is not a joint map `hips=L,R knees=L,R shoulders=L,R elbows=L,R`.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "a joint map is `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left then \
+     right); {0}"
+)]
+pub struct ParseJointMapError(String);
+
+/// `hips=L,R knees=L,R shoulders=L,R elbows=L,R`, the form a `JointMap` displays as (and the
+/// header records).
+impl std::str::FromStr for JointMap {
+    type Err = ParseJointMapError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let bad = |why: String| ParseJointMapError(why);
+        let mut found: [Option<[String; 2]>; 4] = Default::default();
+        let roles = ["hips", "knees", "shoulders", "elbows"];
+        for part in text.split_whitespace() {
+            let (role, names) =
+                part.split_once('=').ok_or_else(|| bad(format!("`{part}` has no `=`")))?;
+            let at = roles
+                .iter()
+                .position(|r| *r == role)
+                .ok_or_else(|| bad(format!("unknown role `{role}`")))?;
+            let (l, r) = names
+                .split_once(',')
+                .filter(|(l, r)| !l.is_empty() && !r.is_empty() && !r.contains(','))
+                .ok_or_else(|| bad(format!("`{part}` must name two joints, `L,R`")))?;
+            if found[at].replace([l.to_owned(), r.to_owned()]).is_some() {
+                return Err(bad(format!("`{role}` is given twice")));
+            }
+        }
+        let [hips, knees, shoulders, elbows] = found;
+        let missing = |i: usize| bad(format!("`{}` is missing", roles[i]));
+        Ok(JointMap {
+            hips: hips.ok_or_else(|| missing(0))?,
+            knees: knees.ok_or_else(|| missing(1))?,
+            shoulders: shoulders.ok_or_else(|| missing(2))?,
+            elbows: elbows.ok_or_else(|| missing(3))?,
+        })
+    }
+}
+
 impl fmt::Display for JointMap {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let [h, k, s, e] = [&self.hips, &self.knees, &self.shoulders, &self.elbows];
@@ -84,8 +147,8 @@ pub struct JointWeights {
 /// Why a distance matrix could not be computed.
 #[derive(Debug, thiserror::Error)]
 pub enum MetricError {
-    #[error("velocity weight {0} is not a finite non-negative number")]
-    BadVelocityWeight(f64),
+    #[error("invalid setting: {0}")]
+    Setting(#[from] InvalidSetting),
     #[error("the motion has no frames; there is nothing to compare")]
     NoFrames,
     #[error("inconsistent motion: {0}")]
@@ -126,11 +189,8 @@ pub enum MetricError {
 
 /// The artifact header for Distances made with `settings` (the CLI adds input digests).
 pub fn header(settings: &MetricSettings) -> Header {
-    let map = settings.joint_map.as_ref().map_or_else(|| "none".to_owned(), |m| m.to_string());
     Header::new(ArtifactKind::Distances, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("metric", settings.metric)
-        .setting("velocity_weight", settings.velocity_weight)
-        .setting("joint_map", map)
+        .settings_of(settings)
 }
 
 fn joint_names(skeleton: &Skeleton) -> String {
@@ -215,11 +275,8 @@ pub fn distances(
 
 /// The artifact header for Neighbours made with `settings` and `k` neighbours per frame.
 pub fn nearest_header(settings: &MetricSettings, k: usize) -> Header {
-    let map = settings.joint_map.as_ref().map_or_else(|| "none".to_owned(), |m| m.to_string());
     Header::new(ArtifactKind::Neighbours, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("metric", settings.metric)
-        .setting("velocity_weight", settings.velocity_weight)
-        .setting("joint_map", map)
+        .settings_of(settings)
         .setting("neighbours", k)
 }
 
@@ -315,10 +372,7 @@ fn check_inputs(
     tangent: &Tangent,
     settings: &MetricSettings,
 ) -> Result<(), MetricError> {
-    let nu_w = settings.velocity_weight;
-    if !(nu_w.is_finite() && nu_w >= 0.0) {
-        return Err(MetricError::BadVelocityWeight(nu_w));
-    }
+    settings.check()?;
     motion.validate().map_err(MetricError::InvalidMotion)?;
     tangent.validate().map_err(MetricError::InvalidTangent)?;
     let n = motion.frames;

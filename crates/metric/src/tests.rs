@@ -502,7 +502,7 @@ fn preconditions_are_errors() {
     let t = blank_tangent(&mo, GlobalDof::Exclude);
     for bad in [-1.0, f64::NAN, f64::INFINITY] {
         let e = distances(&mo, &t, &lee_settings(bad)).unwrap_err();
-        assert!(matches!(e, MetricError::BadVelocityWeight(_)), "{e}");
+        assert!(matches!(e, MetricError::Setting(_)), "{e}");
     }
     let mut short = t.clone();
     short.frames = 2;
@@ -561,11 +561,12 @@ fn header_records_every_setting() {
     assert_eq!(h.producer, "reseq-metric");
     assert_eq!(h.settings["metric"], "lee");
     assert_eq!(h.settings["velocity_weight"], "0.5");
-    assert_eq!(h.settings["joint_map"], "none");
+    assert_eq!(h.settings["joint_map"], "default");
+    assert_eq!(h.settings.len(), 3);
     let m = map(["a", "b", "c", "d", "e", "f", "g", "h"]);
     let h = header(&MetricSettings { joint_map: Some(m), ..MetricSettings::new(Metric::L2) });
     assert_eq!(h.settings["metric"], "l2");
-    assert_eq!(h.settings["velocity_weight"], "1");
+    assert_eq!(h.settings["velocity_weight"], "1.0");
     assert_eq!(h.settings["joint_map"], "hips=a,b knees=c,d shoulders=e,f elbows=g,h");
 }
 

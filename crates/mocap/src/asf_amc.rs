@@ -46,7 +46,7 @@ pub fn read_asf_amc_files(
     amc: &Path,
     opts: &ReadOptions,
 ) -> Result<Motion, MocapError> {
-    opts.validate()?;
+    opts.check()?;
     let (asf_name, asf_bytes) = read_limited(asf, opts.limits.max_file_bytes)?;
     let (amc_name, amc_bytes) = read_limited(amc, opts.limits.max_file_bytes)?;
     parse_asf_amc(&asf_bytes, &asf_name, &amc_bytes, &amc_name, opts)
@@ -68,7 +68,7 @@ pub fn parse_asf_amc(
     amc_name: &str,
     opts: &ReadOptions,
 ) -> Result<Motion, MocapError> {
-    opts.validate()?;
+    opts.check()?;
     let limit = opts.limits.max_file_bytes;
     for (bytes, name) in [(asf_text, asf_name), (amc_text, amc_name)] {
         if bytes.len() as u64 > limit {

@@ -162,7 +162,7 @@ pub enum MocapError {
     #[error("{file}: cannot drop {drop} lead-in frames from a clip of {frames}")]
     LeadInTooLong { file: String, drop: usize, frames: usize },
     #[error("invalid setting: {0}")]
-    Setting(String),
+    Setting(#[from] reseq_artifacts::InvalidSetting),
 
     // ----- the bvh_anim cross-check -------------------------------------------------------
     #[error("{file}: the BVH parser bvh_anim panicked on text the validator accepted: {message}")]

@@ -23,7 +23,9 @@ pub use up::detect_up;
 pub use write::{bvh_bytes, write_bvh, write_bvh_rows};
 
 use reseq_artifacts::quat::{self, Quat};
-use reseq_artifacts::{ArtifactKind, Channel, Header, Motion, Skeleton, Up, ValueText};
+use reseq_artifacts::{
+    ArtifactKind, Channel, Header, InvalidSetting, Motion, Skeleton, Up, ValueText,
+};
 use std::path::Path;
 
 /// How the reference-pose lead-in at the start of a clip is handled (METHOD section 1).
@@ -63,8 +65,14 @@ impl std::fmt::Display for LeadIn {
     }
 }
 
+impl serde::Serialize for LeadIn {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// Size limits checked before anything large is allocated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct Limits {
     pub max_file_bytes: u64,
     pub max_joints: usize,
@@ -72,25 +80,32 @@ pub struct Limits {
     pub max_channels: usize,
 }
 
+impl Limits {
+    /// The limits when none is given: far above any motion capture, low enough that a hostile
+    /// file cannot make the reader allocate without bound.
+    pub const DEFAULT: Limits = Limits {
+        max_file_bytes: 1 << 30,
+        max_joints: 10_000,
+        max_depth: 256,
+        max_channels: 100_000,
+    };
+}
+
 impl Default for Limits {
     fn default() -> Self {
-        Limits {
-            max_file_bytes: 1 << 30,
-            max_joints: 10_000,
-            max_depth: 256,
-            max_channels: 100_000,
-        }
+        Limits::DEFAULT
     }
 }
 
-/// Settings of the motion stage.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Settings of the motion stage (the header records every field, [`header`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ReadOptions {
     pub lead_in: LeadIn,
     /// Replaces the file's frame time (seconds), e.g. for 60_01, labelled 120 Hz but 60 Hz.
     pub frame_time: Option<f64>,
     /// Keep every N-th frame after the lead-in (N >= 1).
     pub every: usize,
+    #[serde(flatten)]
     pub limits: Limits,
     /// The file's vertical axis; `None` detects it from the rest pose ([`detect_up`]).
     pub up: Option<Up>,
@@ -114,16 +129,16 @@ impl Default for ReadOptions {
 pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
 
 impl ReadOptions {
-    /// Checks the settings themselves, before any file is read.
-    pub fn validate(&self) -> Result<(), MocapError> {
-        if self.every == 0 {
-            return Err(MocapError::Setting("every must be at least 1".into()));
-        }
+    /// Checks the settings themselves, before any file is read (every reader calls it).
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        reseq_artifacts::settings::at_least_one("every", self.every)?;
         if let Some(t) = self.frame_time {
             if !FRAME_TIME_RANGE.contains(&t) {
-                return Err(MocapError::Setting(format!(
-                    "frame time override {t} is not a number of seconds from 0.000001 to 3600"
-                )));
+                return Err(InvalidSetting::new(
+                    "frame_time",
+                    "a number of seconds from 0.000001 to 3600",
+                    t,
+                ));
             }
         }
         Ok(())
@@ -132,16 +147,8 @@ impl ReadOptions {
 
 /// The artifact header of a Motion read with `settings` (the CLI adds input digests).
 pub fn header(settings: &ReadOptions) -> Header {
-    let frame_time = settings.frame_time.map_or_else(|| "file".to_owned(), |t| t.to_string());
     Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("lead_in", settings.lead_in)
-        .setting("frame_time", frame_time)
-        .setting("every", settings.every)
-        .setting("max_file_bytes", settings.limits.max_file_bytes)
-        .setting("max_joints", settings.limits.max_joints)
-        .setting("max_depth", settings.limits.max_depth)
-        .setting("max_channels", settings.limits.max_channels)
-        .setting("up", settings.up.map_or("auto", Up::name))
+        .settings_of(settings)
 }
 
 /// Reads an input file through the bounded reader (the limit counted from the stream, so a
@@ -161,7 +168,7 @@ pub(crate) fn read_input(path: &Path, limit: u64, name: &str) -> Result<Vec<u8>,
 /// Reads a BVH file. The file size is checked against `opts.limits` as it is read; the
 /// file's name (without folders) names it in messages and in `Motion::sources`.
 pub fn read_bvh_file(path: &Path, opts: &ReadOptions) -> Result<Motion, MocapError> {
-    opts.validate()?;
+    opts.check()?;
     let shown = path.display().to_string();
     let name = path.file_name().map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
     let bytes = read_input(path, opts.limits.max_file_bytes, &name)?;
@@ -174,7 +181,7 @@ pub fn parse_bvh(
     source_name: &str,
     opts: &ReadOptions,
 ) -> Result<Motion, MocapError> {
-    opts.validate()?;
+    opts.check()?;
     if bytes.len() as u64 > opts.limits.max_file_bytes {
         return Err(MocapError::FileTooLarge {
             file: source_name.to_owned(),
@@ -564,7 +571,8 @@ mod tests {
         assert_eq!(h.settings["lead_in"], "drop:2");
         assert_eq!(h.settings["frame_time"], "0.01");
         assert_eq!(h.settings["every"], "1");
-        assert_eq!(h.settings["up"], "auto");
+        assert_eq!(h.settings["max_joints"], "10000");
+        assert_eq!(h.settings["up"], "default");
         assert_eq!(h.settings.len(), 8);
         let given = header(&ReadOptions { up: Some(Up::Z), ..ReadOptions::default() });
         assert_eq!(given.settings["up"], "z");

@@ -56,10 +56,12 @@
 
 use reseq_artifacts::euler::{joint_angles, joint_rotation};
 use reseq_artifacts::quat::{self, Quat};
-use reseq_artifacts::{ArtifactKind, Header, Motion, Path, Payload};
+use reseq_artifacts::{ArtifactKind, Header, InvalidSetting, Motion, Path, Payload};
 
 /// What happens to the root's floor-plane translation and heading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum RootMode {
     /// As in the source frames (the paper).
     #[default]
@@ -78,11 +80,16 @@ impl RootMode {
 }
 
 /// How a jump is smoothed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum Blend {
+    /// No smoothing (the paper).
     #[default]
     None,
+    /// Bollo's inertialization: the offset to the new frame decays to zero over the window.
     Inertialize,
+    /// Kovar's crossfade: slerp from the old clip's continuation to the new clip.
     Crossfade,
 }
 
@@ -96,7 +103,19 @@ impl Blend {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// The length of a blend when none is given, seconds.
+pub const DEFAULT_BLEND_WINDOW: f64 = 0.2;
+
+/// Whether feet are locked when not said: yes, except on a path of the paper's playback, which
+/// plays the local motion backwards, where holding the source's contacts twists the leg.
+/// Measured on 16_15 (st-isomap, 23 -> 373, 525 frames, paper + reintegrate + inertialize):
+/// discontinuity mean 2.32 without locking, 5.10 with it.
+pub fn default_foot_lock(paper_playback: bool) -> bool {
+    !paper_playback
+}
+
+/// Settings of the post-process stage (the header records every field, [`header`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PostSettings {
     pub root: RootMode,
     pub blend: Blend,
@@ -117,7 +136,7 @@ impl Default for PostSettings {
         PostSettings {
             root: RootMode::Source,
             blend: Blend::None,
-            blend_window: 0.2,
+            blend_window: DEFAULT_BLEND_WINDOW,
             match_heading: true,
             foot_lock: true,
         }
@@ -137,12 +156,17 @@ impl PostSettings {
     pub fn is_off(&self) -> bool {
         self.root == RootMode::Source && self.blend == Blend::None
     }
+
+    /// Checks the settings themselves ([`postprocess`] calls it first).
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        reseq_artifacts::settings::non_negative("blend_window", self.blend_window)
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum PostError {
-    #[error("the blend window must be a finite number of seconds >= 0, not {0}")]
-    BadWindow(f64),
+    #[error("invalid setting: {0}")]
+    Setting(#[from] InvalidSetting),
     #[error("the source motion is inconsistent: {0}")]
     BadMotion(String),
     #[error("the path has no frames")]
@@ -165,21 +189,8 @@ pub enum PostError {
 
 /// The artifact header of a post-processed motion, with every setting.
 pub fn header(settings: &PostSettings) -> Header {
-    let h = Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("root", settings.root.name())
-        .setting("blend", settings.blend.name())
-        .setting("blend_window", settings.blend_window);
-    // Recorded only where it applies (re-integration), so other headers are as before.
-    let h = match settings.root {
-        RootMode::Reintegrate => h.setting("match_heading", settings.match_heading),
-        RootMode::Source => h,
-    };
-    // Likewise foot locking, which applies only when some post-process is on.
-    if settings.is_off() {
-        h
-    } else {
-        h.setting("foot_lock", settings.foot_lock)
-    }
+    Header::new(ArtifactKind::Motion, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .settings_of(settings)
 }
 
 /// One pose: per joint its local rotation, and the root translation.
@@ -451,10 +462,7 @@ pub fn postprocess(
     path: &Path,
     settings: &PostSettings,
 ) -> Result<Motion, PostError> {
-    let window = settings.blend_window;
-    if !(window.is_finite() && window >= 0.0) {
-        return Err(PostError::BadWindow(window));
-    }
+    settings.check()?;
     source.validate().map_err(PostError::BadMotion)?;
     if path.frames.is_empty() {
         return Err(PostError::EmptyPath);
@@ -493,7 +501,7 @@ pub fn postprocess(
     let raw = |t: usize| placement[t].apply(src.pose(frames[t]));
 
     // Blending, frame by frame; `shown[t]` is None for a frame copied from the source.
-    let window_frames = window / source.frame_time;
+    let window_frames = settings.blend_window / source.frame_time;
     let blending = settings.blend != Blend::None && window_frames > 0.0;
     let mut shown: Vec<Option<Pose>> = Vec::with_capacity(n);
     let mut last_pose: Option<Pose> = None; // the output pose of frame t - 1

@@ -381,7 +381,7 @@ fn bad_input_is_refused() {
     for w in [-0.1, f64::NAN, f64::INFINITY] {
         let s = PostSettings { blend_window: w, ..PostSettings::default() };
         let err = postprocess(&src, &path(vec![0, 1], 10), &s).unwrap_err();
-        assert!(matches!(err, PostError::BadWindow(_)), "{err}");
+        assert!(matches!(err, PostError::Setting(_)), "{err}");
     }
     let err = postprocess(&src, &path(vec![], 10), &s).unwrap_err();
     assert!(matches!(err, PostError::EmptyPath));
@@ -407,17 +407,13 @@ fn header_records_every_setting() {
     );
     assert!(PostSettings::default().is_off());
     assert_eq!(PostSettings::default().blend_window, 0.2);
-    // Foot locking is recorded only when some post-process is on (paper-mode headers are
-    // unchanged), match_heading only with re-integration.
     assert_eq!(get("foot_lock"), "false");
     let on = PostSettings { blend: Blend::Inertialize, ..PostSettings::default() };
     assert!(on.foot_lock);
     let h = header(&on);
     assert_eq!(h.settings.get("foot_lock").map(String::as_str), Some("true"));
-    assert!(!h.settings.contains_key("match_heading"));
-    let paper = header(&PostSettings::default());
-    assert!(!paper.settings.contains_key("foot_lock"));
-    assert!(!paper.settings.contains_key("match_heading"));
+    assert_eq!(h.settings.get("match_heading").map(String::as_str), Some("true"));
+    assert_eq!(h.settings.len(), 5, "every field: {:?}", h.settings);
 }
 
 /// The turn (radians) between two rotations.

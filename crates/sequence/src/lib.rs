@@ -12,12 +12,14 @@
 
 pub mod motion_graph;
 
-use reseq_artifacts::{ArtifactKind, Embedding, Graph, Header, Path};
+use reseq_artifacts::{ArtifactKind, Embedding, Graph, Header, InvalidSetting, Path};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 /// How the path may move through the frames (METHOD section 7).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum Playback {
     /// The paper: any graph edge, in either direction (reproduction).
     Paper,
@@ -41,7 +43,8 @@ impl Playback {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// Settings of the sequence stage (the header records every field, [`header`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SequenceSettings {
     /// First frame of the path (a motion frame number).
     pub start: usize,
@@ -88,6 +91,22 @@ impl Default for SequenceSettings {
     }
 }
 
+impl SequenceSettings {
+    /// Checks the settings themselves (the stage's entry points call it first); frame
+    /// numbers are checked against the graph by the stage.
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        use reseq_artifacts::settings::{at_least_one, non_negative};
+        non_negative("jump_cost", self.jump_cost)?;
+        non_negative("threshold", self.threshold)?;
+        non_negative("penalty", self.penalty)?;
+        non_negative("dwell", self.dwell)?;
+        if let Some(frames) = self.min_frames {
+            at_least_one("min_frames", frames)?;
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum SequenceError {
     #[error("the graph has {graph} nodes but the embedding has {embedding}")]
@@ -121,10 +140,8 @@ pub enum SequenceError {
     TooLong { wanted: usize, reached: usize, nodes: usize },
     #[error("the path cost is not finite (embedding coordinates too large)")]
     InfiniteCost,
-    #[error("the jump cost must be a finite number >= 0, not {0}")]
-    BadJumpCost(f64),
-    #[error("the {what} must be a finite number >= 0, not {value}")]
-    BadSetting { what: &'static str, value: f64 },
+    #[error("invalid setting: {0}")]
+    Setting(#[from] InvalidSetting),
     #[error("the motion has {motion} frames but the graph indexes {graph}: they come from different runs")]
     MotionFrames { motion: usize, graph: usize },
     #[error(
@@ -166,28 +183,8 @@ pub enum SequenceError {
 
 /// The artifact header for a path made with `settings`.
 pub fn header(settings: &SequenceSettings) -> Header {
-    let min_frames = match settings.min_frames {
-        Some(m) => m.to_string(),
-        None => "none".to_owned(),
-    };
-    let via: Vec<String> = settings.via.iter().map(|v| v.to_string()).collect();
-    let mut h = Header::new(ArtifactKind::Path, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("start", settings.start)
-        .setting("end", settings.end)
-        .setting("min_frames", min_frames)
-        .setting("via", via.join(","))
-        .setting("playback", settings.playback.name())
-        .setting("jump_cost", settings.jump_cost);
-    // The motion-graph settings are recorded only where they apply, so that a paper-mode or
-    // forward-mode artifact is the same as before they existed.
-    if settings.playback == Playback::MotionGraph {
-        h = h
-            .setting("threshold", settings.threshold)
-            .setting("penalty", settings.penalty)
-            .setting("dwell", settings.dwell)
-            .setting("seed", settings.seed);
-    }
-    h
+    Header::new(ArtifactKind::Path, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+        .settings_of(settings)
 }
 
 /// The temporal window that decides which neighbours are trivial in forward mode: the graph's
@@ -220,9 +217,7 @@ pub fn forward_tvwin(g: &Graph) -> usize {
 /// cannot visit every node (a clip's first frame has no incoming edge). `Path::cost` is the
 /// sum of the edge costs, jump costs included.
 pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path, SequenceError> {
-    if !(s.jump_cost.is_finite() && s.jump_cost >= 0.0) {
-        return Err(SequenceError::BadJumpCost(s.jump_cost));
-    }
+    s.check()?;
     if s.playback == Playback::MotionGraph {
         return Err(SequenceError::NeedsMotion);
     }

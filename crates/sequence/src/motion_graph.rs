@@ -751,11 +751,7 @@ pub fn plan_within(
     if motion.frames != g.total_frames {
         return Err(SequenceError::MotionFrames { motion: motion.frames, graph: g.total_frames });
     }
-    for (what, v) in [("threshold", s.threshold), ("penalty", s.penalty), ("dwell", s.dwell)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(SequenceError::BadSetting { what, value: v });
-        }
-    }
+    s.check()?;
     let n = motion.frames;
     // The request's frames must be frames of the embedded graph (with --keep-largest, of
     // the kept component), as in the other modes.

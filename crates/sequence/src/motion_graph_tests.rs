@@ -217,7 +217,7 @@ fn bad_settings_and_frames_are_errors() {
     let s = SequenceSettings { threshold: f64::NAN, ..settings(0, 10, None) };
     assert!(matches!(
         plan(&g, &e, &m, &s),
-        Err(SequenceError::BadSetting { what: "threshold", .. })
+        Err(SequenceError::Setting(reseq_artifacts::InvalidSetting { key: "threshold", .. }))
     ));
     assert!(matches!(
         plan(&g, &e, &m, &settings(0, 999, None)),

@@ -270,8 +270,11 @@ fn header_records_every_setting() {
         ("10", "200", "240", "50,70")
     );
     let h = header(&settings(1, 2));
-    assert_eq!(h.settings.get("min_frames").unwrap(), "none");
+    assert_eq!(h.settings.get("min_frames").unwrap(), "default");
     assert_eq!(h.settings.get("via").unwrap(), "");
+    assert_eq!(h.settings.get("playback").unwrap(), "paper");
+    assert_eq!(h.settings.get("seed").unwrap(), "0");
+    assert_eq!(h.settings.len(), 10, "every field: {:?}", h.settings);
 }
 
 // ---------- forward mode ----------
@@ -441,12 +444,15 @@ fn bad_jump_costs_are_refused_and_settings_recorded() {
     let (g, e) = chain(4);
     for jump_cost in [-1.0, f64::NAN, f64::INFINITY] {
         let s = SequenceSettings { jump_cost, ..forward(0, 3) };
-        assert!(matches!(resequence(&g, &e, &s), Err(SequenceError::BadJumpCost(_))));
+        assert!(matches!(
+            resequence(&g, &e, &s),
+            Err(SequenceError::Setting(InvalidSetting { key: "jump_cost", .. }))
+        ));
     }
     let h = header(&SequenceSettings { jump_cost: 0.25, ..forward(0, 3) });
     assert_eq!(h.settings.get("playback").unwrap(), "forward");
     assert_eq!(h.settings.get("jump_cost").unwrap(), "0.25");
     let h = header(&settings(0, 3));
     assert_eq!(h.settings.get("playback").unwrap(), "paper");
-    assert_eq!(h.settings.get("jump_cost").unwrap(), "0");
+    assert_eq!(h.settings.get("jump_cost").unwrap(), "0.0");
 }

@@ -7,10 +7,17 @@
 use reseq_artifacts::{quat, ArtifactKind, GlobalDof, Header, Motion, Payload, Tangent};
 
 /// How the Motion is linearised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct TangentSettings {
     /// Whether the root orientation and translation are appended to each frame vector.
     pub global: GlobalDof,
+}
+
+/// Global degrees of freedom excluded: the pose alone, wherever the figure stands.
+impl Default for TangentSettings {
+    fn default() -> Self {
+        TangentSettings { global: GlobalDof::Exclude }
+    }
 }
 
 /// Why a Motion could not be linearised.
@@ -30,7 +37,7 @@ pub enum TangentError {
 /// The artifact header for a Tangent made with `settings` (the CLI adds input digests).
 pub fn header(settings: &TangentSettings) -> Header {
     Header::new(ArtifactKind::Tangent, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
-        .setting("global", settings.global)
+        .settings_of(settings)
 }
 
 /// Linearises `motion` into one frame vector per frame.

@@ -11,7 +11,8 @@ use super::aggregate::Figures;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 use reseq_artifacts::{Embedding, GlobalDof, Graph, Method, Metric, Motion, StVariant};
-use reseq_postprocess::{Blend, PostSettings, RootMode};
+use reseq_cli::{chain, Loaded, RunSettings};
+use reseq_postprocess::PostSettings;
 use reseq_sequence::{Playback, SequenceSettings};
 use serde::Serialize;
 use std::path::Path;
@@ -82,10 +83,22 @@ pub fn posts_of(playback: Playback) -> &'static [bool] {
     }
 }
 
-/// The method, metric and global DOF of `reseq run` without options (crates/cli/src/args.rs).
-pub const DEFAULT_METHOD: Method = Method::Isomap;
-pub const DEFAULT_METRIC: Metric = Metric::L2;
-pub const DEFAULT_GLOBAL: GlobalDof = GlobalDof::Exclude;
+/// `reseq run`'s settings for `playback` and nothing else given, from the CLI's own flag
+/// definitions (so the harness runs what the binary runs).
+pub fn cli_settings(playback: Playback) -> RunSettings {
+    let flags =
+        ["clip.bvh", "--start", "0", "--end", "0", "-o", "out", "--playback", playback.name()];
+    match chain::settings_from_flags(&flags) {
+        Ok((settings, _)) => settings,
+        Err(e) => panic!("`reseq run {}` does not parse: {e:#}", flags.join(" ")),
+    }
+}
+
+/// The method, metric and global DOF of `reseq run` without options.
+pub fn default_combination() -> (Method, Metric, GlobalDof) {
+    let s = cli_settings(Playback::default());
+    (s.graph.method, s.metric.metric, s.tangent.global)
+}
 /// The default command (motion-graph playback with post-processing) and `--paper` (paper
 /// playback, none), as (playback, post).
 pub const VERSUS: [(Playback, bool); 2] = [(Playback::MotionGraph, true), (Playback::Paper, false)];
@@ -122,17 +135,15 @@ pub fn post_name(post: bool) -> &'static str {
     }
 }
 
-/// `reseq run`'s default post-processing (crates/cli/src/stages.rs `post_settings` without
-/// --paper): re-integrated root, inertialized jumps, and `Default`'s 0.2 s window, heading
-/// matching and foot locking.
+/// `reseq run`'s default post-processing (re-integrated root, inertialized jumps, heading
+/// matching and foot locking).
 pub fn post_settings() -> PostSettings {
-    PostSettings { root: RootMode::Reintegrate, blend: Blend::Inertialize, ..Default::default() }
+    cli_settings(Playback::default()).post
 }
 
-/// The CLI's post-processing for a playback: foot locking is off for paper paths (see
-/// crates/cli/src/stages.rs `post_settings`).
+/// The CLI's post-processing for a playback (foot locking is off on paper paths).
 pub fn post_settings_for(playback: Playback) -> PostSettings {
-    PostSettings { foot_lock: playback != Playback::Paper, ..post_settings() }
+    cli_settings(playback).post
 }
 
 /// The start, end and requested length of pair `p` on a clip of `n` frames (n >= 2).
@@ -144,6 +155,8 @@ pub fn pair_frames(n: usize, p: (f64, f64)) -> (usize, usize, usize) {
 
 pub struct LoadedClip {
     pub spec: &'static ClipSpec,
+    /// The clip(s) with the header `reseq parse` would give them (the chain's input).
+    pub loaded: Loaded<Motion>,
     pub motion: Motion,
     /// The source scored against itself with source frames `0..n` (`source_quality` of
     /// report.json), the verdict's baseline.
@@ -169,11 +182,10 @@ pub fn load(bvh_dir: &Path) -> Result<Vec<LoadedClip>> {
                 reseq_mocap::concat(motions)
                     .with_context(|| format!("joining {} into a library", spec.files.join(" + ")))?
             };
-            let every_frame: Vec<usize> = (0..motion.frames).collect();
-            let source =
-                reseq_quality::quality(&motion, Some(&every_frame), &motion, &Default::default())
-                    .with_context(|| format!("quality of the source {}", spec.label))?;
-            Ok(LoadedClip { spec, motion, source })
+            let source = chain::baseline(&motion)
+                .map_err(|e| anyhow::anyhow!("quality of the source {}: {e}", spec.label))?;
+            let loaded = Loaded::new(reseq_mocap::header(&opts), motion.clone())?;
+            Ok(LoadedClip { spec, loaded, motion, source })
         })
         .collect()
 }
@@ -308,7 +320,7 @@ fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<Group> {
         .iter()
         .map(|&method| {
             let built = distances.as_ref().map_err(|e| anyhow::anyhow!("metric: {e:#}")).and_then(
-                |d| -> Result<(Graph, Embedding)> {
+                |d| -> Result<(Loaded<Graph>, Loaded<Embedding>)> {
                     let gs = reseq_graph::GraphSettings {
                         method,
                         variant: StVariant::Jenkins,
@@ -316,9 +328,12 @@ fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<Group> {
                     };
                     let graph = reseq_graph::build(d, &gs).context("graph")?;
                     let geo = reseq_geodesic::all_pairs(&graph).context("geodesic")?;
-                    let emb = reseq_mds::embed(&geo, &reseq_mds::MdsSettings::default())
-                        .context("mds")?;
-                    Ok((graph, emb))
+                    let mds = reseq_mds::MdsSettings::default();
+                    let emb = reseq_mds::embed(&geo, &mds).context("mds")?;
+                    Ok((
+                        Loaded::new(reseq_graph::header(&gs), graph)?,
+                        Loaded::new(reseq_mds::header(&mds), emb)?,
+                    ))
                 },
             );
             let mut prep = Prep {
@@ -334,10 +349,10 @@ fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<Group> {
             };
             match &built {
                 Ok((g, e)) => {
-                    prep.k = Some(g.k);
-                    prep.min_k = Some(g.min_k);
-                    prep.dims = Some(e.dims);
-                    prep.forward_tvwin = Some(reseq_sequence::forward_tvwin(g));
+                    prep.k = Some(g.payload.k);
+                    prep.min_k = Some(g.payload.min_k);
+                    prep.dims = Some(e.payload.dims);
+                    prep.forward_tvwin = Some(reseq_sequence::forward_tvwin(&g.payload));
                 }
                 Err(e) => prep.error = Some(format!("{e:#}")),
             }
@@ -353,7 +368,7 @@ fn group(c: &LoadedClip, metric: Metric, global: GlobalDof) -> Vec<Group> {
                 }
             }
             let mut long = Vec::new();
-            if (method, metric, global) == (DEFAULT_METHOD, DEFAULT_METRIC, DEFAULT_GLOBAL) {
+            if (method, metric, global) == default_combination() {
                 for (playback, post) in VERSUS {
                     for (pair, &p) in PAIRS.iter().enumerate() {
                         let (start, end, _) = pair_frames(c.motion.frames, p);
@@ -382,7 +397,7 @@ struct Run {
 fn record(
     c: &LoadedClip,
     prep: &Prep,
-    built: &std::result::Result<&(Graph, Embedding), String>,
+    built: &std::result::Result<&(Loaded<Graph>, Loaded<Embedding>), String>,
     run: &Run,
 ) -> Record {
     let mut r = Record {
@@ -404,9 +419,7 @@ fn record(
         start: run.start,
         end: run.end,
         min_frames: Some(run.min_frames),
-        via: vec![],
-        playback: run.playback,
-        ..SequenceSettings::default()
+        ..cli_settings(run.playback).sequence
     };
     match built {
         Err(e) => r.error = Some(e.clone()),
@@ -421,35 +434,21 @@ fn record(
     r
 }
 
-/// Sequence, post-process, write and re-read the BVH, and score it as `reseq run` does
-/// (crates/cli/src/stages.rs `score_output`).
+/// Sequence, post-process, write and re-read the BVH, and score it: `reseq run`'s own chain
+/// from the embedding on ([`chain::tail`], [`chain::score`]).
 fn one_run(
     c: &LoadedClip,
-    g: &Graph,
-    e: &Embedding,
+    g: &Loaded<Graph>,
+    e: &Loaded<Embedding>,
     seq: &SequenceSettings,
     post: bool,
 ) -> Result<(String, Figures)> {
-    let motion = &c.motion;
-    let path = match seq.playback {
-        Playback::MotionGraph => reseq_sequence::motion_graph::plan(g, e, motion, seq),
-        _ => reseq_sequence::resequence(g, e, seq),
-    }
-    .context("sequence")?;
-    let bvh = if post {
-        let out = reseq_postprocess::postprocess(motion, &path, &post_settings_for(seq.playback))
-            .context("postprocess")?;
-        let all: Vec<usize> = (0..out.frames).collect();
-        reseq_mocap::write_bvh(&out, &all).context("write-bvh")?
-    } else {
-        reseq_mocap::write_bvh(motion, &path.frames).context("write-bvh")?
-    };
-    let keep =
-        reseq_mocap::ReadOptions { lead_in: reseq_mocap::LeadIn::Keep, ..Default::default() };
-    let written =
-        reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep).context("re-read")?;
-    let q = reseq_quality::quality(&written, Some(&path.frames), motion, &Default::default())
-        .context("quality")?;
+    let post = if post { post_settings_for(seq.playback) } else { PostSettings::default() };
+    let memory = reseq_cli::args::MemoryOpts::default();
+    let tail = chain::tail(&c.loaded, g, e, seq, &post, 0, &memory, &mut Vec::new())?;
+    let path = &tail.path.payload;
+    let q =
+        chain::score(&tail.bvh, &c.motion, path).map_err(|e| anyhow::anyhow!("quality: {e}"))?;
     let bytes: Vec<u8> = path.frames.iter().flat_map(|f| (*f as u64).to_le_bytes()).collect();
     let digest = blake3::hash(&bytes).to_hex()[..16].to_string();
     Ok((digest, figures(&q, &c.source)))
@@ -501,9 +500,10 @@ mod tests {
         for (playback, post) in VERSUS {
             assert!(PLAYBACKS.contains(&playback) && posts_of(playback).contains(&post));
         }
-        assert!(METHODS.contains(&DEFAULT_METHOD));
-        assert!(METRICS.contains(&DEFAULT_METRIC));
-        assert!(GLOBALS.contains(&DEFAULT_GLOBAL));
+        let (method, metric, global) = default_combination();
+        assert!(METHODS.contains(&method));
+        assert!(METRICS.contains(&metric));
+        assert!(GLOBALS.contains(&global));
         // The harness's post-processing is the CLI's default, foot locking and heading included.
         let p = post_settings();
         assert!(p.match_heading && p.foot_lock && !p.is_off());

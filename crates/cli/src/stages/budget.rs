@@ -182,7 +182,13 @@ pub(crate) fn check_bvh_memory(
 /// (its distances stay until the end, and the products' scratch stays with each thread),
 /// then the larger of the geodesic and the mds stages' peaks (MDS's counts the geodesics).
 /// The node count after --keep-largest is not known yet; the frame count bounds it.
-pub(crate) fn check_run_memory(frames: usize, dim: usize, keep: Keep, a: &RunArgs) -> Result<()> {
+pub(crate) fn check_run_memory(
+    frames: usize,
+    dim: usize,
+    keep: Keep,
+    landmarks: Option<usize>,
+    memory: &MemoryOpts,
+) -> Result<()> {
     let t = threads();
     let (k, distance_what) = match keep {
         Keep::Nearest(k) => {
@@ -191,7 +197,7 @@ pub(crate) fn check_run_memory(frames: usize, dim: usize, keep: Keep, a: &RunArg
         }
         _ => (None, format!("a {frames} x {frames} distance matrix")),
     };
-    let landmarks = match a.landmarks.landmarks {
+    let landmarks = match landmarks {
         Some(l) if l > frames => {
             bail!("--landmarks {l} is more than the {frames} frames of the motion")
         }
@@ -210,12 +216,12 @@ pub(crate) fn check_run_memory(frames: usize, dim: usize, keep: Keep, a: &RunArg
              products' scratch"
         ),
     };
-    check_bytes("`reseq run`", &format!("{frames} frames"), need, &what, &a.memory).map_err(|e| {
+    check_bytes("`reseq run`", &format!("{frames} frames"), need, &what, memory).map_err(|e| {
         let mut hint = String::new();
         if keep == Keep::All {
             hint.push_str(" Keep only each frame's nearest frames with --neighbours K.");
         }
-        if a.landmarks.landmarks.is_none() {
+        if landmarks.is_none() {
             hint.push_str(" Landmark Isomap (--landmarks L) needs L x n, not n x n.");
         }
         anyhow!("{e}.{hint}")

@@ -6,7 +6,8 @@ use super::*;
 pub fn cmd_parse(a: &ParseArgs) -> Result<()> {
     // The header depends on the source bytes, so parsing is cheap enough to always redo
     // the hashing; the reuse check compares the whole header.
-    let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
+    let read = read_settings(&a.motion)?;
+    let motion = stage_parse(&Source::Files(a.clips.clone()), &read, a.motion.format)?;
     if a.reuse && reusable(&a.out, &motion.header) {
         println!("reused {} <- {}", Motion::KIND, a.out.display());
         return Ok(());
@@ -15,7 +16,7 @@ pub fn cmd_parse(a: &ParseArgs) -> Result<()> {
 }
 
 pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
-    let s = tangent_settings(&a.tangent);
+    let s = a.tangent.settings();
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let expected = reseq_tangent::header(&s).input(artifacts::ArtifactKind::Motion, motion.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
@@ -26,12 +27,12 @@ pub fn cmd_tangent(a: &TangentArgs) -> Result<()> {
 
 pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     let s = metric_settings(&a.metric)?;
-    let keep = keep_choice(&a.metric, Keep::All)?;
+    let keep = a.metric.neighbours.unwrap_or(Keep::All);
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let tangent = Loaded::<Tangent>::read(&a.tangent)?;
     let frames = motion.payload.frames;
-    // Auto here knows no graph settings: Isomap's rule (at least 64 nearest).
-    let keep = resolve_keep(keep, frames, motion.payload.frame_time, None)?;
+    // Auto here knows no graph settings: the graph stage's defaults.
+    let keep = resolve_keep(keep, frames, motion.payload.frame_time, None);
     let expected = metric_header(&s, keep, &motion, &tangent);
     if a.reuse && reusable(&a.out, &expected) {
         println!("reused {} <- {}", expected.kind, a.out.display());
@@ -82,7 +83,7 @@ pub fn cmd_geodesic(a: &GeodesicArgs) -> Result<()> {
 }
 
 pub fn cmd_mds(a: &MdsArgs) -> Result<()> {
-    let s = mds_settings(&a.mds)?;
+    let s = a.mds.settings();
     let geo = Loaded::<Geodesics>::read(&a.geodesics)?;
     let expected = reseq_mds::header(&s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
     stage_cmd(&a.out, a.reuse, expected, || {
@@ -97,8 +98,8 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let e = Loaded::<Embedding>::read(&a.embedding)?;
     let motion = a.motion.as_deref().map(Loaded::<Motion>::read).transpose()?;
-    check_frames(&a.sequence, g.payload.total_frames)?;
     let s = sequence_settings(&a.sequence, a.mode, Some(g.payload.frame_time))?;
+    check_frames(&s, g.payload.total_frames)?;
     let mut expected = reseq_sequence::header(&s)
         .input(artifacts::ArtifactKind::Graph, g.digest)
         .input(artifacts::ArtifactKind::Embedding, e.digest);
@@ -166,19 +167,16 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
 pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     let s = graph_settings(&a.graph)?;
     let metric_s = metric_settings(&a.metric)?;
-    let motion = stage_parse(&Source::Files(a.clips.clone()), &a.motion)?;
-    let tangent = stage_tangent(&motion, &tangent_settings(&a.tangent)).context("tangent stage")?;
+    let read = read_settings(&a.motion)?;
+    let motion = stage_parse(&Source::Files(a.clips.clone()), &read, a.motion.format)?;
+    let tangent = stage_tangent(&motion, &a.tangent.settings()).context("tangent stage")?;
     check_metric_memory(motion.payload.frames, tangent.payload.dim, Keep::All, &a.memory)?;
     // The search probes every k up to n - 1: it needs the whole matrix.
     let d = reseq_metric::distances(&motion.payload, &tangent.payload, &metric_s)
         .context("metric stage")?;
-    let connectivity = match a.connectivity {
-        ConnectivityArg::Union => artifacts::Connectivity::Union,
-        ConnectivityArg::Strong => artifacts::Connectivity::Strong,
-    };
-    let k = reseq_graph::min_k(&d, &s, connectivity).context("graph stage")?;
+    let k = reseq_graph::min_k(&d, &s, a.connectivity).context("graph stage")?;
     if a.json {
-        let name = crate::report::graph_name(&a.connectivity);
+        let name = a.connectivity.to_string();
         let json = serde_json::json!({ "k": k, "connectivity": name, "frames": d.frames });
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {

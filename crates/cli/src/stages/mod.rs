@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 mod budget;
+pub mod chain;
 mod commands;
 mod pipeline;
 mod settings;
@@ -31,6 +32,7 @@ use staging::*;
 pub use budget::set_threads;
 pub use commands::*;
 pub use pipeline::{demo, run_all};
+pub use settings::{flagged, RunSettings};
 
 /// A payload with the header it was written with and its digest.
 pub struct Loaded<P> {
@@ -47,7 +49,7 @@ impl<P: Payload> Loaded<P> {
 
     /// Computes the digest of the payload's artifact bytes, streamed through the hasher (an
     /// n x n matrix is not encoded into a second copy in memory).
-    pub(crate) fn new(header: Header, payload: P) -> Result<Loaded<P>> {
+    pub fn new(header: Header, payload: P) -> Result<Loaded<P>> {
         let digest = artifacts::digest(&header, &payload)
             .map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
         Ok(Loaded { header, payload, digest })
@@ -64,8 +66,13 @@ pub enum Source {
     Embedded { name: &'static str, bytes: &'static [u8] },
 }
 
-pub(crate) fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<Motion>> {
-    let read = read_options(opts)?;
+/// `format`: what a clip given as `-` is (`--format`; None: told from its content).
+pub(crate) fn stage_parse(
+    source: &Source,
+    read: &reseq_mocap::ReadOptions,
+    format: Option<InputFormat>,
+) -> Result<Loaded<Motion>> {
+    let read = *read;
     let mut header = reseq_mocap::header(&read);
     let motion = match source {
         Source::Files(paths) => {
@@ -80,7 +87,7 @@ pub(crate) fn stage_parse(source: &Source, opts: &MotionOpts) -> Result<Loaded<M
                 // from --format or its content, a file's from its extension.
                 let (bytes, kind, name) = if crate::stdin::is_stdin(p) {
                     let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
-                    let kind = crate::stdin::kind(&bytes, opts.format, skeleton.is_some())?;
+                    let kind = crate::stdin::kind(&bytes, format, skeleton.is_some())?;
                     (bytes, kind, crate::stdin::NAME.to_owned())
                 } else {
                     let kind = match extension(p).as_str() {
@@ -341,44 +348,48 @@ pub(crate) fn bvh_text(motion: &Motion, path: &PathArt) -> Result<String> {
 #[allow(clippy::unwrap_used)]
 mod landmark_tests {
     use super::*;
-
-    fn graph_opts(method: MethodArg, k: &str, tvwin: Option<usize>) -> GraphOpts {
-        GraphOpts {
-            method,
-            st_variant: VariantArg::Jenkins,
-            k: k.parse().unwrap(),
-            c_atn: None,
-            c_ctn: 10.0,
-            tvwin,
-            keep_largest: false,
-            connect: false,
-        }
-    }
+    use reseq_graph::{GraphSettings, KChoice};
 
     #[test]
-    fn auto_keeps_the_matrix_up_to_5000_frames_then_enough_neighbours() {
+    fn auto_keeps_the_matrix_up_to_5000_frames_then_what_the_graph_needs() {
         let dt = 1.0 / 120.0;
-        let iso = graph_opts(MethodArg::Isomap, "auto", None);
-        assert_eq!(resolve_keep(Keep::Auto, 5000, dt, Some(&iso)).unwrap(), Keep::All);
-        assert_eq!(resolve_keep(Keep::Auto, 5001, dt, Some(&iso)).unwrap(), Keep::Nearest(64));
-        let iso = graph_opts(MethodArg::Isomap, "100", None);
-        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&iso)).unwrap(), Keep::Nearest(100));
+        let iso = GraphSettings::default();
+        assert_eq!(resolve_keep(Keep::Auto, 5000, dt, Some(&iso)), Keep::All);
+        assert_eq!(resolve_keep(Keep::Auto, 5001, dt, Some(&iso)), Keep::Nearest(64));
+        let iso = GraphSettings { k: KChoice::Fixed(100), ..GraphSettings::default() };
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&iso)), Keep::Nearest(100));
         // ST-Isomap at 120 Hz: tvwin = 18, so k + 1 windows of 37 frames.
-        let st = graph_opts(MethodArg::StIsomap, "10", None);
-        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(407));
-        let st = graph_opts(MethodArg::StIsomap, "2", Some(3));
-        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)).unwrap(), Keep::Nearest(64));
+        let st = GraphSettings {
+            method: artifacts::Method::StIsomap,
+            k: KChoice::Fixed(10),
+            ..GraphSettings::default()
+        };
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, Some(&st)), Keep::Nearest(407));
         // Without graph settings (`reseq metric`), and explicit choices untouched.
-        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, None).unwrap(), Keep::Nearest(64));
-        assert_eq!(resolve_keep(Keep::All, 9000, dt, Some(&st)).unwrap(), Keep::All);
-        assert_eq!(resolve_keep(Keep::Nearest(5), 10, dt, None).unwrap(), Keep::Nearest(5));
+        assert_eq!(resolve_keep(Keep::Auto, 9000, dt, None), Keep::Nearest(64));
+        assert_eq!(resolve_keep(Keep::All, 9000, dt, Some(&st)), Keep::All);
+        assert_eq!(resolve_keep(Keep::Nearest(5), 10, dt, None), Keep::Nearest(5));
     }
 
     #[test]
-    fn landmark_settings_and_memory_checks() {
-        assert!(geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).is_err());
+    fn a_refused_setting_names_its_flag() {
+        let e = geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).unwrap_err();
+        assert_eq!(e.to_string(), "--landmarks must be at least 1, not 0");
         let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
         assert_eq!(s.landmarks, Some(7));
+        // A key whose flag has another name: the argument's id is the key.
+        let e = flagged(reseq_artifacts::InvalidSetting::new("min_frames", "at least 1", 0));
+        assert_eq!(e.to_string(), "--frames must be at least 1, not 0");
+        let e =
+            flagged(reseq_artifacts::InvalidSetting::new("c_ctn", "a positive finite number", -1));
+        assert_eq!(e.to_string(), "--c-ctn must be a positive finite number, not -1");
+        // A key no flag sets keeps the crate's wording.
+        let e = flagged(reseq_artifacts::InvalidSetting::new("nothing", "at least 1", 0));
+        assert_eq!(e.to_string(), "nothing must be at least 1, not 0");
+    }
+
+    #[test]
+    fn landmark_memory_checks() {
         // 100k nodes: all pairs needs over 8e10 bytes, 500 landmarks over 500 x 1e5 x 8 = 4e8
         // (the scratch beside them is a few MB).
         let budget = MemoryOpts { max_memory: Some(1_000_000_000) };

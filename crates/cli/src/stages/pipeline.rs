@@ -104,7 +104,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
         println!("note: {note}");
     }
     let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
-    if r.settings.neighbours.is_some() {
+    if r.settings.run.neighbours != Keep::All {
         for f in &mut files {
             if *f == "distances.art" {
                 *f = crate::report::NEIGHBOURS_FILE;
@@ -120,7 +120,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
     println!("Wrote {}: {}", out.display(), files.join(", "));
     // All-pairs geodesics and full MDS grow as n^2 to n^3: past a few thousand nodes say
     // what the landmark method would save.
-    if r.settings.landmarks.is_none() && r.kept_frames > LANDMARK_HINT_NODES {
+    if r.settings.run.geodesic.landmarks.is_none() && r.kept_frames > LANDMARK_HINT_NODES {
         let seconds: f64 = r
             .stage_seconds
             .iter()
@@ -168,74 +168,19 @@ pub(crate) fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
 }
 
 pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
-    // Validate every setting before reading anything.
-    read_options(&a.motion)?;
-    // Every stage's settings, built once from the flags and checked before anything is read.
-    let tangent_s = tangent_settings(&a.tangent);
-    let metric_s = metric_settings(&a.metric)?;
-    let graph_s = graph_settings(&a.graph)?;
-    let geodesic_s = geodesic_settings(&a.landmarks)?;
-    let mds_s = mds_settings(&a.mds)?;
-    let early = sequence_settings(&a.sequence, a.mode, None)?;
-    let post = post_settings(&a.post, a.mode, early.playback)?;
+    let settings = RunSettings::new(a)?;
     let staging = Staging::new(&a.out)?;
-    let mut times = Vec::new();
-
-    let keep = keep_choice(&a.metric, Keep::Auto)?;
-    let motion = timed(&mut times, "parse", || stage_parse(source, &a.motion))?;
-    check_frames(&a.sequence, motion.payload.frames)?;
-    let seq = sequence_settings(&a.sequence, a.mode, Some(motion.payload.frame_time))?;
-    // The node count after --keep-largest is not known yet; the frame count bounds it.
-    let frames = motion.payload.frames;
-    let keep = resolve_keep(keep, frames, motion.payload.frame_time, Some(&a.graph))?;
-    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &tangent_s))?;
-    check_run_memory(frames, tangent.payload.dim, keep, a)?;
-    let distances =
-        timed(&mut times, "metric", || stage_metric(&motion, &tangent, &metric_s, keep))?;
-    let graph = timed(&mut times, "graph", || stage_graph(&distances, &graph_s))?;
-    // Above COMPACT_NODES the n x n artifacts are not written unless asked for: all-pairs
-    // geodesics stay in memory in f32 and the embedding never forms B.
-    let compact = a.landmarks.landmarks.is_none()
-        && !a.keep_artifacts
-        && graph.payload.nodes() > COMPACT_NODES;
-    let (geodesics, embedding) = if compact {
-        let geo =
-            timed(&mut times, "geodesic", || Ok(reseq_geodesic::all_pairs_f32(&graph.payload)?))?;
-        let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &mds_s))?;
-        (None, embedding)
-    } else {
-        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &geodesic_s))?;
-        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &mds_s))?;
-        (Some(geodesics), embedding)
-    };
-    // What the run keeps in memory through the sequence stage: the pose distances and the
-    // geodesics (written at the end).
-    let held = match &distances {
-        PoseDistances::All(d) => 8 * d.payload.values.len() as u128,
-        PoseDistances::Nearest(_) => 0,
-    } + geodesics.as_ref().map_or(0, |g| 8 * g.payload.values.len() as u128);
-    let table_bytes = match seq.playback {
-        reseq_sequence::Playback::MotionGraph => {
-            check_sequence_memory(&motion.payload, &graph.payload, held, "the motion", &a.memory)?
-        }
-        _ => u128::MAX,
-    };
-    let path = timed(&mut times, "sequence", || {
-        stage_sequence(&graph, &embedding, Some(&motion), &seq, table_bytes)
-    })?;
-    let path_frames = path.payload.frames.len();
-    if !post.is_off() {
-        check_postprocess_memory(&motion.payload, path_frames, "path.art", &a.memory)?;
-    }
-    let output = if post.is_off() {
-        None
-    } else {
-        Some(timed(&mut times, "postprocess", || stage_postprocess(&motion, &path, &post))?)
-    };
-    let bvh = timed(&mut times, "write-bvh", || match &output {
-        Some(out) => bvh_text_all(&out.payload),
-        None => bvh_text(&motion.payload, &path.payload),
-    })?;
+    let chain::Chain {
+        settings,
+        motion,
+        tangent,
+        distances,
+        graph,
+        geodesics,
+        embedding,
+        tail: chain::Tail { path, output, bvh },
+        mut times,
+    } = chain::run(source, settings)?;
 
     let t0 = Instant::now();
     // A failed write names the folder the user asked for, not only the staged file; the
@@ -243,7 +188,8 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     let staged = || -> Result<()> {
         motion.write(&staging.path("motion.art"))?;
         tangent.write(&staging.path("tangent.art"))?;
-        if !(compact && matches!(distances, PoseDistances::All(_))) {
+        // The compact route writes no n x n file (its geodesics are gone already).
+        if geodesics.is_some() || !matches!(distances, PoseDistances::All(_)) {
             distances.write(&staging.path(distances.file_name()))?;
         }
         graph.write(&staging.path("graph.art"))?;
@@ -262,12 +208,10 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     staged().with_context(not_written)?;
     times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
 
-    let forward_tvwin = (seq.playback != reseq_sequence::Playback::Paper)
+    let forward_tvwin = (settings.sequence.playback != reseq_sequence::Playback::Paper)
         .then(|| reseq_sequence::forward_tvwin(&graph.payload));
     let mut report = Report::new(
-        a,
-        &seq,
-        &post,
+        settings,
         &motion.payload,
         &graph.payload,
         &embedding.payload,
@@ -275,8 +219,9 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         forward_tvwin,
         times,
     );
-    report.settings.neighbours = distances.kept();
-    match score_output(&bvh, &motion.payload, &path.payload) {
+    let scored = chain::score(&bvh, &motion.payload, &path.payload)
+        .and_then(|output| Ok((output, chain::baseline(&motion.payload)?)));
+    match scored {
         Ok((output, source)) => {
             let ratio = output.frames as f64 / source.frames as f64;
             report.verdict = Some(reseq_quality::verdict(&output, &source, ratio));
@@ -294,31 +239,6 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     write_text(&staging.path(reseq_render::REPORT_FILE), &html).with_context(not_written)?;
     staging.commit()?;
     Ok(report)
-}
-
-/// Quality figures of the written BVH (re-read, so they score exactly what is in the file,
-/// post-processed rows included) and of the source as a baseline, scored with source frames
-/// `0..n` (its copied segments are then its clips, its jumps and backward steps 0).
-pub(crate) fn score_output(
-    bvh: &str,
-    source: &Motion,
-    path: &PathArt,
-) -> std::result::Result<(reseq_quality::Quality, reseq_quality::Quality), String> {
-    // Read with the source's up axis: a forced `--up` holds for the output too.
-    let keep = reseq_mocap::ReadOptions {
-        lead_in: reseq_mocap::LeadIn::Keep,
-        up: Some(source.up),
-        ..Default::default()
-    };
-    let written = reseq_mocap::parse_bvh(bvh.as_bytes(), "resequenced.bvh", &keep)
-        .map_err(|e| e.to_string())?;
-    let settings = reseq_quality::QualitySettings::default();
-    let output = reseq_quality::quality(&written, Some(&path.frames), source, &settings)
-        .map_err(|e| e.to_string())?;
-    let every_frame: Vec<usize> = (0..source.frames).collect();
-    let baseline = reseq_quality::quality(source, Some(&every_frame), source, &settings)
-        .map_err(|e| e.to_string())?;
-    Ok((output, baseline))
 }
 
 // ---------- one subcommand per stage ----------
