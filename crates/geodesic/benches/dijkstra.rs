@@ -6,7 +6,15 @@
 //! (std `BinaryHeap`, stale entries skipped on pop); the others must give the same distances
 //! bit for bit, which the setup asserts before anything is timed.
 //!
+//! `paired` (only when the filter is `paired`, it takes minutes): the stage's
+//! `all_pairs_f32` against `baseline::all_pairs_f32` (the implementation before the packed
+//! queue), alternated round by round in one process so that load from other work on the
+//! machine hits both alike; medians of each and the median of the per-round ratios. On the
+//! synthetic graph of 12,000 nodes and, when `RESEQ_BENCH_GRAPH` names a graph.art (for
+//! example the one `reseq run` writes), on that graph too. Both must give the same bits.
+//!
 //! Run: `cargo bench -p reseq-geodesic --bench dijkstra -- --warm-up-time 1 --measurement-time 5`
+//! and `RESEQ_BENCH_GRAPH=DIR/graph.art cargo bench -p reseq-geodesic --bench dijkstra -- paired`
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use radix_heap::RadixHeapMap;
@@ -307,6 +315,157 @@ impl Queue for PairingLazy {
     }
 }
 
+// ---- (e) packed u64 entries: the stage's queue since this change -------------------------
+
+/// `(top 32 bits of the f64 distance) << 32 | node`: see `entry` in the stage.
+fn packed(d: f64, node: u32) -> Reverse<u64> {
+    Reverse((d.to_bits() >> 32) << 32 | u64::from(node))
+}
+
+struct PackedLazy(BinaryHeap<Reverse<u64>>);
+
+impl Queue for PackedLazy {
+    const NAME: &'static str = "packed_lazy";
+    fn new(_: usize) -> Self {
+        PackedLazy(BinaryHeap::new())
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        let heap = &mut self.0;
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(packed(0.0, src as u32));
+        while let Some(Reverse(key)) = heap.pop() {
+            let a = key as u32 as usize;
+            let d = dist[a];
+            if d.to_bits() >> 32 != key >> 32 {
+                continue;
+            }
+            let (lo, hi) = (g.row_offsets[a], g.row_offsets[a + 1]);
+            for (&b, &w) in g.neighbours[lo..hi].iter().zip(&g.weights[lo..hi]) {
+                let nd = d + w;
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    heap.push(packed(nd, b));
+                }
+            }
+        }
+    }
+}
+
+/// The same queue, relaxation without a branch on the comparison: every candidate is written
+/// to a buffer and the count advanced by the comparison's outcome, then the buffer pushed.
+struct PackedBranchless(BinaryHeap<Reverse<u64>>, Vec<u64>);
+
+impl Queue for PackedBranchless {
+    const NAME: &'static str = "packed_branchless";
+    fn new(_: usize) -> Self {
+        PackedBranchless(BinaryHeap::new(), Vec::new())
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        let (heap, buf) = (&mut self.0, &mut self.1);
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(packed(0.0, src as u32));
+        while let Some(Reverse(key)) = heap.pop() {
+            let a = key as u32 as usize;
+            let d = dist[a];
+            if d.to_bits() >> 32 != key >> 32 {
+                continue;
+            }
+            let (lo, hi) = (g.row_offsets[a], g.row_offsets[a + 1]);
+            buf.clear();
+            buf.resize(hi - lo, 0);
+            let mut len = 0;
+            for (&b, &w) in g.neighbours[lo..hi].iter().zip(&g.weights[lo..hi]) {
+                let nd = d + w;
+                let old = dist[b as usize];
+                let better = nd < old;
+                dist[b as usize] = if better { nd } else { old };
+                buf[len] = packed(nd, b).0;
+                len += better as usize;
+            }
+            for &k in &buf[..len] {
+                heap.push(Reverse(k));
+            }
+        }
+    }
+}
+
+/// A hand-written 4-ary min-heap of packed u64 entries, lazy deletion.
+struct Packed4(Vec<u64>);
+
+impl Packed4 {
+    fn push(&mut self, k: u64) {
+        let h = &mut self.0;
+        let mut i = h.len();
+        h.push(k);
+        while i > 0 {
+            let p = (i - 1) / 4;
+            if h[p] <= k {
+                break;
+            }
+            h[i] = h[p];
+            i = p;
+        }
+        h[i] = k;
+    }
+    fn pop(&mut self) -> Option<u64> {
+        let h = &mut self.0;
+        let top = *h.first()?;
+        let last = h.pop()?;
+        let len = h.len();
+        if len > 0 {
+            let mut i = 0;
+            loop {
+                let c = 4 * i + 1;
+                if c >= len {
+                    break;
+                }
+                let mut m = c;
+                for j in c + 1..(c + 4).min(len) {
+                    if h[j] < h[m] {
+                        m = j;
+                    }
+                }
+                if h[m] >= last {
+                    break;
+                }
+                h[i] = h[m];
+                i = m;
+            }
+            h[i] = last;
+        }
+        Some(top)
+    }
+}
+
+impl Queue for Packed4 {
+    const NAME: &'static str = "packed_4ary";
+    fn new(_: usize) -> Self {
+        Packed4(Vec::new())
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        self.0.clear();
+        dist[src] = 0.0;
+        self.push(packed(0.0, src as u32).0);
+        while let Some(key) = self.pop() {
+            let a = key as u32 as usize;
+            let d = dist[a];
+            if d.to_bits() >> 32 != key >> 32 {
+                continue;
+            }
+            let (lo, hi) = (g.row_offsets[a], g.row_offsets[a + 1]);
+            for (&b, &w) in g.neighbours[lo..hi].iter().zip(&g.weights[lo..hi]) {
+                let nd = d + w;
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    self.push(packed(nd, b).0);
+                }
+            }
+        }
+    }
+}
+
 // ---- harness -----------------------------------------------------------------------------
 
 fn distances<Q: Queue>(q: &mut Q, g: &Graph, src: usize) -> Vec<f64> {
@@ -342,7 +501,56 @@ fn bench_queue<Q: Queue>(c: &mut Criterion, g: &Graph) {
     });
 }
 
+/// Alternates baseline and new `rounds` times on `g`, printing the medians.
+fn paired(name: &str, g: &Graph, rounds: usize) {
+    use std::time::Instant;
+    let (mut old, mut new, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..rounds {
+        let t = Instant::now();
+        let a = reseq_geodesic::baseline::all_pairs_f32(g).expect("baseline");
+        let ta = t.elapsed().as_secs_f64();
+        drop(a);
+        let t = Instant::now();
+        let b = reseq_geodesic::all_pairs_f32(g).expect("new");
+        let tb = t.elapsed().as_secs_f64();
+        if round == 0 {
+            // Bits checked outside the timing, once: rerun the baseline for them.
+            let a = reseq_geodesic::baseline::all_pairs_f32(g).expect("baseline");
+            let same = a.values.iter().zip(&b.values).all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same && a.values.len() == b.values.len(), "{name}: the bits differ");
+        }
+        drop(b);
+        eprintln!("paired {name} round {round}: baseline {ta:.3} s, new {tb:.3} s");
+        old.push(ta);
+        new.push(tb);
+        ratio.push(tb / ta);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let n = g.nodes();
+    eprintln!(
+        "paired {name} ({n} nodes, {} undirected edges, {rounds} rounds): baseline median {:.3} s, \
+         new median {:.3} s, median ratio new/baseline {:.3}",
+        g.neighbours.len() / 2,
+        median(&mut old),
+        median(&mut new),
+        median(&mut ratio)
+    );
+}
+
 fn benches(c: &mut Criterion) {
+    if std::env::args().skip(1).any(|a| a == "paired") {
+        let rounds = 5;
+        if let Some(path) = std::env::var_os("RESEQ_BENCH_GRAPH") {
+            let (_, g, _) = reseq_artifacts::read::<Graph>(std::path::Path::new(&path))
+                .expect("RESEQ_BENCH_GRAPH names a readable graph.art");
+            paired("library", &g, rounds);
+        }
+        paired("synthetic", &synthetic::bench_graph(12000), rounds);
+        return;
+    }
     let small = synthetic::bench_graph(3000);
     let large = synthetic::bench_graph(20000);
     for g in [&small, &large] {
@@ -362,12 +570,20 @@ fn benches(c: &mut Criterion) {
         stage.finish();
     }
 
-    for g in [&small, &large] {
+    let library = std::env::var_os("RESEQ_BENCH_GRAPH").map(|path| {
+        let (_, g, _) = reseq_artifacts::read::<Graph>(std::path::Path::new(&path))
+            .expect("RESEQ_BENCH_GRAPH names a readable graph.art");
+        g
+    });
+    for g in [&small, &large].into_iter().chain(library.as_ref()) {
         bench_queue::<BinaryLazy>(c, g);
         bench_queue::<DaryHeap<2>>(c, g);
         bench_queue::<DaryHeap<4>>(c, g);
         bench_queue::<RadixLazy>(c, g);
         bench_queue::<PairingLazy>(c, g);
+        bench_queue::<PackedLazy>(c, g);
+        bench_queue::<PackedBranchless>(c, g);
+        bench_queue::<Packed4>(c, g);
     }
 }
 

@@ -86,7 +86,7 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
     let unreachable = values
         .par_chunks_mut(n)
         .enumerate()
-        .map_init(BinaryHeap::new, |heap, (src, row)| {
+        .map_init(Heap::new, |heap, (src, row)| {
             row.fill(f64::INFINITY);
             dijkstra(&csr, src, row, heap);
             row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
@@ -123,7 +123,7 @@ pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
         .par_chunks_mut(n)
         .enumerate()
         .map_init(
-            || (BinaryHeap::new(), vec![0.0f64; n]),
+            || (Heap::new(), vec![0.0f64; n]),
             |(heap, dist), (src, row)| {
                 dist.fill(f64::INFINITY);
                 dijkstra(&csr, src, dist, heap);
@@ -253,7 +253,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     let size = n
         .checked_mul(count)
         .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
-    let mut heap = BinaryHeap::new();
+    let mut heap = Heap::new();
     let disconnected = |from: usize, row: &[f64]| {
         row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
             from,
@@ -350,49 +350,135 @@ fn check(g: &Graph) -> Result<(), GeodesicError> {
     Ok(())
 }
 
-/// The graph's rows for Dijkstra: each edge's target and weight side by side (one cache line
-/// holds most of a node's row).
-struct Csr {
+/// The graph's rows for Dijkstra: targets and weights in two arrays (12 bytes an edge, where
+/// `(u32, f64)` pairs take 16 with their padding), `W` the stored weight type.
+struct Csr<W> {
     offsets: Vec<usize>,
-    edges: Vec<(u32, f64)>,
+    targets: Vec<u32>,
+    weights: Vec<W>,
 }
 
-impl Csr {
-    fn new(g: &Graph) -> Csr {
-        let offsets = g.row_offsets.clone();
-        let edges = g.neighbours.iter().copied().zip(g.weights.iter().copied()).collect();
-        Csr { offsets, edges }
+impl Csr<f64> {
+    fn new(g: &Graph) -> Csr<f64> {
+        Csr {
+            offsets: g.row_offsets.clone(),
+            targets: g.neighbours.clone(),
+            weights: g.weights.clone(),
+        }
     }
+}
+
+impl<W> Csr<W> {
     fn nodes(&self) -> usize {
         self.offsets.len() - 1
     }
 }
 
-/// A heap entry: `BinaryHeap` is a max-heap, so `Reverse` pops the smallest distance first,
-/// ties by lower node. Distances are finite and non-negative, whose `f64` bits as `u64` sort
-/// as the numbers do: a total order, so the pop sequence is fully determined.
-type Entry = Reverse<(u64, u32)>;
+/// A queue entry in one `u64`: the top 32 bits of the distance's `f64` bits (sign, exponent
+/// and 20 mantissa bits: the distance rounded down to a relative `2^-20`), then the node.
+/// Finite non-negative `f64` bits order as the numbers do, so the entries pop in order of
+/// rounded distance, ties by node, one integer comparison each (half the size of a
+/// `(u64, u32)` pair and one compare instead of two).
+fn entry(d: f64, node: u32) -> Reverse<u64> {
+    Reverse((d.to_bits() >> 32) << 32 | u64::from(node))
+}
 
 /// Single-source shortest paths from `src` into `dist` (length n, filled with infinity).
-fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+///
+/// The queue orders by distance rounded to `2^-20` (see [`entry`]), so within one such
+/// bucket a node can be popped before a nearer one that then improves it: it is pushed again
+/// and relaxed again, as in any label-correcting method. The result does not depend on that
+/// order. Every `dist[v]` is the left-to-right `f64` sum along some path, and at the end no
+/// edge improves any node; `x -> x + w` is monotone in `f64`, so by induction along any path
+/// `dist[v]` is at most that path's sum: `dist[v]` is the least `f64` path sum, the same
+/// bits as an exact-order Dijkstra (the reference kept in the tests and the bench).
+fn dijkstra<W: Copy + Into<f64>>(g: &Csr<W>, src: usize, dist: &mut [f64], heap: &mut Heap) {
     heap.clear();
     dist[src] = 0.0;
-    heap.push(Reverse((0.0f64.to_bits(), src as u32)));
-    while let Some(Reverse((bits, node))) = heap.pop() {
-        let a = node as usize;
-        let d = f64::from_bits(bits);
-        if d > dist[a] {
-            continue; // a stale entry: `a` was settled at a smaller distance
+    heap.push(entry(0.0, src as u32));
+    while let Some(Reverse(key)) = heap.pop() {
+        let a = key as u32 as usize;
+        let d = dist[a];
+        if d.to_bits() >> 32 != key >> 32 {
+            continue; // stale: `a` was improved into a lower bucket and relaxed from there
         }
         let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
-        for &(b, w) in &g.edges[lo..hi] {
+        for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
-            let nd = d + w;
+            let nd = d + w.into();
             if nd < dist[b as usize] {
                 dist[b as usize] = nd;
-                heap.push(Reverse((nd.to_bits(), b)));
+                heap.push(entry(nd, b));
             }
         }
+    }
+}
+
+type Heap = BinaryHeap<Reverse<u64>>;
+
+/// The implementation before the packed queue and split rows, kept for the bench's ratio
+/// and the tests' bit-for-bit comparison; not part of the API.
+#[doc(hidden)]
+pub mod baseline {
+    use super::*;
+
+    /// Each edge's target and weight side by side.
+    struct Csr {
+        offsets: Vec<usize>,
+        edges: Vec<(u32, f64)>,
+    }
+
+    type Entry = Reverse<(u64, u32)>;
+
+    fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(Reverse((0.0f64.to_bits(), src as u32)));
+        while let Some(Reverse((bits, node))) = heap.pop() {
+            let a = node as usize;
+            let d = f64::from_bits(bits);
+            if d > dist[a] {
+                continue;
+            }
+            let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
+            for &(b, w) in &g.edges[lo..hi] {
+                let nd = d + w;
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    heap.push(Reverse((nd.to_bits(), b)));
+                }
+            }
+        }
+    }
+
+    /// `all_pairs_f32` as it was: binary heap of `(f64 bits, node)`, `(u32, f64)` rows.
+    pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
+        check(g)?;
+        let csr = Csr {
+            offsets: g.row_offsets.clone(),
+            edges: g.neighbours.iter().copied().zip(g.weights.iter().copied()).collect(),
+        };
+        let n = csr.offsets.len() - 1;
+        let mut values = square(n, 0.0f32)?;
+        let unreachable = values
+            .par_chunks_mut(n)
+            .enumerate()
+            .map_init(
+                || (BinaryHeap::new(), vec![0.0f64; n]),
+                |(heap, dist), (src, row)| {
+                    dist.fill(f64::INFINITY);
+                    dijkstra(&csr, src, dist, heap);
+                    for (out, &d) in row.iter_mut().zip(dist.iter()) {
+                        *out = d as f32;
+                    }
+                    dist.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+                },
+            )
+            .flatten()
+            .min();
+        disconnected(g, unreachable)?;
+        symmetrise_min(&mut values, n);
+        Ok(CompactGeodesics { frames: g.frames.clone(), values })
     }
 }
 

@@ -401,3 +401,53 @@ fn f32_storage_reports_the_same_disconnected_pair() {
     assert_eq!(a.to_string(), b.to_string());
     assert!(matches!(b, GeodesicError::Disconnected { from: 0, to: 2, .. }), "{b}");
 }
+
+// ---------- the packed queue ----------
+
+/// Node 1 is popped before node 2 (the same 2^-20 bucket, lower index) although node 2 is
+/// nearer and improves it by an edge of 2^-40: node 1 must be queued and relaxed again, so
+/// that node 3 behind it gets the improved distance. Every sum here is exact.
+#[test]
+fn a_node_improved_within_its_bucket_is_relaxed_again() {
+    let (eps, tiny) = (2f64.powi(-30), 2f64.powi(-40));
+    let g = graph(4, &[(0, 1, 1.0 + eps), (0, 2, 1.0), (1, 2, tiny), (1, 3, 5.0)]);
+    assert_eq!(entry(1.0 + eps, 0).0 >> 32, entry(1.0, 0).0 >> 32, "not one bucket");
+    let geo = all_pairs(&g).unwrap();
+    check_shape(&geo);
+    assert_eq!(geo.get(0, 1), 1.0 + tiny);
+    assert_eq!(geo.get(0, 3), 6.0 + tiny);
+    assert_eq!(geo.get(2, 3), 5.0 + tiny);
+    assert_eq!(all_pairs_f32(&g).unwrap().values[3], (6.0 + tiny) as f32);
+}
+
+/// Weights of very different scales (many improvements inside one bucket) and exact ties.
+fn scaled_random_graph() -> impl Strategy<Value = (usize, Vec<(usize, usize, f64)>)> {
+    random_graph(40, false).prop_flat_map(|(n, edges)| {
+        let m = edges.len();
+        (Just(n), Just(edges), prop::collection::vec(prop_oneof![Just(0i32), -45i32..0], m))
+            .prop_map(|(n, edges, scale)| {
+                let edges = edges
+                    .into_iter()
+                    .zip(scale)
+                    .map(|((a, b, w), s)| (a, b, (w * 2f64.powi(s)).max(0.0)))
+                    .collect();
+                (n, edges)
+            })
+    })
+}
+
+proptest! {
+    /// The stage's Dijkstra (packed queue, label-correcting within a bucket) gives the bits of
+    /// the plain binary-heap reference, and all_pairs_f32 those bits rounded.
+    #[test]
+    fn packed_queue_gives_the_reference_bits((n, edges) in scaled_random_graph()) {
+        let g = graph(n, &edges);
+        let reference = synthetic::all_pairs(&g);
+        let full = all_pairs(&g).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&full.values), bits(&reference));
+        assert_f32_is_rounded(&all_pairs_f32(&g).unwrap().values, &reference);
+        let old = baseline::all_pairs_f32(&g).unwrap();
+        prop_assert_eq!(&all_pairs_f32(&g).unwrap(), &old);
+    }
+}
