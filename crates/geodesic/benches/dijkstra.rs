@@ -466,6 +466,90 @@ impl Queue for Packed4 {
     }
 }
 
+/// A binary min-heap of packed u64 entries with decrease-key over node positions: each node
+/// queued at most once, so no stale pops.
+struct PackedDecrease {
+    heap: Vec<u64>,
+    pos: Vec<u32>,
+}
+
+impl PackedDecrease {
+    fn sift_up(&mut self, mut i: usize, k: u64) {
+        while i > 0 {
+            let p = (i - 1) / 2;
+            let up = self.heap[p];
+            if up <= k {
+                break;
+            }
+            self.heap[i] = up;
+            self.pos[up as u32 as usize] = i as u32;
+            i = p;
+        }
+        self.heap[i] = k;
+        self.pos[k as u32 as usize] = i as u32;
+    }
+    fn pop(&mut self) -> Option<u64> {
+        let top = *self.heap.first()?;
+        let last = self.heap.pop()?;
+        self.pos[top as u32 as usize] = ABSENT;
+        let len = self.heap.len();
+        if len > 0 {
+            // Down to the bottom along the smaller children, then up (as std's BinaryHeap).
+            let mut i = 0;
+            let mut c = 1;
+            while c + 1 < len {
+                c += (self.heap[c + 1] < self.heap[c]) as usize;
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+                c = 2 * i + 1;
+            }
+            if c + 1 == len {
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+            }
+            self.sift_up(i, last);
+        }
+        Some(top)
+    }
+}
+
+impl Queue for PackedDecrease {
+    const NAME: &'static str = "packed_decrease_key";
+    fn new(n: usize) -> Self {
+        PackedDecrease { heap: Vec::new(), pos: vec![ABSENT; n] }
+    }
+    fn run(&mut self, g: &Graph, src: usize, dist: &mut [f64]) {
+        // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
+        self.heap.clear();
+        dist[src] = 0.0;
+        self.heap.push(0);
+        self.sift_up(0, packed(0.0, src as u32).0);
+        while let Some(key) = self.pop() {
+            let a = key as u32 as usize;
+            let d = dist[a];
+            let (lo, hi) = (g.row_offsets[a], g.row_offsets[a + 1]);
+            for (&b, &w) in g.neighbours[lo..hi].iter().zip(&g.weights[lo..hi]) {
+                let nd = d + w;
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    let k = packed(nd, b).0;
+                    let at = self.pos[b as usize];
+                    if at == ABSENT {
+                        self.heap.push(k);
+                        self.sift_up(self.heap.len() - 1, k);
+                    } else {
+                        self.sift_up(at as usize, k);
+                    }
+                }
+            }
+        }
+    }
+}
+
 // ---- harness -----------------------------------------------------------------------------
 
 fn distances<Q: Queue>(q: &mut Q, g: &Graph, src: usize) -> Vec<f64> {
@@ -540,7 +624,39 @@ fn paired(name: &str, g: &Graph, rounds: usize) {
     );
 }
 
+fn stats(g: &Graph) {
+    let n = g.nodes();
+    let (mut pops, mut stale, mut pushes, mut maxlen, mut sumlen) = (0u64, 0u64, 0u64, 0usize, 0u64);
+    let mut heap = BinaryHeap::new();
+    for src in (0..n).step_by(97) {
+        let mut dist = vec![f64::INFINITY; n];
+        dist[src] = 0.0;
+        heap.push(packed(0.0, src as u32));
+        while let Some(Reverse(key)) = heap.pop() {
+            pops += 1;
+            sumlen += heap.len() as u64;
+            maxlen = maxlen.max(heap.len());
+            let a = key as u32 as usize;
+            let d = dist[a];
+            if d.to_bits() >> 32 != key >> 32 { stale += 1; continue; }
+            for (b, w) in g.edges(a) {
+                let nd = d + w;
+                if nd < dist[b] { dist[b] = nd; pushes += 1; heap.push(packed(nd, b as u32)); }
+            }
+        }
+    }
+    let s = (n as u64).div_ceil(97);
+    eprintln!("STATS n {n} per source: pops {} stale {} pushes {} mean heap {} max heap {maxlen}", pops / s, stale / s, pushes / s, sumlen / pops);
+}
+
 fn benches(c: &mut Criterion) {
+    if std::env::args().skip(1).any(|a| a == "stats") {
+        let path = std::env::var_os("RESEQ_BENCH_GRAPH").unwrap();
+        let (_, g, _) = reseq_artifacts::read::<Graph>(std::path::Path::new(&path)).unwrap();
+        stats(&g);
+        stats(&synthetic::bench_graph(3000));
+        return;
+    }
     if std::env::args().skip(1).any(|a| a == "paired") {
         let rounds = 5;
         if let Some(path) = std::env::var_os("RESEQ_BENCH_GRAPH") {
@@ -584,6 +700,7 @@ fn benches(c: &mut Criterion) {
         bench_queue::<PackedLazy>(c, g);
         bench_queue::<PackedBranchless>(c, g);
         bench_queue::<Packed4>(c, g);
+        bench_queue::<PackedDecrease>(c, g);
     }
 }
 

@@ -13,8 +13,6 @@
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 /// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -86,7 +84,7 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
     let unreachable = values
         .par_chunks_mut(n)
         .enumerate()
-        .map_init(Heap::new, |heap, (src, row)| {
+        .map_init(|| Queue::new(n), |heap, (src, row)| {
             row.fill(f64::INFINITY);
             dijkstra(&csr, src, row, heap);
             row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
@@ -123,7 +121,7 @@ pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
         .par_chunks_mut(n)
         .enumerate()
         .map_init(
-            || (Heap::new(), vec![0.0f64; n]),
+            || (Queue::new(n), vec![0.0f64; n]),
             |(heap, dist), (src, row)| {
                 dist.fill(f64::INFINITY);
                 dijkstra(&csr, src, dist, heap);
@@ -253,7 +251,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     let size = n
         .checked_mul(count)
         .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
-    let mut heap = Heap::new();
+    let mut heap = Queue::new(n);
     let disconnected = |from: usize, row: &[f64]| {
         row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
             from,
@@ -376,51 +374,121 @@ impl<W> Csr<W> {
 
 /// A queue entry in one `u64`: the top 32 bits of the distance's `f64` bits (sign, exponent
 /// and 20 mantissa bits: the distance rounded down to a relative `2^-20`), then the node.
-/// Finite non-negative `f64` bits order as the numbers do, so the entries pop in order of
-/// rounded distance, ties by node, one integer comparison each (half the size of a
-/// `(u64, u32)` pair and one compare instead of two).
-fn entry(d: f64, node: u32) -> Reverse<u64> {
-    Reverse((d.to_bits() >> 32) << 32 | u64::from(node))
+/// Finite non-negative `f64` bits order as the numbers do, so entries order by rounded
+/// distance, ties by node, in one integer comparison (half the size of a `(u64, u32)` pair).
+fn entry(d: f64, node: u32) -> u64 {
+    (d.to_bits() >> 32) << 32 | u64::from(node)
+}
+
+/// Where a node not in the queue is: `Queue::pos` of every node popped or never pushed.
+const ABSENT: u32 = u32::MAX;
+
+/// Dijkstra's queue: a binary min-heap of [`entry`] values with decrease-key, each node in
+/// it at most once (`pos[node]` its slot), so nothing is popped stale. On the 11,717-node
+/// library graph this is 0.55 of the time of `std`'s `BinaryHeap` of `(f64 bits, node)`
+/// pairs with lazy deletion (bench/micro.md), which popped 1.8 entries per node.
+struct Queue {
+    heap: Vec<u64>,
+    pos: Vec<u32>,
+}
+
+impl Queue {
+    fn new(n: usize) -> Queue {
+        Queue { heap: Vec::new(), pos: vec![ABSENT; n] }
+    }
+
+    /// Moves `key` up from slot `i` to where it belongs, and writes it there.
+    fn sift_up(&mut self, mut i: usize, key: u64) {
+        while i > 0 {
+            let p = (i - 1) / 2;
+            let up = self.heap[p];
+            if up <= key {
+                break;
+            }
+            self.heap[i] = up;
+            self.pos[up as u32 as usize] = i as u32;
+            i = p;
+        }
+        self.heap[i] = key;
+        self.pos[key as u32 as usize] = i as u32;
+    }
+
+    /// Queues `node` at `key`, or lowers its key if it is queued.
+    fn push_or_decrease(&mut self, node: u32, key: u64) {
+        let at = self.pos[node as usize];
+        if at == ABSENT {
+            self.heap.push(key);
+            self.sift_up(self.heap.len() - 1, key);
+        } else {
+            self.sift_up(at as usize, key);
+        }
+    }
+
+    fn pop(&mut self) -> Option<u64> {
+        let top = *self.heap.first()?;
+        let last = self.heap.pop()?;
+        self.pos[top as u32 as usize] = ABSENT;
+        let len = self.heap.len();
+        if len > 0 {
+            // The hole goes down to the bottom along the smaller children, and the last entry
+            // up from there (as `std`'s `BinaryHeap::pop`: it usually belongs near the bottom).
+            let (mut i, mut c) = (0, 1);
+            while c + 1 < len {
+                c += usize::from(self.heap[c + 1] < self.heap[c]);
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+                c = 2 * i + 1;
+            }
+            if c + 1 == len {
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+            }
+            self.sift_up(i, last);
+        }
+        Some(top)
+    }
 }
 
 /// Single-source shortest paths from `src` into `dist` (length n, filled with infinity).
 ///
 /// The queue orders by distance rounded to `2^-20` (see [`entry`]), so within one such
-/// bucket a node can be popped before a nearer one that then improves it: it is pushed again
-/// and relaxed again, as in any label-correcting method. The result does not depend on that
+/// bucket a node can be popped before a nearer one that then improves it: it is queued and
+/// relaxed again, as in any label-correcting method. The result does not depend on that
 /// order. Every `dist[v]` is the left-to-right `f64` sum along some path, and at the end no
 /// edge improves any node; `x -> x + w` is monotone in `f64`, so by induction along any path
 /// `dist[v]` is at most that path's sum: `dist[v]` is the least `f64` path sum, the same
 /// bits as an exact-order Dijkstra (the reference kept in the tests and the bench).
-fn dijkstra<W: Copy + Into<f64>>(g: &Csr<W>, src: usize, dist: &mut [f64], heap: &mut Heap) {
-    heap.clear();
+fn dijkstra<W: Copy + Into<f64>>(g: &Csr<W>, src: usize, dist: &mut [f64], queue: &mut Queue) {
+    // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
+    queue.heap.clear();
     dist[src] = 0.0;
-    heap.push(entry(0.0, src as u32));
-    while let Some(Reverse(key)) = heap.pop() {
+    queue.push_or_decrease(src as u32, entry(0.0, src as u32));
+    while let Some(key) = queue.pop() {
         let a = key as u32 as usize;
         let d = dist[a];
-        if d.to_bits() >> 32 != key >> 32 {
-            continue; // stale: `a` was improved into a lower bucket and relaxed from there
-        }
         let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
         for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
             let nd = d + w.into();
             if nd < dist[b as usize] {
                 dist[b as usize] = nd;
-                heap.push(entry(nd, b));
+                queue.push_or_decrease(b, entry(nd, b));
             }
         }
     }
 }
-
-type Heap = BinaryHeap<Reverse<u64>>;
 
 /// The implementation before the packed queue and split rows, kept for the bench's ratio
 /// and the tests' bit-for-bit comparison; not part of the API.
 #[doc(hidden)]
 pub mod baseline {
     use super::*;
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
 
     /// Each edge's target and weight side by side.
     struct Csr {

@@ -411,7 +411,7 @@ fn f32_storage_reports_the_same_disconnected_pair() {
 fn a_node_improved_within_its_bucket_is_relaxed_again() {
     let (eps, tiny) = (2f64.powi(-30), 2f64.powi(-40));
     let g = graph(4, &[(0, 1, 1.0 + eps), (0, 2, 1.0), (1, 2, tiny), (1, 3, 5.0)]);
-    assert_eq!(entry(1.0 + eps, 0).0 >> 32, entry(1.0, 0).0 >> 32, "not one bucket");
+    assert_eq!(entry(1.0 + eps, 0) >> 32, entry(1.0, 0) >> 32, "not one bucket");
     let geo = all_pairs(&g).unwrap();
     check_shape(&geo);
     assert_eq!(geo.get(0, 1), 1.0 + tiny);
