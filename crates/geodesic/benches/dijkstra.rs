@@ -585,6 +585,107 @@ fn bench_queue<Q: Queue>(c: &mut Criterion, g: &Graph) {
     });
 }
 
+/// `packed_decrease_key` over rows whose weights are stored in f32 (summed in f64): the
+/// distances must be the bits of `binary_lazy` on the graph with its weights so rounded.
+fn bench_f32_weights(c: &mut Criterion, g: &Graph) {
+    let n = g.nodes();
+    let weights: Vec<f32> = g.weights.iter().map(|&w| w as f32).collect();
+    let mut rounded = g.clone();
+    rounded.weights = weights.iter().map(|&w| f64::from(w)).collect();
+    let run = |q: &mut PackedDecrease, src: usize, dist: &mut [f64]| {
+        q.heap.clear();
+        dist[src] = 0.0;
+        q.heap.push(0);
+        q.sift_up(0, packed(0.0, src as u32).0);
+        while let Some(key) = q.pop() {
+            let a = key as u32 as usize;
+            let d = dist[a];
+            let (lo, hi) = (g.row_offsets[a], g.row_offsets[a + 1]);
+            for (&b, &w) in g.neighbours[lo..hi].iter().zip(&weights[lo..hi]) {
+                let nd = d + f64::from(w);
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    let k = packed(nd, b).0;
+                    let at = q.pos[b as usize];
+                    if at == ABSENT {
+                        q.heap.push(k);
+                        q.sift_up(q.heap.len() - 1, k);
+                    } else {
+                        q.sift_up(at as usize, k);
+                    }
+                }
+            }
+        }
+    };
+    let mut q = PackedDecrease::new(n);
+    let mut dist = vec![f64::INFINITY; n];
+    for src in [0, n / 3, n - 1] {
+        let want = distances(&mut BinaryLazy::new(n), &rounded, src);
+        dist.fill(f64::INFINITY);
+        run(&mut q, src, &mut dist);
+        let same = want.iter().zip(&dist).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "f32 weights differ from binary_lazy on the rounded graph at n = {n}");
+    }
+    c.bench_function(&format!("queue/packed_decrease_key_f32_weights/{n}"), |b| {
+        b.iter(|| {
+            dist.fill(f64::INFINITY);
+            run(&mut q, 0, &mut dist);
+            black_box(dist[n - 1])
+        })
+    });
+}
+
+/// `packed_decrease_key` on the graph renumbered in breadth-first order from node 0 (each
+/// row's neighbours sorted), from the renumbered node 0: the distances are those of the
+/// original graph, permuted.
+fn bench_bfs_order(c: &mut Criterion, g: &Graph) {
+    let n = g.nodes();
+    let mut order = Vec::with_capacity(n);
+    let mut new_of = vec![u32::MAX; n];
+    for start in 0..n {
+        if new_of[start] != u32::MAX {
+            continue;
+        }
+        new_of[start] = order.len() as u32;
+        order.push(start);
+        let mut head = order.len() - 1;
+        while head < order.len() {
+            let a = order[head];
+            head += 1;
+            for (b, _) in g.edges(a) {
+                if new_of[b] == u32::MAX {
+                    new_of[b] = order.len() as u32;
+                    order.push(b);
+                }
+            }
+        }
+    }
+    let mut p = g.clone();
+    let (mut offsets, mut targets, mut weights) = (vec![0], Vec::new(), Vec::new());
+    for &old in &order {
+        let mut row: Vec<(u32, f64)> = g.edges(old).map(|(b, w)| (new_of[b], w)).collect();
+        row.sort_by_key(|e| e.0);
+        targets.extend(row.iter().map(|e| e.0));
+        weights.extend(row.iter().map(|e| e.1));
+        offsets.push(targets.len());
+    }
+    (p.row_offsets, p.neighbours, p.weights) = (offsets, targets, weights);
+    let mut q = PackedDecrease::new(n);
+    let want = distances(&mut BinaryLazy::new(n), g, 0);
+    let got = distances(&mut q, &p, new_of[0] as usize);
+    let same = (0..n).all(|v| want[v].to_bits() == got[new_of[v] as usize].to_bits());
+    assert!(same, "the renumbered graph gives other distances at n = {n}");
+    let mut dist = vec![f64::INFINITY; n];
+    let src = new_of[0] as usize;
+    c.bench_function(&format!("queue/packed_decrease_key_bfs_order/{n}"), |b| {
+        b.iter(|| {
+            dist.fill(f64::INFINITY);
+            q.run(&p, src, &mut dist);
+            black_box(dist[n - 1])
+        })
+    });
+}
+
 /// Alternates baseline and new `rounds` times on `g`, printing the medians.
 fn paired(name: &str, g: &Graph, rounds: usize) {
     use std::time::Instant;
@@ -624,39 +725,7 @@ fn paired(name: &str, g: &Graph, rounds: usize) {
     );
 }
 
-fn stats(g: &Graph) {
-    let n = g.nodes();
-    let (mut pops, mut stale, mut pushes, mut maxlen, mut sumlen) = (0u64, 0u64, 0u64, 0usize, 0u64);
-    let mut heap = BinaryHeap::new();
-    for src in (0..n).step_by(97) {
-        let mut dist = vec![f64::INFINITY; n];
-        dist[src] = 0.0;
-        heap.push(packed(0.0, src as u32));
-        while let Some(Reverse(key)) = heap.pop() {
-            pops += 1;
-            sumlen += heap.len() as u64;
-            maxlen = maxlen.max(heap.len());
-            let a = key as u32 as usize;
-            let d = dist[a];
-            if d.to_bits() >> 32 != key >> 32 { stale += 1; continue; }
-            for (b, w) in g.edges(a) {
-                let nd = d + w;
-                if nd < dist[b] { dist[b] = nd; pushes += 1; heap.push(packed(nd, b as u32)); }
-            }
-        }
-    }
-    let s = (n as u64).div_ceil(97);
-    eprintln!("STATS n {n} per source: pops {} stale {} pushes {} mean heap {} max heap {maxlen}", pops / s, stale / s, pushes / s, sumlen / pops);
-}
-
 fn benches(c: &mut Criterion) {
-    if std::env::args().skip(1).any(|a| a == "stats") {
-        let path = std::env::var_os("RESEQ_BENCH_GRAPH").unwrap();
-        let (_, g, _) = reseq_artifacts::read::<Graph>(std::path::Path::new(&path)).unwrap();
-        stats(&g);
-        stats(&synthetic::bench_graph(3000));
-        return;
-    }
     if std::env::args().skip(1).any(|a| a == "paired") {
         let rounds = 5;
         if let Some(path) = std::env::var_os("RESEQ_BENCH_GRAPH") {
@@ -701,6 +770,8 @@ fn benches(c: &mut Criterion) {
         bench_queue::<PackedBranchless>(c, g);
         bench_queue::<Packed4>(c, g);
         bench_queue::<PackedDecrease>(c, g);
+        bench_f32_weights(c, g);
+        bench_bfs_order(c, g);
     }
 }
 

@@ -84,11 +84,14 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
     let unreachable = values
         .par_chunks_mut(n)
         .enumerate()
-        .map_init(|| Queue::new(n), |heap, (src, row)| {
-            row.fill(f64::INFINITY);
-            dijkstra(&csr, src, row, heap);
-            row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
-        })
+        .map_init(
+            || Queue::new(n),
+            |heap, (src, row)| {
+                row.fill(f64::INFINITY);
+                dijkstra(&csr, src, row, heap);
+                row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+            },
+        )
         .flatten()
         .min();
     disconnected(g, unreachable)?;
