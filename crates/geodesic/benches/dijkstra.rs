@@ -2,9 +2,10 @@
 //!
 //! `stage/*`: the public entry points on the synthetic graph of `synthetic` (all pairs at
 //! n = 3000, 100 landmarks at n = 20000). `queue/<variant>/<n>`: one single-source Dijkstra
-//! from node 0 with each queue. `binary_lazy` is a copy of the stage's own `dijkstra`
-//! (std `BinaryHeap`, stale entries skipped on pop); the others must give the same distances
-//! bit for bit, which the setup asserts before anything is timed.
+//! from node 0 with each queue, on both synthetic graphs and on `RESEQ_BENCH_GRAPH` when
+//! set. `binary_lazy` is a copy of the stage's `dijkstra` before issue 12 (std `BinaryHeap`,
+//! stale entries skipped on pop), `packed_decrease_key` of the stage's queue now; the others
+//! must give the same distances bit for bit, which the setup asserts before anything is timed.
 //!
 //! `paired` (only when the filter is `paired`, it takes minutes): the stage's
 //! `all_pairs_f32` against `baseline::all_pairs_f32` (the implementation before the packed

@@ -2,8 +2,9 @@
 //! of section 6).
 //!
 //! Dijkstra from every node (or from `L` landmarks) over the graph's CSR rows with a binary
-//! heap, sources in parallel. Each source's row is computed serially into its own slice of
-//! the output, so the result does not depend on the number of threads.
+//! heap of packed `u64` entries and decrease-key, sources in parallel. Each source's row is
+//! computed serially into its own slice of the output, so the result does not depend on the
+//! number of threads; nor, to the bit, on the queue (see `dijkstra`).
 //!
 //! Landmarks (de Silva & Tenenbaum's max-min choice): the first landmark is the node farthest
 //! from node 0 (a node on the rim of the data, rather than the arbitrary first frame), each
@@ -60,9 +61,11 @@ pub enum GeodesicError {
 
 /// An upper bound of the bytes the geodesic stage allocates for `n` nodes (`landmarks`: L
 /// sources, or None for all pairs) on `threads` worker threads: the `L x n` (or `n x n`)
-/// result, the landmark search's rows, and per thread a Dijkstra heap (at most one entry
-/// per edge; a node has fewer than n of them, counted as 4 per node, 16 bytes each). The
-/// CLI checks it against `--max-memory` before the stage starts; the graph itself is loaded.
+/// result, the landmark search's rows, and per thread Dijkstra's scratch, counted as 64
+/// bytes per node: the queue holds each node at most once (8 bytes) with a 4-byte slot per
+/// node, and `all_pairs_f32` adds an `f64` row (8), 20 bytes in all (the 64 date from a
+/// lazy-deletion heap and are kept as a margin). The CLI checks it against `--max-memory`
+/// before the stage starts; the graph itself is loaded.
 pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
     use reseq_artifacts::memory::matrix_bytes;
     let heap = threads.max(1) as u128 * n as u128 * 4 * 16;
@@ -352,24 +355,22 @@ fn check(g: &Graph) -> Result<(), GeodesicError> {
 }
 
 /// The graph's rows for Dijkstra: targets and weights in two arrays (12 bytes an edge, where
-/// `(u32, f64)` pairs take 16 with their padding), `W` the stored weight type.
-struct Csr<W> {
+/// `(u32, f64)` pairs take 16 with their padding). Weights stay `f64`: stored as `f32` they
+/// were no faster on the library graph (bench/micro.md) and would change the bits.
+struct Csr {
     offsets: Vec<usize>,
     targets: Vec<u32>,
-    weights: Vec<W>,
+    weights: Vec<f64>,
 }
 
-impl Csr<f64> {
-    fn new(g: &Graph) -> Csr<f64> {
+impl Csr {
+    fn new(g: &Graph) -> Csr {
         Csr {
             offsets: g.row_offsets.clone(),
             targets: g.neighbours.clone(),
             weights: g.weights.clone(),
         }
     }
-}
-
-impl<W> Csr<W> {
     fn nodes(&self) -> usize {
         self.offsets.len() - 1
     }
@@ -465,7 +466,7 @@ impl Queue {
 /// edge improves any node; `x -> x + w` is monotone in `f64`, so by induction along any path
 /// `dist[v]` is at most that path's sum: `dist[v]` is the least `f64` path sum, the same
 /// bits as an exact-order Dijkstra (the reference kept in the tests and the bench).
-fn dijkstra<W: Copy + Into<f64>>(g: &Csr<W>, src: usize, dist: &mut [f64], queue: &mut Queue) {
+fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], queue: &mut Queue) {
     // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
     queue.heap.clear();
     dist[src] = 0.0;
@@ -476,7 +477,7 @@ fn dijkstra<W: Copy + Into<f64>>(g: &Csr<W>, src: usize, dist: &mut [f64], queue
         let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
         for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
-            let nd = d + w.into();
+            let nd = d + w;
             if nd < dist[b as usize] {
                 dist[b as usize] = nd;
                 queue.push_or_decrease(b, entry(nd, b));
