@@ -89,9 +89,9 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
         .enumerate()
         .map_init(
             || Queue::new(n),
-            |heap, (src, row)| {
+            |queue, (src, row)| {
                 row.fill(f64::INFINITY);
-                dijkstra(&csr, src, row, heap);
+                dijkstra(&csr, src, row, queue);
                 row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
             },
         )
@@ -128,9 +128,9 @@ pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
         .enumerate()
         .map_init(
             || (Queue::new(n), vec![0.0f64; n]),
-            |(heap, dist), (src, row)| {
+            |(queue, dist), (src, row)| {
                 dist.fill(f64::INFINITY);
-                dijkstra(&csr, src, dist, heap);
+                dijkstra(&csr, src, dist, queue);
                 for (out, &d) in row.iter_mut().zip(dist.iter()) {
                     *out = d as f32;
                 }
@@ -257,7 +257,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     let size = n
         .checked_mul(count)
         .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
-    let mut heap = Queue::new(n);
+    let mut queue = Queue::new(n);
     let disconnected = |from: usize, row: &[f64]| {
         row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
             from,
@@ -268,7 +268,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     };
     // From node 0 only to find the first landmark: the farthest node (lowest index on ties).
     let mut row0 = vec![f64::INFINITY; n];
-    dijkstra(&csr, 0, &mut row0, &mut heap);
+    dijkstra(&csr, 0, &mut row0, &mut queue);
     if let Some(e) = disconnected(0, &row0) {
         return Err(e);
     }
@@ -282,7 +282,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     for i in 0..count {
         let src = next;
         let row = &mut values[i * n..(i + 1) * n];
-        dijkstra(&csr, src, row, &mut heap);
+        dijkstra(&csr, src, row, &mut queue);
         if let Some(e) = disconnected(src, row) {
             return Err(e);
         }
