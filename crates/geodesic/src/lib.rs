@@ -2,8 +2,9 @@
 //! of section 6).
 //!
 //! Dijkstra from every node (or from `L` landmarks) over the graph's CSR rows with a binary
-//! heap, sources in parallel. Each source's row is computed serially into its own slice of
-//! the output, so the result does not depend on the number of threads.
+//! heap of packed `u64` entries and decrease-key, sources in parallel. Each source's row is
+//! computed serially into its own slice of the output, so the result does not depend on the
+//! number of threads; nor, to the bit, on the queue (see `dijkstra`).
 //!
 //! Landmarks (de Silva & Tenenbaum's max-min choice): the first landmark is the node farthest
 //! from node 0 (a node on the rim of the data, rather than the arbitrary first frame), each
@@ -13,8 +14,6 @@
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 /// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
 #[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
@@ -71,9 +70,11 @@ pub enum GeodesicError {
 
 /// An upper bound of the bytes the geodesic stage allocates for `n` nodes (`landmarks`: L
 /// sources, or None for all pairs) on `threads` worker threads: the `L x n` (or `n x n`)
-/// result, the landmark search's rows, and per thread a Dijkstra heap (at most one entry
-/// per edge; a node has fewer than n of them, counted as 4 per node, 16 bytes each). The
-/// CLI checks it against `--max-memory` before the stage starts; the graph itself is loaded.
+/// result, the landmark search's rows, and per thread Dijkstra's scratch, counted as 64
+/// bytes per node: the queue holds each node at most once (8 bytes) with a 4-byte slot per
+/// node, and `all_pairs_f32` adds an `f64` row (8), 20 bytes in all (the 64 date from a
+/// lazy-deletion heap and are kept as a margin). The CLI checks it against `--max-memory`
+/// before the stage starts; the graph itself is loaded.
 pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
     use reseq_artifacts::memory::matrix_bytes;
     let heap = threads.max(1) as u128 * n as u128 * 4 * 16;
@@ -95,11 +96,14 @@ pub fn all_pairs(g: &Graph) -> Result<Geodesics, GeodesicError> {
     let unreachable = values
         .par_chunks_mut(n)
         .enumerate()
-        .map_init(BinaryHeap::new, |heap, (src, row)| {
-            row.fill(f64::INFINITY);
-            dijkstra(&csr, src, row, heap);
-            row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
-        })
+        .map_init(
+            || Queue::new(n),
+            |queue, (src, row)| {
+                row.fill(f64::INFINITY);
+                dijkstra(&csr, src, row, queue);
+                row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+            },
+        )
         .flatten()
         .min();
     disconnected(g, unreachable)?;
@@ -132,10 +136,10 @@ pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
         .par_chunks_mut(n)
         .enumerate()
         .map_init(
-            || (BinaryHeap::new(), vec![0.0f64; n]),
-            |(heap, dist), (src, row)| {
+            || (Queue::new(n), vec![0.0f64; n]),
+            |(queue, dist), (src, row)| {
                 dist.fill(f64::INFINITY);
-                dijkstra(&csr, src, dist, heap);
+                dijkstra(&csr, src, dist, queue);
                 for (out, &d) in row.iter_mut().zip(dist.iter()) {
                     *out = d as f32;
                 }
@@ -262,7 +266,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     let size = n
         .checked_mul(count)
         .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
-    let mut heap = BinaryHeap::new();
+    let mut queue = Queue::new(n);
     let disconnected = |from: usize, row: &[f64]| {
         row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
             from,
@@ -273,7 +277,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     };
     // From node 0 only to find the first landmark: the farthest node (lowest index on ties).
     let mut row0 = vec![f64::INFINITY; n];
-    dijkstra(&csr, 0, &mut row0, &mut heap);
+    dijkstra(&csr, 0, &mut row0, &mut queue);
     if let Some(e) = disconnected(0, &row0) {
         return Err(e);
     }
@@ -287,7 +291,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     for i in 0..count {
         let src = next;
         let row = &mut values[i * n..(i + 1) * n];
-        dijkstra(&csr, src, row, &mut heap);
+        dijkstra(&csr, src, row, &mut queue);
         if let Some(e) = disconnected(src, row) {
             return Err(e);
         }
@@ -359,49 +363,203 @@ fn check(g: &Graph) -> Result<(), GeodesicError> {
     Ok(())
 }
 
-/// The graph's rows for Dijkstra: each edge's target and weight side by side (one cache line
-/// holds most of a node's row).
+/// The graph's rows for Dijkstra: targets and weights in two arrays (12 bytes an edge, where
+/// `(u32, f64)` pairs take 16 with their padding). Weights stay `f64`: stored as `f32` they
+/// were no faster on the library graph (bench/micro.md) and would change the bits.
 struct Csr {
     offsets: Vec<usize>,
-    edges: Vec<(u32, f64)>,
+    targets: Vec<u32>,
+    weights: Vec<f64>,
 }
 
 impl Csr {
     fn new(g: &Graph) -> Csr {
-        let offsets = g.row_offsets.clone();
-        let edges = g.neighbours.iter().copied().zip(g.weights.iter().copied()).collect();
-        Csr { offsets, edges }
+        Csr {
+            offsets: g.row_offsets.clone(),
+            targets: g.neighbours.clone(),
+            weights: g.weights.clone(),
+        }
     }
     fn nodes(&self) -> usize {
         self.offsets.len() - 1
     }
 }
 
-/// A heap entry: `BinaryHeap` is a max-heap, so `Reverse` pops the smallest distance first,
-/// ties by lower node. Distances are finite and non-negative, whose `f64` bits as `u64` sort
-/// as the numbers do: a total order, so the pop sequence is fully determined.
-type Entry = Reverse<(u64, u32)>;
+/// A queue entry in one `u64`: the top 32 bits of the distance's `f64` bits (sign, exponent
+/// and 20 mantissa bits: the distance rounded down to a relative `2^-20`), then the node.
+/// Finite non-negative `f64` bits order as the numbers do, so entries order by rounded
+/// distance, ties by node, in one integer comparison (half the size of a `(u64, u32)` pair).
+fn entry(d: f64, node: u32) -> u64 {
+    (d.to_bits() >> 32) << 32 | u64::from(node)
+}
+
+/// Where a node not in the queue is: `Queue::pos` of every node popped or never pushed.
+const ABSENT: u32 = u32::MAX;
+
+/// Dijkstra's queue: a binary min-heap of [`entry`] values with decrease-key, each node in
+/// it at most once (`pos[node]` its slot), so nothing is popped stale. On the 11,717-node
+/// library graph this is 0.55 of the time of `std`'s `BinaryHeap` of `(f64 bits, node)`
+/// pairs with lazy deletion (bench/micro.md), which popped 1.8 entries per node.
+struct Queue {
+    heap: Vec<u64>,
+    pos: Vec<u32>,
+}
+
+impl Queue {
+    fn new(n: usize) -> Queue {
+        Queue { heap: Vec::new(), pos: vec![ABSENT; n] }
+    }
+
+    /// Moves `key` up from slot `i` to where it belongs, and writes it there.
+    fn sift_up(&mut self, mut i: usize, key: u64) {
+        while i > 0 {
+            let p = (i - 1) / 2;
+            let up = self.heap[p];
+            if up <= key {
+                break;
+            }
+            self.heap[i] = up;
+            self.pos[up as u32 as usize] = i as u32;
+            i = p;
+        }
+        self.heap[i] = key;
+        self.pos[key as u32 as usize] = i as u32;
+    }
+
+    /// Queues `node` at `key`, or lowers its key if it is queued.
+    fn push_or_decrease(&mut self, node: u32, key: u64) {
+        let at = self.pos[node as usize];
+        if at == ABSENT {
+            self.heap.push(key);
+            self.sift_up(self.heap.len() - 1, key);
+        } else {
+            self.sift_up(at as usize, key);
+        }
+    }
+
+    fn pop(&mut self) -> Option<u64> {
+        let top = *self.heap.first()?;
+        let last = self.heap.pop()?;
+        self.pos[top as u32 as usize] = ABSENT;
+        let len = self.heap.len();
+        if len > 0 {
+            // The hole goes down to the bottom along the smaller children, and the last entry
+            // up from there (as `std`'s `BinaryHeap::pop`: it usually belongs near the bottom).
+            let (mut i, mut c) = (0, 1);
+            while c + 1 < len {
+                c += usize::from(self.heap[c + 1] < self.heap[c]);
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+                c = 2 * i + 1;
+            }
+            if c + 1 == len {
+                let v = self.heap[c];
+                self.heap[i] = v;
+                self.pos[v as u32 as usize] = i as u32;
+                i = c;
+            }
+            self.sift_up(i, last);
+        }
+        Some(top)
+    }
+}
 
 /// Single-source shortest paths from `src` into `dist` (length n, filled with infinity).
-fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
-    heap.clear();
+///
+/// The queue orders by distance rounded to `2^-20` (see [`entry`]), so within one such
+/// bucket a node can be popped before a nearer one that then improves it: it is queued and
+/// relaxed again, as in any label-correcting method. The result does not depend on that
+/// order. Every `dist[v]` is the left-to-right `f64` sum along some path, and at the end no
+/// edge improves any node; `x -> x + w` is monotone in `f64`, so by induction along any path
+/// `dist[v]` is at most that path's sum: `dist[v]` is the least `f64` path sum, the same
+/// bits as an exact-order Dijkstra (the reference kept in the tests and the bench).
+fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], queue: &mut Queue) {
+    // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
+    queue.heap.clear();
     dist[src] = 0.0;
-    heap.push(Reverse((0.0f64.to_bits(), src as u32)));
-    while let Some(Reverse((bits, node))) = heap.pop() {
-        let a = node as usize;
-        let d = f64::from_bits(bits);
-        if d > dist[a] {
-            continue; // a stale entry: `a` was settled at a smaller distance
-        }
+    queue.push_or_decrease(src as u32, entry(0.0, src as u32));
+    while let Some(key) = queue.pop() {
+        let a = key as u32 as usize;
+        let d = dist[a];
         let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
-        for &(b, w) in &g.edges[lo..hi] {
+        for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
             let nd = d + w;
             if nd < dist[b as usize] {
                 dist[b as usize] = nd;
-                heap.push(Reverse((nd.to_bits(), b)));
+                queue.push_or_decrease(b, entry(nd, b));
             }
         }
+    }
+}
+
+/// The implementation before the packed queue and split rows, kept for the bench's ratio
+/// and the tests' bit-for-bit comparison; not part of the API.
+#[doc(hidden)]
+pub mod baseline {
+    use super::*;
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+
+    /// Each edge's target and weight side by side.
+    struct Csr {
+        offsets: Vec<usize>,
+        edges: Vec<(u32, f64)>,
+    }
+
+    type Entry = Reverse<(u64, u32)>;
+
+    fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+        heap.clear();
+        dist[src] = 0.0;
+        heap.push(Reverse((0.0f64.to_bits(), src as u32)));
+        while let Some(Reverse((bits, node))) = heap.pop() {
+            let a = node as usize;
+            let d = f64::from_bits(bits);
+            if d > dist[a] {
+                continue;
+            }
+            let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
+            for &(b, w) in &g.edges[lo..hi] {
+                let nd = d + w;
+                if nd < dist[b as usize] {
+                    dist[b as usize] = nd;
+                    heap.push(Reverse((nd.to_bits(), b)));
+                }
+            }
+        }
+    }
+
+    /// `all_pairs_f32` as it was: binary heap of `(f64 bits, node)`, `(u32, f64)` rows.
+    pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
+        check(g)?;
+        let csr = Csr {
+            offsets: g.row_offsets.clone(),
+            edges: g.neighbours.iter().copied().zip(g.weights.iter().copied()).collect(),
+        };
+        let n = csr.offsets.len() - 1;
+        let mut values = square(n, 0.0f32)?;
+        let unreachable = values
+            .par_chunks_mut(n)
+            .enumerate()
+            .map_init(
+                || (BinaryHeap::new(), vec![0.0f64; n]),
+                |(heap, dist), (src, row)| {
+                    dist.fill(f64::INFINITY);
+                    dijkstra(&csr, src, dist, heap);
+                    for (out, &d) in row.iter_mut().zip(dist.iter()) {
+                        *out = d as f32;
+                    }
+                    dist.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+                },
+            )
+            .flatten()
+            .min();
+        disconnected(g, unreachable)?;
+        symmetrise_min(&mut values, n);
+        Ok(CompactGeodesics { frames: g.frames.clone(), values })
     }
 }
 
