@@ -90,8 +90,21 @@ impl Features {
         &self.values[f * self.dim..(f + 1) * self.dim]
     }
 
-    fn distance(&self, a: usize, b: usize) -> f64 {
-        self.row(a).iter().zip(self.row(b)).map(|(x, y)| (x - y) * (x - y)).sum()
+    /// The pose-and-velocity distances of `L` frame pairs `(a[k], b[k])`. Each is one
+    /// sequential sum over the features, in feature order (so every value is the same bits as
+    /// summing that pair alone); the `L` sums are independent chains, so the processor
+    /// overlaps them instead of waiting on one addition after another.
+    fn distances<const L: usize>(&self, a: [usize; L], b: [usize; L]) -> [f64; L] {
+        let ra = a.map(|f| self.row(f));
+        let rb = b.map(|f| self.row(f));
+        let mut acc = [0.0; L];
+        for e in 0..self.dim {
+            for k in 0..L {
+                let d = ra[k][e] - rb[k][e];
+                acc[k] += d * d;
+            }
+        }
+        acc
     }
 }
 
@@ -159,30 +172,75 @@ struct Windows<'a> {
 }
 
 impl Windows<'_> {
-    /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
-    /// (infinite when fewer than half of them are).
-    fn distance(&self, i: usize, j: usize) -> f64 {
+    /// The window's frame pairs inside both clips: `(i + t, j + t)` for the sampled `t`
+    /// (every `stride` from `-half` to `half`) where both frames are inside their clips, as
+    /// the first pair and how many follow it `stride` apart (the clips' bounds cut the
+    /// window to one contiguous run of samples), and the number of samples in a whole window.
+    fn pairs(&self, i: usize, j: usize) -> (usize, usize, usize, usize) {
         let (si, ei) = (clip_start(self.clip_starts, i), clip_end(self.clip_starts, self.total, i));
         let (sj, ej) = (clip_start(self.clip_starts, j), clip_end(self.clip_starts, self.total, j));
-        let (mut sum, mut count, mut slots) = (0.0, 0usize, 0usize);
+        let (mut first, mut count, mut slots) = ((0, 0), 0usize, 0usize);
         let half = self.half as isize;
         let mut t = -half;
         while t <= half {
             let (a, b) = (i as isize + t, j as isize + t);
             if a >= si as isize && a < ei as isize && b >= sj as isize && b < ej as isize {
-                sum += self.features.distance(a as usize, b as usize);
+                if count == 0 {
+                    first = (a as usize, b as usize);
+                }
                 count += 1;
             }
             slots += 1;
             t += self.stride as isize;
         }
+        (first.0, first.1, count, slots)
+    }
+
+    /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
+    /// (infinite when fewer than half of them are).
+    fn distance(&self, i: usize, j: usize) -> f64 {
+        self.distance_or_above(i, j, f64::INFINITY)
+    }
+
+    /// `D_w(i, j)`, or, as soon as the pairs summed so far already make it at least `bound`,
+    /// that partial mean (then also at least `bound`: the terms are not negative, and
+    /// rounding is monotone, so the full sum is no smaller). The pairs are summed in window
+    /// order, four at a time (see [`Features::distances`]), so the value is the same bits as
+    /// one pair after another.
+    fn distance_or_above(&self, i: usize, j: usize, bound: f64) -> f64 {
+        let (a, b, count, slots) = self.pairs(i, j);
         // At least half the window inside both clips: a window cut to a frame or two near a
         // clip's end says nothing about how the motion goes on.
         if 2 * count <= slots {
-            f64::INFINITY
-        } else {
-            sum / count as f64
+            return f64::INFINITY;
         }
+        let (s, f) = (self.stride, self.features);
+        let at = |m: usize| (a + m * s, b + m * s);
+        let mut sum = 0.0;
+        let mut m = 0;
+        while m + 4 <= count {
+            let p = [at(m), at(m + 1), at(m + 2), at(m + 3)];
+            for d in f.distances(p.map(|x| x.0), p.map(|x| x.1)) {
+                sum += d;
+            }
+            m += 4;
+            if m < count && sum / count as f64 >= bound {
+                return sum / count as f64;
+            }
+        }
+        let rest: &[f64] = match count - m {
+            0 => &[],
+            1 => &f.distances([at(m).0], [at(m).1]),
+            2 => &f.distances([at(m).0, at(m + 1).0], [at(m).1, at(m + 1).1]),
+            _ => &f.distances(
+                [at(m).0, at(m + 1).0, at(m + 2).0],
+                [at(m).1, at(m + 1).1, at(m + 2).1],
+            ),
+        };
+        for d in rest {
+            sum += d;
+        }
+        sum / count as f64
     }
 }
 
@@ -271,19 +329,18 @@ fn candidates(
                     Par::Seq,
                 );
                 let (sq, tvwin) = (&sq, tvwin);
-                (0..len).map(move |r| {
-                    let i = first + r;
-                    let d = |j: usize| sq[i] + sq[j] - 2.0 * gram[(r, j)];
-                    let mut minima: Vec<(f32, usize)> = (0..n)
-                        .filter(|&j| j.abs_diff(i) > tvwin)
-                        .filter(|&j| {
-                            (j == 0 || d(j) <= d(j - 1)) && (j + 1 == n || d(j) <= d(j + 1))
-                        })
-                        .map(|j| (d(j), j))
-                        .collect();
-                    minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                    minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect::<Vec<_>>()
-                })
+                // One row of distances at a time, each computed once; the best minima kept
+                // as they come (the order of sorting them all: distance, then frame).
+                let mut d = vec![0.0f32; n];
+                (0..len)
+                    .map(|r| {
+                        let i = first + r;
+                        for ((dj, &sj), &g) in d.iter_mut().zip(sq).zip(gram.row(r).iter()) {
+                            *dj = sq[i] + sj - 2.0 * g;
+                        }
+                        best_minima(&d, i, tvwin)
+                    })
+                    .collect::<Vec<_>>()
             })
             .collect()
     } else {
@@ -317,6 +374,29 @@ fn candidates(
     out.into_iter().map(|s| s.into_iter().collect()).collect()
 }
 
+/// The frames `j` (`|j - i| > tvwin`) where the row `d` has a local minimum, the
+/// `SCAN_CANDIDATES` smallest (ties: the lower frame).
+fn best_minima(d: &[f32], i: usize, tvwin: usize) -> Vec<usize> {
+    let n = d.len();
+    let mut best: Vec<(f32, usize)> = Vec::with_capacity(SCAN_CANDIDATES + 1);
+    for j in 0..n {
+        let dj = d[j];
+        // Only a value below the worst kept can enter once the list is full.
+        if best.len() == SCAN_CANDIDATES && dj.total_cmp(&best[SCAN_CANDIDATES - 1].0).is_ge() {
+            continue;
+        }
+        let local = (j == 0 || dj <= d[j - 1]) && (j + 1 == n || dj <= d[j + 1]);
+        if j.abs_diff(i) <= tvwin || !local {
+            continue;
+        }
+        // After every kept entry of the same distance: those have lower frames.
+        let at = best.partition_point(|x| x.0.total_cmp(&dj).is_le());
+        best.insert(at, (dj, j));
+        best.truncate(SCAN_CANDIDATES);
+    }
+    best.into_iter().map(|(_, j)| j).collect()
+}
+
 /// The transitions of the clip (step 3 of the module docs), sorted by (from, to).
 fn transitions(
     g: &Graph,
@@ -343,15 +423,18 @@ fn transitions(
     };
 
     use rayon::prelude::*;
-    let per_frame: Vec<Vec<(usize, usize)>> = candidates(g, e, &feats, n, tvwin)
+    // Per frame i, its transitions (sorted by partner): each frame's search is independent
+    // of the others', so the result is the same for any number of threads.
+    let per_frame: Vec<Vec<Transition>> = candidates(g, e, &feats, n, tvwin)
         .into_par_iter()
         .enumerate()
         .map(|(i, partners)| {
-            let mut mine: Vec<(usize, usize)> = Vec::new();
             // D_w(i, .) once per partner: the slides of nearby candidates cross the same
-            // frames (about half the evaluations on the 11,717-frame library were repeats).
+            // frames (about half the evaluations on the 11,717-frame library were repeats),
+            // and the shifted pairs below are mostly frames a slide has crossed.
             let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
             let mut d_i = |j: usize| *seen.entry(j).or_insert_with(|| w.distance(i, j));
+            let mut found: BTreeSet<usize> = BTreeSet::new();
             for j0 in partners {
                 // Slide j to the local minimum of D_w(i, .) inside its clip.
                 let mut j = j0;
@@ -373,60 +456,58 @@ fn transitions(
                         break;
                     }
                 }
-                if dj > limit || mine.contains(&(i, j)) {
+                if dj > limit || found.contains(&j) {
                     continue;
                 }
-                // A local minimum in i too.
+                // A local minimum in i too: only whether D_w(c, j) reaches dj matters, so
+                // each sum stops once it does.
                 let local_min_i = [i.wrapping_sub(1), i + 1]
                     .iter()
                     .filter(|&&c| c < n && in_clip(c, i))
-                    .all(|&c| w.distance(c, j) >= dj);
+                    .all(|&c| w.distance_or_above(c, j, dj) >= dj);
                 if local_min_i {
-                    mine.push((i, j));
+                    found.insert(j);
                 }
             }
-            mine
+            // Each local minimum, and the same pair with the partner shifted by up to
+            // `STRETCH` frames: a cyclic clip's loops all last about one cycle, so without
+            // these some lengths could only be met with many short segments; a shifted
+            // landing skips or repeats a few hundredths of a second, is costed by its own
+            // window distance, and is taken only when the length needs it.
+            let shifted: BTreeSet<usize> = found
+                .iter()
+                .flat_map(|&j| {
+                    (-(STRETCH as isize)..=STRETCH as isize)
+                        .filter_map(move |d| j.checked_add_signed(d))
+                        .filter(move |&j2| j2 < n && in_clip(j2, j))
+                })
+                .collect();
+            shifted
+                .into_iter()
+                .filter_map(|j| {
+                    let minimum = found.contains(&j);
+                    let to = j + 1;
+                    // The landing stays inside j's clip.
+                    if to >= clip_end(&motion.clip_starts, n, j) {
+                        return None;
+                    }
+                    if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
+                        return None;
+                    }
+                    let ratio = (d_i(j) / step).sqrt();
+                    if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
+                        return None;
+                    }
+                    let mut cost = ratio + s.penalty;
+                    if s.seed != 0 {
+                        cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
+                    }
+                    Some(Transition { from: i, to, ratio, cost })
+                })
+                .collect()
         })
         .collect();
-    let found: BTreeSet<(usize, usize)> = per_frame.into_iter().flatten().collect();
-    // Each local minimum, and the same pair with the partner shifted by up to `STRETCH`
-    // frames: a cyclic clip's loops all last about one cycle, so without these some lengths
-    // could only be met with many short segments; a shifted landing skips or repeats a few
-    // hundredths of a second, is costed by its own window distance, and is taken only when
-    // the length needs it.
-    let shifted: BTreeSet<(usize, usize)> = found
-        .iter()
-        .flat_map(|&(i, j)| {
-            (-(STRETCH as isize)..=STRETCH as isize)
-                .filter_map(move |d| j.checked_add_signed(d))
-                .filter(move |&j2| j2 < n && in_clip(j2, j))
-                .map(move |j2| (i, j2))
-        })
-        .collect();
-    let shifted: Vec<(usize, usize)> = shifted.into_iter().collect();
-    shifted
-        .into_par_iter()
-        .filter_map(|(i, j)| {
-            let minimum = found.contains(&(i, j));
-            let to = j + 1;
-            // The landing stays inside j's clip.
-            if to >= clip_end(&motion.clip_starts, n, j) {
-                return None;
-            }
-            if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
-                return None;
-            }
-            let ratio = (w.distance(i, j) / step).sqrt();
-            if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
-                return None;
-            }
-            let mut cost = ratio + s.penalty;
-            if s.seed != 0 {
-                cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
-            }
-            Some(Transition { from: i, to, ratio, cost })
-        })
-        .collect()
+    per_frame.into_iter().flatten().collect()
 }
 
 /// An arc between decision frames.
@@ -746,6 +827,22 @@ pub fn plan_within(
     motion: &Motion,
     s: &SequenceSettings,
     max_table_bytes: u128,
+) -> Result<Path, SequenceError> {
+    plan_using(g, e, motion, s, max_table_bytes, transitions)
+}
+
+/// The signature of [`transitions`] (and of the baseline's copy).
+type TransitionSearch =
+    fn(&Graph, &Embedding, &Motion, &SequenceSettings, usize, f64) -> Vec<Transition>;
+
+/// [`plan_within`] with the transition search given.
+fn plan_using(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+    max_table_bytes: u128,
+    transitions: TransitionSearch,
 ) -> Result<Path, SequenceError> {
     crate::check_inputs(g, e)?;
     if motion.frames != g.total_frames {
@@ -1157,6 +1254,23 @@ fn exact_length(
     }
     arcs.reverse();
     Some(arcs)
+}
+
+#[cfg(any(test, feature = "bench-baseline"))]
+#[path = "motion_graph_baseline.rs"]
+mod baseline;
+
+/// The planner with its transition search as before issue 12's changes, for
+/// `benches/planner.rs` to time against [`plan`] in the same run. Not part of the API.
+#[cfg(feature = "bench-baseline")]
+#[doc(hidden)]
+pub fn plan_baseline(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+) -> Result<Path, SequenceError> {
+    plan_using(g, e, motion, s, u128::MAX, baseline::transitions)
 }
 
 #[cfg(test)]

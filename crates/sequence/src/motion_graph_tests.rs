@@ -235,3 +235,137 @@ fn bad_settings_and_frames_are_errors() {
         Err(SequenceError::NeedsMotion)
     ));
 }
+
+/// The synthetic clip as three clips (windows cut at their bounds) and at 120 Hz (windows of
+/// 13 samples two frames apart, so a sum stops early after whole groups of four pairs).
+fn variants() -> Vec<Motion> {
+    let one = clip();
+    let mut three = clip();
+    three.clip_starts = vec![0, 55, 100];
+    let mut fast = clip();
+    fast.frame_time = 1.0 / 120.0;
+    let mut fast_three = three.clone();
+    fast_three.frame_time = 1.0 / 120.0;
+    vec![one, three, fast, fast_three]
+}
+
+fn windows_of(m: &Motion, feats: &Features) -> (usize, usize) {
+    let half = ((WINDOW_SECONDS / m.frame_time) + 1e-9).floor().max(1.0) as usize;
+    let stride = ((SAMPLE_SECONDS / m.frame_time).round() as usize).max(1);
+    assert!(feats.dim > 0);
+    (half, stride)
+}
+
+#[test]
+fn window_distances_are_the_baselines_bit_for_bit() {
+    for m in variants() {
+        let feats = features(&m);
+        let (half, stride) = windows_of(&m, &feats);
+        let w = Windows {
+            features: &feats,
+            clip_starts: &m.clip_starts,
+            total: m.frames,
+            half,
+            stride,
+        };
+        let (mut finite, mut stopped) = (0, 0);
+        for i in 0..m.frames {
+            for j in 0..m.frames {
+                let old = baseline::distance(&w, i, j);
+                let new = w.distance(i, j);
+                assert_eq!(new.to_bits(), old.to_bits(), "D_w({i}, {j}) at {}", m.frame_time);
+                finite += usize::from(old.is_finite());
+                // Against a bound: at least the bound exactly when the full value is, and
+                // below it only as the full value.
+                for bound in [0.0, old * 0.5, old, old * 1.5, 1e-3] {
+                    let early = w.distance_or_above(i, j, bound);
+                    assert_eq!(early >= bound, old >= bound, "({i}, {j}) against {bound}");
+                    if early < bound || bound == old {
+                        assert_eq!(early.to_bits(), old.to_bits(), "({i}, {j}) against {bound}");
+                    }
+                    stopped += usize::from(early.to_bits() != old.to_bits());
+                }
+            }
+        }
+        // Both kinds of window occur: cut to nothing by the clips' bounds, and whole.
+        assert!(finite > 0 && finite < m.frames * m.frames, "{finite}");
+        if stride > 1 {
+            assert!(stopped > 0, "no sum stopped early at {}", m.frame_time);
+        }
+    }
+}
+
+#[test]
+fn candidates_and_transitions_are_the_baselines_bit_for_bit() {
+    let key = |t: &Transition| (t.from, t.to, t.ratio.to_bits(), t.cost.to_bits());
+    for m in variants() {
+        let (g, e) = chain(m.frames);
+        let tvwin = crate::forward_tvwin(&g);
+        let feats = features(&m);
+        assert_eq!(
+            candidates(&g, &e, &feats, m.frames, tvwin),
+            baseline::candidates(&g, &e, &feats, m.frames, tvwin)
+        );
+        let mut total = 0;
+        for (seed, threshold) in [(0, DEFAULT_THRESHOLD), (5, DEFAULT_THRESHOLD), (0, 2.0)] {
+            let s = SequenceSettings { seed, threshold, ..settings(10, 100, None) };
+            let cap = threshold * MAX_RAISE_FOR_REQUEST;
+            let new: Vec<_> = transitions(&g, &e, &m, &s, tvwin, cap).iter().map(key).collect();
+            let old: Vec<_> =
+                baseline::transitions(&g, &e, &m, &s, tvwin, cap).iter().map(key).collect();
+            assert_eq!(new, old, "seed {seed}, threshold {threshold}, {}", m.frame_time);
+            total += new.len();
+        }
+        assert!(total > 0, "no transitions to compare at {}", m.frame_time);
+    }
+}
+
+#[test]
+fn the_best_minima_are_the_smallest_local_minima_lowest_frame_first() {
+    // Local minima (beyond tvwin = 1 of frame 0) at 3 (1.0), 5 (0.5), 8 (1.0), 10 (0.5),
+    // 12 (0.25) and 14 (1.0, the last frame); a plateau at 17/18 counts both.
+    let mut d = vec![4.0f32; 20];
+    for (j, v) in [(3, 1.0), (5, 0.5), (8, 1.0), (10, 0.5), (12, 0.25), (14, 1.0)] {
+        d[j] = v;
+    }
+    d[0] = 0.0; // within tvwin of frame 0
+    let d = &d[..15];
+    assert_eq!(best_minima(d, 0, 1), vec![12, 5, 10, 3, 8, 14]);
+    // Against the filter-and-sort it replaces, on rows of few distinct values (plateaus and
+    // ties everywhere).
+    let reference = |d: &[f32], i: usize, tvwin: usize| {
+        let n = d.len();
+        let mut minima: Vec<(f32, usize)> = (0..n)
+            .filter(|&j| j.abs_diff(i) > tvwin)
+            .filter(|&j| (j == 0 || d[j] <= d[j - 1]) && (j + 1 == n || d[j] <= d[j + 1]))
+            .map(|j| (d[j], j))
+            .collect();
+        minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect::<Vec<_>>()
+    };
+    for seed in 0..50u64 {
+        let row: Vec<f32> = (0..60).map(|j| (jitter(seed, j, 0) * 4.0).floor() as f32).collect();
+        for (i, tvwin) in [(0, 0), (30, 3), (59, 10)] {
+            assert_eq!(best_minima(&row, i, tvwin), reference(&row, i, tvwin), "seed {seed}");
+        }
+    }
+    // More minima than SCAN_CANDIDATES: the smallest, ties to the lower frame.
+    let many: Vec<f32> = (0..40).map(|j| if j % 2 == 1 { (j % 5) as f32 } else { 9.0 }).collect();
+    let best = best_minima(&many, 0, 0);
+    assert_eq!(best.len(), SCAN_CANDIDATES);
+    assert_eq!(best, vec![5, 15, 25, 35, 1, 11, 21, 31]);
+}
+
+#[test]
+fn the_plan_is_the_same_on_one_thread_and_two() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| plan(&g, &e, &m, &settings(10, 100, Some(600))).unwrap())
+    };
+    assert_eq!(on(1), on(2));
+}
