@@ -10,7 +10,7 @@
 //! frame 5000.
 //!
 //! Besides criterion's two timings, `planner/alternating` runs baseline and new one after the
-//! other three times and prints each round's ratio, so that load from other processes falls
+//! other three times (`RESEQ_PLANNER_ROUNDS`) and prints each round's ratio, so that load from other processes falls
 //! on both alike; every round also checks that both plan the same path.
 //!
 //! Run: `cargo bench -p reseq-sequence --features bench-baseline --bench planner`
@@ -171,8 +171,10 @@ fn input() -> (Graph, Embedding, Motion, String, SequenceSettings) {
 fn bench(c: &mut Criterion) {
     let (g, e, m, what, s) = input();
     eprintln!("planner bench on {what}, request {s:?}");
+    let rounds: usize =
+        std::env::var("RESEQ_PLANNER_ROUNDS").ok().and_then(|r| r.parse().ok()).unwrap_or(3);
     let mut ratios = Vec::new();
-    for round in 0..3 {
+    for round in 0..rounds {
         let t0 = Instant::now();
         let old = plan_baseline(&g, &e, &m, &s).expect("baseline plan");
         let t1 = Instant::now();
@@ -189,7 +191,9 @@ fn bench(c: &mut Criterion) {
         );
     }
     ratios.sort_by(f64::total_cmp);
-    eprintln!("planner/alternating median ratio {:.2}x", ratios[1]);
+    if let Some(median) = ratios.get(rounds / 2) {
+        eprintln!("planner/alternating median ratio {median:.2}x over {rounds} rounds");
+    }
     let mut group = c.benchmark_group("planner");
     group.sample_size(10);
     group.bench_function("baseline", |b| b.iter(|| plan_baseline(&g, &e, &m, black_box(&s))));

@@ -90,18 +90,22 @@ impl Features {
         &self.values[f * self.dim..(f + 1) * self.dim]
     }
 
-    /// The pose-and-velocity distances of `L` frame pairs `(a[k], b[k])`. Each is one
+    /// The pose-and-velocity distances of four frame pairs `(a[k], b[k])`. Each is one
     /// sequential sum over the features, in feature order (so every value is the same bits as
-    /// summing that pair alone); the `L` sums are independent chains, so the processor
+    /// summing that pair alone); the four sums are independent chains, so the processor
     /// overlaps them instead of waiting on one addition after another.
-    fn distances<const L: usize>(&self, a: [usize; L], b: [usize; L]) -> [f64; L] {
-        let ra = a.map(|f| self.row(f));
-        let rb = b.map(|f| self.row(f));
-        let mut acc = [0.0; L];
-        for e in 0..self.dim {
-            for k in 0..L {
-                let d = ra[k][e] - rb[k][e];
-                acc[k] += d * d;
+    fn distances(&self, a: [usize; 4], b: [usize; 4]) -> [f64; 4] {
+        let dim = self.dim;
+        let [a0, a1, a2, a3] = a.map(|f| &self.row(f)[..dim]);
+        let [b0, b1, b2, b3] = b.map(|f| &self.row(f)[..dim]);
+        let mut acc = [0.0; 4];
+        // Zipped so that no index is checked inside the loop.
+        let rows =
+            a0.iter().zip(b0).zip(a1.iter().zip(b1)).zip(a2.iter().zip(b2).zip(a3.iter().zip(b3)));
+        for (((x0, y0), (x1, y1)), ((x2, y2), (x3, y3))) in rows {
+            let d = [x0 - y0, x1 - y1, x2 - y2, x3 - y3];
+            for k in 0..4 {
+                acc[k] += d[k] * d[k];
             }
         }
         acc
@@ -162,6 +166,44 @@ fn features(motion: &Motion) -> Features {
     Features { dim, values }
 }
 
+/// The window's half-width in frames (`WINDOW_SECONDS`, at least one frame).
+fn window_half(frame_time: f64) -> usize {
+    ((WINDOW_SECONDS / frame_time) + 1e-9).floor().max(1.0) as usize
+}
+
+/// Frames between the window's samples (`SAMPLE_SECONDS`, at least one).
+fn window_stride(frame_time: f64) -> usize {
+    ((SAMPLE_SECONDS / frame_time).round() as usize).max(1)
+}
+
+/// Frames of the transition search done one after another, sharing one [`PairCache`].
+const SEARCH_CHUNK: usize = 32;
+/// A [`PairCache`] holding this many diagonals is emptied (it only saves work).
+const CACHE_DIAGONALS: usize = 4096;
+
+/// Pose distances already computed, for the pairs `(a, a + delta)` with `a` in
+/// `[lo, lo + len)`, by diagonal `delta` (NaN: not yet). All pairs of one window lie on one
+/// diagonal, and the window of `(i + stride, j + stride)` shares all but one pair with that
+/// of `(i, j)`: the frames of a [`SEARCH_CHUNK`] slide along the same diagonals.
+struct PairCache {
+    lo: usize,
+    len: usize,
+    diagonals: std::collections::HashMap<isize, Vec<f64>>,
+}
+
+impl PairCache {
+    /// A cache for the windows of frames `first..first + frames` and of their neighbours.
+    fn for_frames(first: usize, frames: usize, half: usize) -> Self {
+        let lo = first.saturating_sub(half + 1);
+        PairCache { lo, len: first + frames + half + 2 - lo, diagonals: Default::default() }
+    }
+
+    /// Bytes one cache holds at most.
+    fn bytes(frames: usize, half: usize) -> u128 {
+        CACHE_DIAGONALS as u128 * ((frames + 2 * half + 2) as u128 * 8 + 64)
+    }
+}
+
 /// Window distances of frame pairs.
 struct Windows<'a> {
     features: &'a Features,
@@ -199,15 +241,22 @@ impl Windows<'_> {
     /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
     /// (infinite when fewer than half of them are).
     fn distance(&self, i: usize, j: usize) -> f64 {
-        self.distance_or_above(i, j, f64::INFINITY)
+        self.distance_or_above(i, j, f64::INFINITY, None)
     }
 
     /// `D_w(i, j)`, or, as soon as the pairs summed so far already make it at least `bound`,
     /// that partial mean (then also at least `bound`: the terms are not negative, and
     /// rounding is monotone, so the full sum is no smaller). The pairs are summed in window
     /// order, four at a time (see [`Features::distances`]), so the value is the same bits as
-    /// one pair after another.
-    fn distance_or_above(&self, i: usize, j: usize, bound: f64) -> f64 {
+    /// one pair after another; pose distances in `cache` are taken from it, and those
+    /// computed are put in it.
+    fn distance_or_above(
+        &self,
+        i: usize,
+        j: usize,
+        bound: f64,
+        mut cache: Option<&mut PairCache>,
+    ) -> f64 {
         let (a, b, count, slots) = self.pairs(i, j);
         // At least half the window inside both clips: a window cut to a frame or two near a
         // clip's end says nothing about how the motion goes on.
@@ -216,29 +265,51 @@ impl Windows<'_> {
         }
         let (s, f) = (self.stride, self.features);
         let at = |m: usize| (a + m * s, b + m * s);
+        // This window's diagonal in the cache, and where its first pair is there.
+        let mut diagonal = cache.as_deref_mut().map(|c| {
+            if c.diagonals.len() >= CACHE_DIAGONALS {
+                c.diagonals.clear();
+            }
+            let len = c.len;
+            let row =
+                c.diagonals.entry(b as isize - a as isize).or_insert_with(|| vec![f64::NAN; len]);
+            (c.lo, row)
+        });
         let mut sum = 0.0;
         let mut m = 0;
-        while m + 4 <= count {
-            let p = [at(m), at(m + 1), at(m + 2), at(m + 3)];
-            for d in f.distances(p.map(|x| x.0), p.map(|x| x.1)) {
-                sum += d;
+        while m < count {
+            let group = [m, (m + 1).min(count - 1), (m + 2).min(count - 1), (m + 3).min(count - 1)];
+            let taken = (count - m).min(4);
+            let mut d = [f64::NAN; 4];
+            if let Some((lo, row)) = diagonal.as_mut() {
+                for k in 0..taken {
+                    let x = at(group[k]).0;
+                    if x >= *lo && x - *lo < row.len() {
+                        d[k] = row[x - *lo];
+                    }
+                }
             }
-            m += 4;
+            if d[..taken].iter().any(|v| v.is_nan()) {
+                // Some not known yet: the group's four at once (a group of fewer padded with
+                // copies of its last pair, not summed).
+                let p = group.map(at);
+                d = f.distances(p.map(|x| x.0), p.map(|x| x.1));
+                if let Some((lo, row)) = diagonal.as_mut() {
+                    for k in 0..taken {
+                        let x = at(group[k]).0;
+                        if x >= *lo && x - *lo < row.len() {
+                            row[x - *lo] = d[k];
+                        }
+                    }
+                }
+            }
+            for v in &d[..taken] {
+                sum += v;
+            }
+            m += taken;
             if m < count && sum / count as f64 >= bound {
-                return sum / count as f64;
+                break;
             }
-        }
-        let rest: &[f64] = match count - m {
-            0 => &[],
-            1 => &f.distances([at(m).0], [at(m).1]),
-            2 => &f.distances([at(m).0, at(m + 1).0], [at(m).1, at(m + 1).1]),
-            _ => &f.distances(
-                [at(m).0, at(m + 1).0, at(m + 2).0],
-                [at(m).1, at(m + 1).1, at(m + 2).1],
-            ),
-        };
-        for d in rest {
-            sum += d;
         }
         sum / count as f64
     }
@@ -329,17 +400,19 @@ fn candidates(
                     Par::Seq,
                 );
                 let (sq, tvwin) = (&sq, tvwin);
-                // One row of distances at a time, each computed once; the best minima kept
-                // as they come (the order of sorting them all: distance, then frame).
-                let mut d = vec![0.0f32; n];
+                // The block's distances row by row (the products are column-major: reading
+                // one row of them strides across the whole block), each computed once; then
+                // per row the best minima kept as they come (the order of sorting them all:
+                // distance, then frame).
+                let mut d = vec![0.0f32; len * n];
+                for j in 0..n {
+                    for (r, &g) in gram.col_as_slice(j).iter().enumerate() {
+                        d[r * n + j] = sq[first + r] + sq[j] - 2.0 * g;
+                    }
+                }
+                drop(gram);
                 (0..len)
-                    .map(|r| {
-                        let i = first + r;
-                        for ((dj, &sj), &g) in d.iter_mut().zip(sq).zip(gram.row(r).iter()) {
-                            *dj = sq[i] + sj - 2.0 * g;
-                        }
-                        best_minima(&d, i, tvwin)
-                    })
+                    .map(|r| best_minima(&d[r * n..(r + 1) * n], first + r, tvwin))
                     .collect::<Vec<_>>()
             })
             .collect()
@@ -408,8 +481,7 @@ fn transitions(
 ) -> Vec<Transition> {
     let n = motion.frames;
     let feats = features(motion);
-    let half = ((WINDOW_SECONDS / motion.frame_time) + 1e-9).floor().max(1.0) as usize;
-    let stride = ((SAMPLE_SECONDS / motion.frame_time).round() as usize).max(1);
+    let (half, stride) = (window_half(motion.frame_time), window_stride(motion.frame_time));
     let w = Windows { features: &feats, clip_starts: &motion.clip_starts, total: n, half, stride };
     let steps: Vec<f64> = (0..n.saturating_sub(1))
         .filter(|&f| clip_end(&motion.clip_starts, n, f) > f + 1)
@@ -423,91 +495,100 @@ fn transitions(
     };
 
     use rayon::prelude::*;
-    // Per frame i, its transitions (sorted by partner): each frame's search is independent
-    // of the others', so the result is the same for any number of threads.
-    let per_frame: Vec<Vec<Transition>> = candidates(g, e, &feats, n, tvwin)
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, partners)| {
-            // D_w(i, .) once per partner: the slides of nearby candidates cross the same
-            // frames (about half the evaluations on the 11,717-frame library were repeats),
-            // and the shifted pairs below are mostly frames a slide has crossed.
-            let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
-            let mut d_i = |j: usize| *seen.entry(j).or_insert_with(|| w.distance(i, j));
-            let mut found: BTreeSet<usize> = BTreeSet::new();
-            for j0 in partners {
-                // Slide j to the local minimum of D_w(i, .) inside its clip.
-                let mut j = j0;
-                let mut dj = d_i(j);
-                loop {
-                    let mut moved = false;
-                    for cand in [j.wrapping_sub(1), j + 1] {
-                        if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
-                            let dc = d_i(cand);
-                            if dc < dj {
-                                j = cand;
-                                dj = dc;
-                                moved = true;
-                                break;
-                            }
+    // Per frame i, its transitions (sorted by partner). Frames in chunks, each chunk's one
+    // after another with one cache of pose distances; the values do not depend on what the
+    // cache holds, so the result is the same for any number of threads.
+    let frame = |i: usize, partners: &[usize], cache: &mut PairCache| -> Vec<Transition> {
+        // D_w(i, .) once per partner: the slides of nearby candidates cross the same
+        // frames (about half the evaluations on the 11,717-frame library were repeats),
+        // and the shifted pairs below are mostly frames a slide has crossed.
+        let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
+        let mut d_i = |j: usize, cache: &mut PairCache| {
+            *seen.entry(j).or_insert_with(|| w.distance_or_above(i, j, f64::INFINITY, Some(cache)))
+        };
+        let mut found: BTreeSet<usize> = BTreeSet::new();
+        for &j0 in partners {
+            // Slide j to the local minimum of D_w(i, .) inside its clip.
+            let mut j = j0;
+            let mut dj = d_i(j, cache);
+            loop {
+                let mut moved = false;
+                for cand in [j.wrapping_sub(1), j + 1] {
+                    if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
+                        let dc = d_i(cand, cache);
+                        if dc < dj {
+                            j = cand;
+                            dj = dc;
+                            moved = true;
+                            break;
                         }
                     }
-                    if !moved {
-                        break;
-                    }
                 }
-                if dj > limit || found.contains(&j) {
-                    continue;
-                }
-                // A local minimum in i too: only whether D_w(c, j) reaches dj matters, so
-                // each sum stops once it does.
-                let local_min_i = [i.wrapping_sub(1), i + 1]
-                    .iter()
-                    .filter(|&&c| c < n && in_clip(c, i))
-                    .all(|&c| w.distance_or_above(c, j, dj) >= dj);
-                if local_min_i {
-                    found.insert(j);
+                if !moved {
+                    break;
                 }
             }
-            // Each local minimum, and the same pair with the partner shifted by up to
-            // `STRETCH` frames: a cyclic clip's loops all last about one cycle, so without
-            // these some lengths could only be met with many short segments; a shifted
-            // landing skips or repeats a few hundredths of a second, is costed by its own
-            // window distance, and is taken only when the length needs it.
-            let shifted: BTreeSet<usize> = found
+            if dj > limit || found.contains(&j) {
+                continue;
+            }
+            // A local minimum in i too: only whether D_w(c, j) reaches dj matters, so
+            // each sum stops once it does.
+            let local_min_i = [i.wrapping_sub(1), i + 1]
                 .iter()
-                .flat_map(|&j| {
-                    (-(STRETCH as isize)..=STRETCH as isize)
-                        .filter_map(move |d| j.checked_add_signed(d))
-                        .filter(move |&j2| j2 < n && in_clip(j2, j))
-                })
-                .collect();
-            shifted
-                .into_iter()
-                .filter_map(|j| {
-                    let minimum = found.contains(&j);
-                    let to = j + 1;
-                    // The landing stays inside j's clip.
-                    if to >= clip_end(&motion.clip_starts, n, j) {
-                        return None;
-                    }
-                    if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
-                        return None;
-                    }
-                    let ratio = (d_i(j) / step).sqrt();
-                    if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
-                        return None;
-                    }
-                    let mut cost = ratio + s.penalty;
-                    if s.seed != 0 {
-                        cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
-                    }
-                    Some(Transition { from: i, to, ratio, cost })
-                })
-                .collect()
+                .filter(|&&c| c < n && in_clip(c, i))
+                .all(|&c| w.distance_or_above(c, j, dj, Some(&mut *cache)) >= dj);
+            if local_min_i {
+                found.insert(j);
+            }
+        }
+        // Each local minimum, and the same pair with the partner shifted by up to
+        // `STRETCH` frames: a cyclic clip's loops all last about one cycle, so without
+        // these some lengths could only be met with many short segments; a shifted
+        // landing skips or repeats a few hundredths of a second, is costed by its own
+        // window distance, and is taken only when the length needs it.
+        let shifted: BTreeSet<usize> = found
+            .iter()
+            .flat_map(|&j| {
+                (-(STRETCH as isize)..=STRETCH as isize)
+                    .filter_map(move |d| j.checked_add_signed(d))
+                    .filter(move |&j2| j2 < n && in_clip(j2, j))
+            })
+            .collect();
+        shifted
+            .into_iter()
+            .filter_map(|j| {
+                let minimum = found.contains(&j);
+                let to = j + 1;
+                // The landing stays inside j's clip.
+                if to >= clip_end(&motion.clip_starts, n, j) {
+                    return None;
+                }
+                if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
+                    return None;
+                }
+                let ratio = (d_i(j, cache) / step).sqrt();
+                if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
+                    return None;
+                }
+                let mut cost = ratio + s.penalty;
+                if s.seed != 0 {
+                    cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
+                }
+                Some(Transition { from: i, to, ratio, cost })
+            })
+            .collect()
+    };
+    let partners = candidates(g, e, &feats, n, tvwin);
+    let per_chunk: Vec<Vec<Transition>> = partners
+        .par_chunks(SEARCH_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let first = c * SEARCH_CHUNK;
+            let mut cache = PairCache::for_frames(first, chunk.len(), half);
+            (first..).zip(chunk).flat_map(|(i, ps)| frame(i, ps, &mut cache)).collect()
         })
         .collect();
-    per_frame.into_iter().flatten().collect()
+    per_chunk.into_iter().flatten().collect()
 }
 
 /// An arc between decision frames.
@@ -791,7 +872,7 @@ const BYTES_PER_STATE: u128 = 12;
 /// Bytes the planner holds besides the exact-length tables, an upper bound: the features and
 /// poses of every frame, the candidate sets from the graph's edges and the scan, the
 /// transitions, decision frames and arcs made from them, the cheapest-path tables, and the
-/// scan's per-thread rows. The exact-length tables depend on the decision frames, which only
+/// scan's per-thread rows and the transition search's per-thread caches. The exact-length tables depend on the decision frames, which only
 /// the planner finds: [`plan_within`] checks them against what is left of a budget.
 pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let n = motion.frames as u128;
@@ -807,16 +888,19 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let threads = threads.max(1) as u128;
     let scan = if motion.frames <= SCAN_LIMIT {
         // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
-        // block of Gram products and one row's local minima.
-        n * (3 * 3 * points * 4 + 4) + threads * (SCAN_BLOCK as u128 * n * 4 + n * 16)
+        // block of Gram products, the same block of distances made from it, and one row's
+        // local minima.
+        n * (3 * 3 * points * 4 + 4) + threads * (2 * SCAN_BLOCK as u128 * n * 4 + n * 16)
     } else {
         threads * n * 16
     };
+    // Per thread the transition search's cache of pose distances.
+    let search = threads * PairCache::bytes(SEARCH_CHUNK, window_half(motion.frame_time));
     // The cheapest-path search over (stage, decision frame): best and predecessor per
     // state and the heap, for the request's via frames and the variety frames.
     let stages = 2 + MAX_COVER_VIAS as u128;
     let cheapest = stages * n * (16 + 16 + 32);
-    features + candidates + scan + cheapest
+    features + candidates + scan + search + cheapest
 }
 
 /// [`plan`] with a memory budget for the exact-length tables: a request whose tables would

@@ -3,8 +3,8 @@
 //! new code with bit for bit and that `benches/planner.rs` times it against.
 
 use super::{
-    clip_end, clip_start, features, median, Features, Transition, SCAN_BLOCK, SCAN_CANDIDATES,
-    SCAN_LIMIT, EMBEDDING_CANDIDATES, STRETCH, WINDOW_SECONDS, SAMPLE_SECONDS,
+    clip_end, clip_start, features, median, Features, Transition, EMBEDDING_CANDIDATES,
+    SAMPLE_SECONDS, SCAN_BLOCK, SCAN_CANDIDATES, SCAN_LIMIT, STRETCH, WINDOW_SECONDS,
 };
 use super::{jitter, Windows};
 use crate::SequenceSettings;
@@ -254,4 +254,3 @@ pub(super) fn transitions(
         })
         .collect()
 }
-

@@ -250,8 +250,7 @@ fn variants() -> Vec<Motion> {
 }
 
 fn windows_of(m: &Motion, feats: &Features) -> (usize, usize) {
-    let half = ((WINDOW_SECONDS / m.frame_time) + 1e-9).floor().max(1.0) as usize;
-    let stride = ((SAMPLE_SECONDS / m.frame_time).round() as usize).max(1);
+    let (half, stride) = (window_half(m.frame_time), window_stride(m.frame_time));
     assert!(feats.dim > 0);
     (half, stride)
 }
@@ -269,16 +268,24 @@ fn window_distances_are_the_baselines_bit_for_bit() {
             stride,
         };
         let (mut finite, mut stopped) = (0, 0);
+        // A cache of every frame's pairs (filled as the windows go), and one of a few
+        // frames' only (the others' pairs computed and not kept).
+        let mut whole = PairCache::for_frames(0, m.frames, half);
+        let mut part = PairCache::for_frames(40, 8, half);
         for i in 0..m.frames {
             for j in 0..m.frames {
                 let old = baseline::distance(&w, i, j);
                 let new = w.distance(i, j);
                 assert_eq!(new.to_bits(), old.to_bits(), "D_w({i}, {j}) at {}", m.frame_time);
                 finite += usize::from(old.is_finite());
+                for cache in [&mut whole, &mut part] {
+                    let cached = w.distance_or_above(i, j, f64::INFINITY, Some(cache));
+                    assert_eq!(cached.to_bits(), old.to_bits(), "cached D_w({i}, {j})");
+                }
                 // Against a bound: at least the bound exactly when the full value is, and
                 // below it only as the full value.
                 for bound in [0.0, old * 0.5, old, old * 1.5, 1e-3] {
-                    let early = w.distance_or_above(i, j, bound);
+                    let early = w.distance_or_above(i, j, bound, Some(&mut whole));
                     assert_eq!(early >= bound, old >= bound, "({i}, {j}) against {bound}");
                     if early < bound || bound == old {
                         assert_eq!(early.to_bits(), old.to_bits(), "({i}, {j}) against {bound}");
@@ -292,6 +299,8 @@ fn window_distances_are_the_baselines_bit_for_bit() {
         if stride > 1 {
             assert!(stopped > 0, "no sum stopped early at {}", m.frame_time);
         }
+        // The whole clip's pairs were kept, on more than one diagonal.
+        assert!(whole.diagonals.len() > 1 && part.diagonals.len() > 1);
     }
 }
 
