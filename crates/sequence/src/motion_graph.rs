@@ -385,37 +385,32 @@ fn candidates(
         let sq: Vec<f32> =
             (0..n).map(|f| centred[f * d3..(f + 1) * d3].iter().map(|x| x * x).sum()).collect();
         let c = Mat::from_fn(n, d3, |f, k| centred[f * d3 + k]);
-        (0..n.div_ceil(SCAN_BLOCK))
+        let (sq, tvwin) = (&sq, tvwin);
+        // Per task one block of products, reused block after block (every value is written
+        // before it is read).
+        let per_block: Vec<Vec<Vec<usize>>> = (0..n.div_ceil(SCAN_BLOCK))
             .into_par_iter()
-            .flat_map_iter(|block| {
-                let first = block * SCAN_BLOCK;
-                let len = SCAN_BLOCK.min(n - first);
-                let mut gram = Mat::<f32>::zeros(len, n);
-                matmul(
-                    gram.as_mut(),
-                    Accum::Replace,
-                    c.as_ref().subrows(first, len),
-                    c.as_ref().transpose(),
-                    1.0f32,
-                    Par::Seq,
-                );
-                let (sq, tvwin) = (&sq, tvwin);
-                // The block's distances row by row (the products are column-major: reading
-                // one row of them strides across the whole block), each computed once; then
-                // per row the best minima kept as they come (the order of sorting them all:
-                // distance, then frame).
-                let mut d = vec![0.0f32; len * n];
-                for j in 0..n {
-                    for (r, &g) in gram.col_as_slice(j).iter().enumerate() {
-                        d[r * n + j] = sq[first + r] + sq[j] - 2.0 * g;
+            .map_init(
+                || Mat::<f32>::zeros(SCAN_BLOCK.min(n), n),
+                |gram, block| {
+                    let first = block * SCAN_BLOCK;
+                    let len = SCAN_BLOCK.min(n - first);
+                    if gram.nrows() != len {
+                        *gram = Mat::<f32>::zeros(len, n);
                     }
-                }
-                drop(gram);
-                (0..len)
-                    .map(|r| best_minima(&d[r * n..(r + 1) * n], first + r, tvwin))
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+                    matmul(
+                        gram.as_mut(),
+                        Accum::Replace,
+                        c.as_ref().subrows(first, len),
+                        c.as_ref().transpose(),
+                        1.0f32,
+                        Par::Seq,
+                    );
+                    scan_block(gram, &sq[first..first + len], sq, first, tvwin)
+                },
+            )
+            .collect();
+        per_block.into_iter().flatten().collect()
     } else {
         (0..g.nodes())
             .into_par_iter()
@@ -447,27 +442,68 @@ fn candidates(
     out.into_iter().map(|s| s.into_iter().collect()).collect()
 }
 
-/// The frames `j` (`|j - i| > tvwin`) where the row `d` has a local minimum, the
-/// `SCAN_CANDIDATES` smallest (ties: the lower frame).
-fn best_minima(d: &[f32], i: usize, tvwin: usize) -> Vec<usize> {
-    let n = d.len();
-    let mut best: Vec<(f32, usize)> = Vec::with_capacity(SCAN_CANDIDATES + 1);
-    for j in 0..n {
-        let dj = d[j];
-        // Only a value below the worst kept can enter once the list is full.
-        if best.len() == SCAN_CANDIDATES && dj.total_cmp(&best[SCAN_CANDIDATES - 1].0).is_ge() {
-            continue;
+/// `f32::total_cmp`'s order as integers (what `total_cmp` compares), so that many values
+/// can be compared with a bound at once.
+fn total_key(x: f32) -> i32 {
+    let b = x.to_bits() as i32;
+    b ^ ((((b >> 31) as u32) >> 1) as i32)
+}
+
+/// For each row `r` of a block of the scan (frame `first + r`, its products with every frame
+/// in `gram`'s row `r`), the frames `j` (`|j - i| > tvwin`) where the distance
+/// `|x_i|^2 + |x_j|^2 - 2 x_i.x_j` has a local minimum over `j`, the `SCAN_CANDIDATES`
+/// smallest (ties: the lower frame). The products are column-major, so the rows are walked
+/// together, one column after another: per row the two previous distances and the best
+/// minima so far; a column's distances are first compared with each row's worst kept minimum
+/// all at once, and only the few below it looked at further.
+fn scan_block(
+    gram: &Mat<f32>,
+    sq_rows: &[f32],
+    sq: &[f32],
+    first: usize,
+    tvwin: usize,
+) -> Vec<Vec<usize>> {
+    let (len, n) = (sq_rows.len(), sq.len());
+    let mut best: Vec<Vec<(f32, usize)>> = vec![Vec::with_capacity(SCAN_CANDIDATES + 1); len];
+    // Per row the key of the worst kept minimum once the list is full (else above any key).
+    let mut worst = vec![i32::MAX; len];
+    // Per row the distances at j - 2 and j - 1, and at j.
+    let (mut before, mut prev, mut cur) = (vec![0.0f32; len], vec![0.0f32; len], vec![0.0f32; len]);
+    // Frame `j - 1` is decided once the distances at `j` are known; at `j == n` there are none.
+    for j in 0..=n {
+        if j < n {
+            for ((o, &g), &sq_r) in cur.iter_mut().zip(gram.col_as_slice(j)).zip(sq_rows) {
+                *o = sq_r + sq[j] - 2.0 * g;
+            }
         }
-        let local = (j == 0 || dj <= d[j - 1]) && (j + 1 == n || dj <= d[j + 1]);
-        if j.abs_diff(i) <= tvwin || !local {
-            continue;
+        if j > 0 {
+            let f = j - 1;
+            let any = prev.iter().zip(&worst).fold(false, |any, (&v, &w)| any | (total_key(v) < w));
+            if any {
+                for r in 0..len {
+                    let v = prev[r];
+                    if total_key(v) >= worst[r] || f.abs_diff(first + r) <= tvwin {
+                        continue;
+                    }
+                    let local = (f == 0 || v <= before[r]) && (f + 1 == n || v <= cur[r]);
+                    if !local {
+                        continue;
+                    }
+                    let list = &mut best[r];
+                    // After every kept entry of the same distance: those have lower frames.
+                    let at = list.partition_point(|x| x.0.total_cmp(&v).is_le());
+                    list.insert(at, (v, f));
+                    list.truncate(SCAN_CANDIDATES);
+                    if list.len() == SCAN_CANDIDATES {
+                        worst[r] = total_key(list[SCAN_CANDIDATES - 1].0);
+                    }
+                }
+            }
         }
-        // After every kept entry of the same distance: those have lower frames.
-        let at = best.partition_point(|x| x.0.total_cmp(&dj).is_le());
-        best.insert(at, (dj, j));
-        best.truncate(SCAN_CANDIDATES);
+        std::mem::swap(&mut before, &mut prev);
+        std::mem::swap(&mut prev, &mut cur);
     }
-    best.into_iter().map(|(_, j)| j).collect()
+    best.into_iter().map(|list| list.into_iter().map(|(_, j)| j).collect()).collect()
 }
 
 /// The transitions of the clip (step 3 of the module docs), sorted by (from, to).
@@ -888,9 +924,8 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let threads = threads.max(1) as u128;
     let scan = if motion.frames <= SCAN_LIMIT {
         // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
-        // block of Gram products, the same block of distances made from it, and one row's
-        // local minima.
-        n * (3 * 3 * points * 4 + 4) + threads * (2 * SCAN_BLOCK as u128 * n * 4 + n * 16)
+        // block of Gram products, and (at most) one row's local minima.
+        n * (3 * 3 * points * 4 + 4) + threads * (SCAN_BLOCK as u128 * n * 4 + n * 16)
     } else {
         threads * n * 16
     };

@@ -4,7 +4,7 @@
 
 use super::{
     clip_end, clip_start, features, median, Features, Transition, EMBEDDING_CANDIDATES,
-    SAMPLE_SECONDS, SCAN_BLOCK, SCAN_CANDIDATES, SCAN_LIMIT, STRETCH, WINDOW_SECONDS,
+    SAMPLE_SECONDS, SCAN_CANDIDATES, SCAN_LIMIT, STRETCH, WINDOW_SECONDS,
 };
 use super::{jitter, Windows};
 use crate::SequenceSettings;
@@ -12,6 +12,9 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use reseq_artifacts::{Embedding, Graph, Motion};
 use std::collections::BTreeSet;
+
+/// Rows of the scan's Gram products per block, as then.
+const SCAN_BLOCK: usize = 64;
 
 /// The pose-and-velocity distance of frames `a` and `b`, one sequential sum.
 fn pose_distance(f: &Features, a: usize, b: usize) -> f64 {

@@ -329,6 +329,14 @@ fn candidates_and_transitions_are_the_baselines_bit_for_bit() {
     }
 }
 
+/// The scan's minima of one row of distances `d` for frame `i` (a block of one row whose
+/// products make exactly `d`: halving and doubling these small values is exact).
+fn best_minima(d: &[f32], i: usize, tvwin: usize) -> Vec<usize> {
+    let n = d.len();
+    let gram = Mat::from_fn(1, n, |_, j| -d[j] / 2.0);
+    scan_block(&gram, &[0.0], &vec![0.0; n], i, tvwin).remove(0)
+}
+
 #[test]
 fn the_best_minima_are_the_smallest_local_minima_lowest_frame_first() {
     // Local minima (beyond tvwin = 1 of frame 0) at 3 (1.0), 5 (0.5), 8 (1.0), 10 (0.5),
@@ -357,6 +365,15 @@ fn the_best_minima_are_the_smallest_local_minima_lowest_frame_first() {
         for (i, tvwin) in [(0, 0), (30, 3), (59, 10)] {
             assert_eq!(best_minima(&row, i, tvwin), reference(&row, i, tvwin), "seed {seed}");
         }
+    }
+    // A block of rows walked together, each row its own frame.
+    let rows: Vec<Vec<f32>> = (0..5u64)
+        .map(|r| (0..60).map(|j| (jitter(r + 100, j, 1) * 3.0).floor() as f32).collect())
+        .collect();
+    let gram = Mat::from_fn(5, 60, |r, j| -rows[r][j] / 2.0);
+    let block = scan_block(&gram, &[0.0; 5], &[0.0; 60], 28, 2);
+    for (r, got) in block.iter().enumerate() {
+        assert_eq!(got, &reference(&rows[r], 28 + r, 2), "row {r}");
     }
     // More minima than SCAN_CANDIDATES: the smallest, ties to the lower frame.
     let many: Vec<f32> = (0..40).map(|j| if j % 2 == 1 { (j % 5) as f32 } else { 9.0 }).collect();
