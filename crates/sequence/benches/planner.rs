@@ -9,9 +9,10 @@
 //! that poses nearly repeat without repeating exactly) over its time chain, from frame 100 to
 //! frame 5000.
 //!
-//! Besides criterion's two timings, `planner/alternating` runs baseline and new one after the
-//! other three times (`RESEQ_PLANNER_ROUNDS`) and prints each round's ratio, so that load from other processes falls
-//! on both alike; every round also checks that both plan the same path.
+//! Before criterion's two timings, `planner/alternating` runs baseline and new one after the
+//! other three times (`RESEQ_PLANNER_ROUNDS`) and prints each round's ratio, so that load
+//! from other processes falls on both alike; every round also checks that both plan the same
+//! path.
 //!
 //! Run: `cargo bench -p reseq-sequence --features bench-baseline --bench planner`
 

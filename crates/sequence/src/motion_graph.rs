@@ -198,9 +198,11 @@ impl PairCache {
         PairCache { lo, len: first + frames + half + 2 - lo, diagonals: Default::default() }
     }
 
-    /// Bytes one cache holds at most.
-    fn bytes(frames: usize, half: usize) -> u128 {
-        CACHE_DIAGONALS as u128 * ((frames + 2 * half + 2) as u128 * 8 + 64)
+    /// Bytes one cache for `frames` frames of a clip of `total` holds at most (there are
+    /// fewer than `2 * total` diagonals).
+    fn bytes(frames: usize, half: usize, total: usize) -> u128 {
+        let diagonals = CACHE_DIAGONALS.min(2 * total) as u128;
+        diagonals * ((frames + 2 * half + 2) as u128 * 8 + 64)
     }
 }
 
@@ -255,7 +257,7 @@ impl Windows<'_> {
         i: usize,
         j: usize,
         bound: f64,
-        mut cache: Option<&mut PairCache>,
+        cache: Option<&mut PairCache>,
     ) -> f64 {
         let (a, b, count, slots) = self.pairs(i, j);
         // At least half the window inside both clips: a window cut to a frame or two near a
@@ -266,7 +268,7 @@ impl Windows<'_> {
         let (s, f) = (self.stride, self.features);
         let at = |m: usize| (a + m * s, b + m * s);
         // This window's diagonal in the cache, and where its first pair is there.
-        let mut diagonal = cache.as_deref_mut().map(|c| {
+        let mut diagonal = cache.map(|c| {
             if c.diagonals.len() >= CACHE_DIAGONALS {
                 c.diagonals.clear();
             }
@@ -471,9 +473,9 @@ fn scan_block(
     let (mut before, mut prev, mut cur) = (vec![0.0f32; len], vec![0.0f32; len], vec![0.0f32; len]);
     // Frame `j - 1` is decided once the distances at `j` are known; at `j == n` there are none.
     for j in 0..=n {
-        if j < n {
+        if let Some(&sq_j) = sq.get(j) {
             for ((o, &g), &sq_r) in cur.iter_mut().zip(gram.col_as_slice(j)).zip(sq_rows) {
-                *o = sq_r + sq[j] - 2.0 * g;
+                *o = sq_r + sq_j - 2.0 * g;
             }
         }
         if j > 0 {
@@ -907,9 +909,10 @@ const BYTES_PER_STATE: u128 = 12;
 
 /// Bytes the planner holds besides the exact-length tables, an upper bound: the features and
 /// poses of every frame, the candidate sets from the graph's edges and the scan, the
-/// transitions, decision frames and arcs made from them, the cheapest-path tables, and the
-/// scan's per-thread rows and the transition search's per-thread caches. The exact-length tables depend on the decision frames, which only
-/// the planner finds: [`plan_within`] checks them against what is left of a budget.
+/// transitions, decision frames and arcs made from them, the cheapest-path tables, the scan's
+/// per-thread rows and the transition search's per-thread caches. The exact-length tables
+/// depend on the decision frames, which only the planner finds: [`plan_within`] checks them
+/// against what is left of a budget.
 pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let n = motion.frames as u128;
     let joints = &motion.skeleton.joints;
@@ -930,7 +933,8 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
         threads * n * 16
     };
     // Per thread the transition search's cache of pose distances.
-    let search = threads * PairCache::bytes(SEARCH_CHUNK, window_half(motion.frame_time));
+    let search =
+        threads * PairCache::bytes(SEARCH_CHUNK, window_half(motion.frame_time), motion.frames);
     // The cheapest-path search over (stage, decision frame): best and predecessor per
     // state and the heap, for the request's via frames and the variety frames.
     let stages = 2 + MAX_COVER_VIAS as u128;

@@ -341,7 +341,7 @@ fn best_minima(d: &[f32], i: usize, tvwin: usize) -> Vec<usize> {
 fn the_best_minima_are_the_smallest_local_minima_lowest_frame_first() {
     // Local minima (beyond tvwin = 1 of frame 0) at 3 (1.0), 5 (0.5), 8 (1.0), 10 (0.5),
     // 12 (0.25) and 14 (1.0, the last frame); a plateau at 17/18 counts both.
-    let mut d = vec![4.0f32; 20];
+    let mut d = [4.0f32; 20];
     for (j, v) in [(3, 1.0), (5, 0.5), (8, 1.0), (10, 0.5), (12, 0.25), (14, 1.0)] {
         d[j] = v;
     }
