@@ -90,8 +90,25 @@ impl Features {
         &self.values[f * self.dim..(f + 1) * self.dim]
     }
 
-    fn distance(&self, a: usize, b: usize) -> f64 {
-        self.row(a).iter().zip(self.row(b)).map(|(x, y)| (x - y) * (x - y)).sum()
+    /// The pose-and-velocity distances of four frame pairs `(a[k], b[k])`. Each is one
+    /// sequential sum over the features, in feature order (so every value is the same bits as
+    /// summing that pair alone); the four sums are independent chains, so the processor
+    /// overlaps them instead of waiting on one addition after another.
+    fn distances(&self, a: [usize; 4], b: [usize; 4]) -> [f64; 4] {
+        let dim = self.dim;
+        let [a0, a1, a2, a3] = a.map(|f| &self.row(f)[..dim]);
+        let [b0, b1, b2, b3] = b.map(|f| &self.row(f)[..dim]);
+        let mut acc = [0.0; 4];
+        // Zipped so that no index is checked inside the loop.
+        let rows =
+            a0.iter().zip(b0).zip(a1.iter().zip(b1)).zip(a2.iter().zip(b2).zip(a3.iter().zip(b3)));
+        for (((x0, y0), (x1, y1)), ((x2, y2), (x3, y3))) in rows {
+            let d = [x0 - y0, x1 - y1, x2 - y2, x3 - y3];
+            for k in 0..4 {
+                acc[k] += d[k] * d[k];
+            }
+        }
+        acc
     }
 }
 
@@ -149,6 +166,46 @@ fn features(motion: &Motion) -> Features {
     Features { dim, values }
 }
 
+/// The window's half-width in frames (`WINDOW_SECONDS`, at least one frame).
+fn window_half(frame_time: f64) -> usize {
+    ((WINDOW_SECONDS / frame_time) + 1e-9).floor().max(1.0) as usize
+}
+
+/// Frames between the window's samples (`SAMPLE_SECONDS`, at least one).
+fn window_stride(frame_time: f64) -> usize {
+    ((SAMPLE_SECONDS / frame_time).round() as usize).max(1)
+}
+
+/// Frames of the transition search done one after another, sharing one [`PairCache`].
+const SEARCH_CHUNK: usize = 32;
+/// A [`PairCache`] holding this many diagonals is emptied (it only saves work).
+const CACHE_DIAGONALS: usize = 4096;
+
+/// Pose distances already computed, for the pairs `(a, a + delta)` with `a` in
+/// `[lo, lo + len)`, by diagonal `delta` (NaN: not yet). All pairs of one window lie on one
+/// diagonal, and the window of `(i + stride, j + stride)` shares all but one pair with that
+/// of `(i, j)`: the frames of a [`SEARCH_CHUNK`] slide along the same diagonals.
+struct PairCache {
+    lo: usize,
+    len: usize,
+    diagonals: std::collections::HashMap<isize, Vec<f64>>,
+}
+
+impl PairCache {
+    /// A cache for the windows of frames `first..first + frames` and of their neighbours.
+    fn for_frames(first: usize, frames: usize, half: usize) -> Self {
+        let lo = first.saturating_sub(half + 1);
+        PairCache { lo, len: first + frames + half + 2 - lo, diagonals: Default::default() }
+    }
+
+    /// Bytes one cache for `frames` frames of a clip of `total` holds at most (there are
+    /// fewer than `2 * total` diagonals).
+    fn bytes(frames: usize, half: usize, total: usize) -> u128 {
+        let diagonals = CACHE_DIAGONALS.min(2 * total) as u128;
+        diagonals * ((frames + 2 * half + 2) as u128 * 8 + 64)
+    }
+}
+
 /// Window distances of frame pairs.
 struct Windows<'a> {
     features: &'a Features,
@@ -159,30 +216,104 @@ struct Windows<'a> {
 }
 
 impl Windows<'_> {
-    /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
-    /// (infinite when fewer than half of them are).
-    fn distance(&self, i: usize, j: usize) -> f64 {
+    /// The window's frame pairs inside both clips: `(i + t, j + t)` for the sampled `t`
+    /// (every `stride` from `-half` to `half`) where both frames are inside their clips, as
+    /// the first pair and how many follow it `stride` apart (the clips' bounds cut the
+    /// window to one contiguous run of samples), and the number of samples in a whole window.
+    fn pairs(&self, i: usize, j: usize) -> (usize, usize, usize, usize) {
         let (si, ei) = (clip_start(self.clip_starts, i), clip_end(self.clip_starts, self.total, i));
         let (sj, ej) = (clip_start(self.clip_starts, j), clip_end(self.clip_starts, self.total, j));
-        let (mut sum, mut count, mut slots) = (0.0, 0usize, 0usize);
+        let (mut first, mut count, mut slots) = ((0, 0), 0usize, 0usize);
         let half = self.half as isize;
         let mut t = -half;
         while t <= half {
             let (a, b) = (i as isize + t, j as isize + t);
             if a >= si as isize && a < ei as isize && b >= sj as isize && b < ej as isize {
-                sum += self.features.distance(a as usize, b as usize);
+                if count == 0 {
+                    first = (a as usize, b as usize);
+                }
                 count += 1;
             }
             slots += 1;
             t += self.stride as isize;
         }
+        (first.0, first.1, count, slots)
+    }
+
+    /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
+    /// (infinite when fewer than half of them are).
+    fn distance(&self, i: usize, j: usize) -> f64 {
+        self.distance_or_above(i, j, f64::INFINITY, None)
+    }
+
+    /// `D_w(i, j)`, or, as soon as the pairs summed so far already make it at least `bound`,
+    /// that partial mean (then also at least `bound`: the terms are not negative, and
+    /// rounding is monotone, so the full sum is no smaller). The pairs are summed in window
+    /// order, four at a time (see [`Features::distances`]), so the value is the same bits as
+    /// one pair after another; pose distances in `cache` are taken from it, and those
+    /// computed are put in it.
+    fn distance_or_above(
+        &self,
+        i: usize,
+        j: usize,
+        bound: f64,
+        cache: Option<&mut PairCache>,
+    ) -> f64 {
+        let (a, b, count, slots) = self.pairs(i, j);
         // At least half the window inside both clips: a window cut to a frame or two near a
         // clip's end says nothing about how the motion goes on.
         if 2 * count <= slots {
-            f64::INFINITY
-        } else {
-            sum / count as f64
+            return f64::INFINITY;
         }
+        let (s, f) = (self.stride, self.features);
+        let at = |m: usize| (a + m * s, b + m * s);
+        // This window's diagonal in the cache, and where its first pair is there.
+        let mut diagonal = cache.map(|c| {
+            if c.diagonals.len() >= CACHE_DIAGONALS {
+                c.diagonals.clear();
+            }
+            let len = c.len;
+            let row =
+                c.diagonals.entry(b as isize - a as isize).or_insert_with(|| vec![f64::NAN; len]);
+            (c.lo, row)
+        });
+        let mut sum = 0.0;
+        let mut m = 0;
+        while m < count {
+            let group = [m, (m + 1).min(count - 1), (m + 2).min(count - 1), (m + 3).min(count - 1)];
+            let taken = (count - m).min(4);
+            let mut d = [f64::NAN; 4];
+            if let Some((lo, row)) = diagonal.as_mut() {
+                for k in 0..taken {
+                    let x = at(group[k]).0;
+                    if x >= *lo && x - *lo < row.len() {
+                        d[k] = row[x - *lo];
+                    }
+                }
+            }
+            if d[..taken].iter().any(|v| v.is_nan()) {
+                // Some not known yet: the group's four at once (a group of fewer padded with
+                // copies of its last pair, not summed).
+                let p = group.map(at);
+                d = f.distances(p.map(|x| x.0), p.map(|x| x.1));
+                if let Some((lo, row)) = diagonal.as_mut() {
+                    for k in 0..taken {
+                        let x = at(group[k]).0;
+                        if x >= *lo && x - *lo < row.len() {
+                            row[x - *lo] = d[k];
+                        }
+                    }
+                }
+            }
+            for v in &d[..taken] {
+                sum += v;
+            }
+            m += taken;
+            if m < count && sum / count as f64 >= bound {
+                break;
+            }
+        }
+        sum / count as f64
     }
 }
 
@@ -256,36 +387,32 @@ fn candidates(
         let sq: Vec<f32> =
             (0..n).map(|f| centred[f * d3..(f + 1) * d3].iter().map(|x| x * x).sum()).collect();
         let c = Mat::from_fn(n, d3, |f, k| centred[f * d3 + k]);
-        (0..n.div_ceil(SCAN_BLOCK))
+        let (sq, tvwin) = (&sq, tvwin);
+        // Per task one block of products, reused block after block (every value is written
+        // before it is read).
+        let per_block: Vec<Vec<Vec<usize>>> = (0..n.div_ceil(SCAN_BLOCK))
             .into_par_iter()
-            .flat_map_iter(|block| {
-                let first = block * SCAN_BLOCK;
-                let len = SCAN_BLOCK.min(n - first);
-                let mut gram = Mat::<f32>::zeros(len, n);
-                matmul(
-                    gram.as_mut(),
-                    Accum::Replace,
-                    c.as_ref().subrows(first, len),
-                    c.as_ref().transpose(),
-                    1.0f32,
-                    Par::Seq,
-                );
-                let (sq, tvwin) = (&sq, tvwin);
-                (0..len).map(move |r| {
-                    let i = first + r;
-                    let d = |j: usize| sq[i] + sq[j] - 2.0 * gram[(r, j)];
-                    let mut minima: Vec<(f32, usize)> = (0..n)
-                        .filter(|&j| j.abs_diff(i) > tvwin)
-                        .filter(|&j| {
-                            (j == 0 || d(j) <= d(j - 1)) && (j + 1 == n || d(j) <= d(j + 1))
-                        })
-                        .map(|j| (d(j), j))
-                        .collect();
-                    minima.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                    minima.into_iter().take(SCAN_CANDIDATES).map(|(_, j)| j).collect::<Vec<_>>()
-                })
-            })
-            .collect()
+            .map_init(
+                || Mat::<f32>::zeros(SCAN_BLOCK.min(n), n),
+                |gram, block| {
+                    let first = block * SCAN_BLOCK;
+                    let len = SCAN_BLOCK.min(n - first);
+                    if gram.nrows() != len {
+                        *gram = Mat::<f32>::zeros(len, n);
+                    }
+                    matmul(
+                        gram.as_mut(),
+                        Accum::Replace,
+                        c.as_ref().subrows(first, len),
+                        c.as_ref().transpose(),
+                        1.0f32,
+                        Par::Seq,
+                    );
+                    scan_block(gram, &sq[first..first + len], sq, first, tvwin)
+                },
+            )
+            .collect();
+        per_block.into_iter().flatten().collect()
     } else {
         (0..g.nodes())
             .into_par_iter()
@@ -317,6 +444,70 @@ fn candidates(
     out.into_iter().map(|s| s.into_iter().collect()).collect()
 }
 
+/// `f32::total_cmp`'s order as integers (what `total_cmp` compares), so that many values
+/// can be compared with a bound at once.
+fn total_key(x: f32) -> i32 {
+    let b = x.to_bits() as i32;
+    b ^ ((((b >> 31) as u32) >> 1) as i32)
+}
+
+/// For each row `r` of a block of the scan (frame `first + r`, its products with every frame
+/// in `gram`'s row `r`), the frames `j` (`|j - i| > tvwin`) where the distance
+/// `|x_i|^2 + |x_j|^2 - 2 x_i.x_j` has a local minimum over `j`, the `SCAN_CANDIDATES`
+/// smallest (ties: the lower frame). The products are column-major, so the rows are walked
+/// together, one column after another: per row the two previous distances and the best
+/// minima so far; a column's distances are first compared with each row's worst kept minimum
+/// all at once, and only the few below it looked at further.
+fn scan_block(
+    gram: &Mat<f32>,
+    sq_rows: &[f32],
+    sq: &[f32],
+    first: usize,
+    tvwin: usize,
+) -> Vec<Vec<usize>> {
+    let (len, n) = (sq_rows.len(), sq.len());
+    let mut best: Vec<Vec<(f32, usize)>> = vec![Vec::with_capacity(SCAN_CANDIDATES + 1); len];
+    // Per row the key of the worst kept minimum once the list is full (else above any key).
+    let mut worst = vec![i32::MAX; len];
+    // Per row the distances at j - 2 and j - 1, and at j.
+    let (mut before, mut prev, mut cur) = (vec![0.0f32; len], vec![0.0f32; len], vec![0.0f32; len]);
+    // Frame `j - 1` is decided once the distances at `j` are known; at `j == n` there are none.
+    for j in 0..=n {
+        if let Some(&sq_j) = sq.get(j) {
+            for ((o, &g), &sq_r) in cur.iter_mut().zip(gram.col_as_slice(j)).zip(sq_rows) {
+                *o = sq_r + sq_j - 2.0 * g;
+            }
+        }
+        if j > 0 {
+            let f = j - 1;
+            let any = prev.iter().zip(&worst).fold(false, |any, (&v, &w)| any | (total_key(v) < w));
+            if any {
+                for r in 0..len {
+                    let v = prev[r];
+                    if total_key(v) >= worst[r] || f.abs_diff(first + r) <= tvwin {
+                        continue;
+                    }
+                    let local = (f == 0 || v <= before[r]) && (f + 1 == n || v <= cur[r]);
+                    if !local {
+                        continue;
+                    }
+                    let list = &mut best[r];
+                    // After every kept entry of the same distance: those have lower frames.
+                    let at = list.partition_point(|x| x.0.total_cmp(&v).is_le());
+                    list.insert(at, (v, f));
+                    list.truncate(SCAN_CANDIDATES);
+                    if list.len() == SCAN_CANDIDATES {
+                        worst[r] = total_key(list[SCAN_CANDIDATES - 1].0);
+                    }
+                }
+            }
+        }
+        std::mem::swap(&mut before, &mut prev);
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    best.into_iter().map(|list| list.into_iter().map(|(_, j)| j).collect()).collect()
+}
+
 /// The transitions of the clip (step 3 of the module docs), sorted by (from, to).
 fn transitions(
     g: &Graph,
@@ -328,8 +519,7 @@ fn transitions(
 ) -> Vec<Transition> {
     let n = motion.frames;
     let feats = features(motion);
-    let half = ((WINDOW_SECONDS / motion.frame_time) + 1e-9).floor().max(1.0) as usize;
-    let stride = ((SAMPLE_SECONDS / motion.frame_time).round() as usize).max(1);
+    let (half, stride) = (window_half(motion.frame_time), window_stride(motion.frame_time));
     let w = Windows { features: &feats, clip_starts: &motion.clip_starts, total: n, half, stride };
     let steps: Vec<f64> = (0..n.saturating_sub(1))
         .filter(|&f| clip_end(&motion.clip_starts, n, f) > f + 1)
@@ -343,90 +533,100 @@ fn transitions(
     };
 
     use rayon::prelude::*;
-    let per_frame: Vec<Vec<(usize, usize)>> = candidates(g, e, &feats, n, tvwin)
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, partners)| {
-            let mut mine: Vec<(usize, usize)> = Vec::new();
-            // D_w(i, .) once per partner: the slides of nearby candidates cross the same
-            // frames (about half the evaluations on the 11,717-frame library were repeats).
-            let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
-            let mut d_i = |j: usize| *seen.entry(j).or_insert_with(|| w.distance(i, j));
-            for j0 in partners {
-                // Slide j to the local minimum of D_w(i, .) inside its clip.
-                let mut j = j0;
-                let mut dj = d_i(j);
-                loop {
-                    let mut moved = false;
-                    for cand in [j.wrapping_sub(1), j + 1] {
-                        if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
-                            let dc = d_i(cand);
-                            if dc < dj {
-                                j = cand;
-                                dj = dc;
-                                moved = true;
-                                break;
-                            }
+    // Per frame i, its transitions (sorted by partner). Frames in chunks, each chunk's one
+    // after another with one cache of pose distances; the values do not depend on what the
+    // cache holds, so the result is the same for any number of threads.
+    let frame = |i: usize, partners: &[usize], cache: &mut PairCache| -> Vec<Transition> {
+        // D_w(i, .) once per partner: the slides of nearby candidates cross the same
+        // frames (about half the evaluations on the 11,717-frame library were repeats),
+        // and the shifted pairs below are mostly frames a slide has crossed.
+        let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
+        let mut d_i = |j: usize, cache: &mut PairCache| {
+            *seen.entry(j).or_insert_with(|| w.distance_or_above(i, j, f64::INFINITY, Some(cache)))
+        };
+        let mut found: BTreeSet<usize> = BTreeSet::new();
+        for &j0 in partners {
+            // Slide j to the local minimum of D_w(i, .) inside its clip.
+            let mut j = j0;
+            let mut dj = d_i(j, cache);
+            loop {
+                let mut moved = false;
+                for cand in [j.wrapping_sub(1), j + 1] {
+                    if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
+                        let dc = d_i(cand, cache);
+                        if dc < dj {
+                            j = cand;
+                            dj = dc;
+                            moved = true;
+                            break;
                         }
                     }
-                    if !moved {
-                        break;
-                    }
                 }
-                if dj > limit || mine.contains(&(i, j)) {
-                    continue;
-                }
-                // A local minimum in i too.
-                let local_min_i = [i.wrapping_sub(1), i + 1]
-                    .iter()
-                    .filter(|&&c| c < n && in_clip(c, i))
-                    .all(|&c| w.distance(c, j) >= dj);
-                if local_min_i {
-                    mine.push((i, j));
+                if !moved {
+                    break;
                 }
             }
-            mine
+            if dj > limit || found.contains(&j) {
+                continue;
+            }
+            // A local minimum in i too: only whether D_w(c, j) reaches dj matters, so
+            // each sum stops once it does.
+            let local_min_i = [i.wrapping_sub(1), i + 1]
+                .iter()
+                .filter(|&&c| c < n && in_clip(c, i))
+                .all(|&c| w.distance_or_above(c, j, dj, Some(&mut *cache)) >= dj);
+            if local_min_i {
+                found.insert(j);
+            }
+        }
+        // Each local minimum, and the same pair with the partner shifted by up to
+        // `STRETCH` frames: a cyclic clip's loops all last about one cycle, so without
+        // these some lengths could only be met with many short segments; a shifted
+        // landing skips or repeats a few hundredths of a second, is costed by its own
+        // window distance, and is taken only when the length needs it.
+        let shifted: BTreeSet<usize> = found
+            .iter()
+            .flat_map(|&j| {
+                (-(STRETCH as isize)..=STRETCH as isize)
+                    .filter_map(move |d| j.checked_add_signed(d))
+                    .filter(move |&j2| j2 < n && in_clip(j2, j))
+            })
+            .collect();
+        shifted
+            .into_iter()
+            .filter_map(|j| {
+                let minimum = found.contains(&j);
+                let to = j + 1;
+                // The landing stays inside j's clip.
+                if to >= clip_end(&motion.clip_starts, n, j) {
+                    return None;
+                }
+                if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
+                    return None;
+                }
+                let ratio = (d_i(j, cache) / step).sqrt();
+                if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
+                    return None;
+                }
+                let mut cost = ratio + s.penalty;
+                if s.seed != 0 {
+                    cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
+                }
+                Some(Transition { from: i, to, ratio, cost })
+            })
+            .collect()
+    };
+    let partners = candidates(g, e, &feats, n, tvwin);
+    let per_chunk: Vec<Vec<Transition>> = partners
+        .par_chunks(SEARCH_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let first = c * SEARCH_CHUNK;
+            let mut cache = PairCache::for_frames(first, chunk.len(), half);
+            (first..).zip(chunk).flat_map(|(i, ps)| frame(i, ps, &mut cache)).collect()
         })
         .collect();
-    let found: BTreeSet<(usize, usize)> = per_frame.into_iter().flatten().collect();
-    // Each local minimum, and the same pair with the partner shifted by up to `STRETCH`
-    // frames: a cyclic clip's loops all last about one cycle, so without these some lengths
-    // could only be met with many short segments; a shifted landing skips or repeats a few
-    // hundredths of a second, is costed by its own window distance, and is taken only when
-    // the length needs it.
-    let shifted: BTreeSet<(usize, usize)> = found
-        .iter()
-        .flat_map(|&(i, j)| {
-            (-(STRETCH as isize)..=STRETCH as isize)
-                .filter_map(move |d| j.checked_add_signed(d))
-                .filter(move |&j2| j2 < n && in_clip(j2, j))
-                .map(move |j2| (i, j2))
-        })
-        .collect();
-    let shifted: Vec<(usize, usize)> = shifted.into_iter().collect();
-    shifted
-        .into_par_iter()
-        .filter_map(|(i, j)| {
-            let minimum = found.contains(&(i, j));
-            let to = j + 1;
-            // The landing stays inside j's clip.
-            if to >= clip_end(&motion.clip_starts, n, j) {
-                return None;
-            }
-            if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
-                return None;
-            }
-            let ratio = (w.distance(i, j) / step).sqrt();
-            if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
-                return None;
-            }
-            let mut cost = ratio + s.penalty;
-            if s.seed != 0 {
-                cost *= 1.0 + 0.5 * jitter(s.seed, i, to);
-            }
-            Some(Transition { from: i, to, ratio, cost })
-        })
-        .collect()
+    per_chunk.into_iter().flatten().collect()
 }
 
 /// An arc between decision frames.
@@ -709,9 +909,10 @@ const BYTES_PER_STATE: u128 = 12;
 
 /// Bytes the planner holds besides the exact-length tables, an upper bound: the features and
 /// poses of every frame, the candidate sets from the graph's edges and the scan, the
-/// transitions, decision frames and arcs made from them, the cheapest-path tables, and the
-/// scan's per-thread rows. The exact-length tables depend on the decision frames, which only
-/// the planner finds: [`plan_within`] checks them against what is left of a budget.
+/// transitions, decision frames and arcs made from them, the cheapest-path tables, the scan's
+/// per-thread rows and the transition search's per-thread caches. The exact-length tables
+/// depend on the decision frames, which only the planner finds: [`plan_within`] checks them
+/// against what is left of a budget.
 pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let n = motion.frames as u128;
     let joints = &motion.skeleton.joints;
@@ -726,16 +927,19 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let threads = threads.max(1) as u128;
     let scan = if motion.frames <= SCAN_LIMIT {
         // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
-        // block of Gram products and one row's local minima.
+        // block of Gram products, and (at most) one row's local minima.
         n * (3 * 3 * points * 4 + 4) + threads * (SCAN_BLOCK as u128 * n * 4 + n * 16)
     } else {
         threads * n * 16
     };
+    // Per thread the transition search's cache of pose distances.
+    let search =
+        threads * PairCache::bytes(SEARCH_CHUNK, window_half(motion.frame_time), motion.frames);
     // The cheapest-path search over (stage, decision frame): best and predecessor per
     // state and the heap, for the request's via frames and the variety frames.
     let stages = 2 + MAX_COVER_VIAS as u128;
     let cheapest = stages * n * (16 + 16 + 32);
-    features + candidates + scan + cheapest
+    features + candidates + scan + search + cheapest
 }
 
 /// [`plan`] with a memory budget for the exact-length tables: a request whose tables would
@@ -746,6 +950,22 @@ pub fn plan_within(
     motion: &Motion,
     s: &SequenceSettings,
     max_table_bytes: u128,
+) -> Result<Path, SequenceError> {
+    plan_using(g, e, motion, s, max_table_bytes, transitions)
+}
+
+/// The signature of [`transitions`] (and of the baseline's copy).
+type TransitionSearch =
+    fn(&Graph, &Embedding, &Motion, &SequenceSettings, usize, f64) -> Vec<Transition>;
+
+/// [`plan_within`] with the transition search given.
+fn plan_using(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+    max_table_bytes: u128,
+    transitions: TransitionSearch,
 ) -> Result<Path, SequenceError> {
     crate::check_inputs(g, e)?;
     if motion.frames != g.total_frames {
@@ -1153,6 +1373,23 @@ fn exact_length(
     }
     arcs.reverse();
     Some(arcs)
+}
+
+#[cfg(any(test, feature = "bench-baseline"))]
+#[path = "motion_graph_baseline.rs"]
+mod baseline;
+
+/// The planner with its transition search as before issue 12's changes, for
+/// `benches/planner.rs` to time against [`plan`] in the same run. Not part of the API.
+#[cfg(feature = "bench-baseline")]
+#[doc(hidden)]
+pub fn plan_baseline(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+) -> Result<Path, SequenceError> {
+    plan_using(g, e, motion, s, u128::MAX, baseline::transitions)
 }
 
 #[cfg(test)]
