@@ -41,13 +41,14 @@ const BASE: &[&str] = &[
     "0.7 80.75 -2.8 0.2 0.4 0.6 10.5 -2 0.25 5 6 7",
 ];
 
-/// `BASE` with each (1-based line, text) replaced; a text may hold several lines.
+/// `BASE` with each (1-based line, text) replaced; a text may hold several lines, and an
+/// empty text removes the line.
 fn edited(edits: &[(usize, &str)]) -> String {
-    let mut lines: Vec<String> = BASE.iter().map(|l| (*l).to_string()).collect();
+    let mut lines: Vec<Option<String>> = BASE.iter().map(|l| Some((*l).to_string())).collect();
     for (line, text) in edits {
-        lines[line - 1] = (*text).to_string();
+        lines[line - 1] = (!text.is_empty()).then(|| (*text).to_string());
     }
-    lines.join("\n") + "\n"
+    lines.into_iter().flatten().collect::<Vec<_>>().join("\n") + "\n"
 }
 
 /// Exit 2, no panic, every word in `must` and no `out` left (see common::assert_bad_input).
@@ -63,6 +64,7 @@ fn bvh_text_errors_name_file_line_and_problem() {
     let cases: &[(&[(usize, &str)], &[&str], usize, &str)] = &[
         (&[(20, "}\nROOT other")], &[], 21, "second ROOT: a BVH file holds one skeleton"),
         (&[(3, "x")], &[], 3, "expected `{` on a line of its own, found `x`"),
+        (&[(4, "")], &[], 2, "joint `hips` has no OFFSET"),
         (&[(4, "\tOFFSET 0 0 0\n\tOFFSET 0 0 0")], &[], 5, "second OFFSET in joint `hips`"),
         (&[(9, "\t\tCHANNELS x Zrotation")], &[], 9, "`CHANNELS` needs a channel count, found `x`"),
         (

@@ -683,3 +683,70 @@ fn the_example_message() {
     .unwrap_err();
     assert_eq!(err.to_string(), "16_15.amc:6: bone `hip` (dof rx ry rz) needs 3 numbers, found 2");
 }
+
+/// Each malformed ASF/AMC file says what is wrong in words (the test above checks the variant
+/// and the file:line prefix; this one reads the text a user sees).
+#[test]
+fn each_bad_file_says_what_is_wrong() {
+    let words: &[(&str, &str)] = &[
+        ("asf_missing_hierarchy.asf", "no `:hierarchy` section"),
+        ("asf_bone_without_parent.asf", "bone `spine` has no parent in `:hierarchy`"),
+        (
+            "asf_hierarchy_cycle.asf",
+            "bone `hip` is its own ancestor: `:hierarchy` has a cycle that does not reach `root`",
+        ),
+        ("asf_unknown_bone_in_hierarchy.asf", "unknown bone `kne` (not defined in `:bonedata`)"),
+        (
+            "asf_second_parent.asf",
+            "bone `spine` is already a child of `root` (line 45); a bone has one parent",
+        ),
+        ("asf_non_numeric_length.asf", "`two` (number 2 on the line) is not a number"),
+        ("asf_nan_direction.asf", "`nan` (number 3 on the line) is not finite"),
+        ("asf_short_direction.asf", "`direction` needs 3 numbers, found 2"),
+        ("asf_duplicate_bone.asf", "bone `hip` is already defined on line 18"),
+        (
+            "asf_translation_dof.asf",
+            "dof `tx` of bone `knee` is not supported (bones other than the root take rotation \
+             dofs only)",
+        ),
+        ("asf_limits_count.asf", "`limits` of bone `knee` (a pair per dof, 1 dofs on line 33) needs 2 numbers, found 4"),
+        ("asf_bad_axis_order.asf", "unknown rotation order `XYY` (expected a permutation of XYZ"),
+        ("asf_unterminated_bone.asf", "`begin` inside the bone block opened on line 27 (no `end`)"),
+        ("asf_unknown_section.asf", "unknown ASF section `:hierarchie` (expected :version,"),
+        ("asf_empty.asf", "file is empty"),
+        ("asf_binary_garbage.asf", "not UTF-8 text (binary data or another encoding)"),
+        ("amc_unknown_bone.amc", "unknown bone `kne` (not defined in base.asf)"),
+        ("amc_wrong_value_count.amc", "bone `hip` (dof rx ry rz) needs 3 numbers, found 2"),
+        ("amc_non_numeric.amc", "`x21` (number 3 on the line) is not a number"),
+        ("amc_nan.amc", "`NaN` (number 3 on the line) is not finite"),
+        ("amc_frame_out_of_sequence.amc", "frame number `4` out of sequence, expected 3"),
+        ("amc_missing_bone.amc", "frame 2 has no line for bone `knee`"),
+        ("amc_duplicate_bone.amc", "bone `hip` appears twice in frame 2 (first on line 10)"),
+        ("amc_truncated.amc", "frame 3 has no line for bone `hip`"),
+        (
+            "amc_no_frames.amc",
+            "no frames (an AMC file lists a frame number, then one line per bone)",
+        ),
+        ("amc_unknown_keyword.amc", "unknown AMC keyword `:DEGREE` (expected :FULLY-SPECIFIED, :DEGREES or :RADIANS)"),
+        ("amc_empty.amc", "file is empty"),
+        ("amc_binary_garbage.amc", "not UTF-8 text (binary data or another encoding)"),
+    ];
+    let tmp = tempfile::tempdir().unwrap();
+    let (asf, amc) = (tmp.path().join("base.asf"), tmp.path().join("base.amc"));
+    std::fs::write(&asf, join(&base_asf())).unwrap();
+    std::fs::write(&amc, join(&base_amc())).unwrap();
+    let all = cases();
+    assert_eq!(words.len(), all.len(), "a case without its words");
+    for (name, _, _, _) in all {
+        let expected = words.iter().find(|(n, _)| *n == name).map(|(_, w)| *w);
+        let expected = expected.unwrap_or_else(|| panic!("{name}: no words to expect"));
+        let path = bad_dir().join(name);
+        let result = if name.ends_with(".asf") {
+            read_asf_amc_files(&path, &amc, &ReadOptions::default())
+        } else {
+            read_asf_amc_files(&asf, &path, &ReadOptions::default())
+        };
+        let msg = result.unwrap_err().to_string();
+        assert!(msg.contains(expected), "{name}: `{msg}` should say `{expected}`");
+    }
+}
