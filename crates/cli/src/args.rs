@@ -119,7 +119,10 @@ pub struct MotionOpts {
     #[arg(long, default_value = "auto")]
     pub lead_in: reseq_mocap::LeadIn,
     /// Override the file's frame time in seconds (60_01 is labelled 120 Hz but is 60 Hz).
-    #[arg(long)]
+    // allow_negative_numbers here and on every real-valued flag: `--frame-time -1` then
+    // reaches the range check, whose message names the flag and its rule; clap would read
+    // `-1` as an unknown flag.
+    #[arg(long, allow_negative_numbers = true)]
     pub frame_time: Option<f64>,
     /// Keep every N-th frame after the lead-in (30 Hz from 120 Hz is 4).
     #[arg(long, default_value_t = 1)]
@@ -221,7 +224,7 @@ pub struct MetricOpts {
     #[arg(long, value_enum, default_value = "l2")]
     pub metric: MetricArg,
     /// Weight of the velocity term of the Lee metric.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub velocity_weight: f64,
     /// The Lee metric's weighted joints, for a skeleton no built-in naming profile fits:
     /// `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left then right).
@@ -280,10 +283,10 @@ pub struct GraphOpts {
     pub k: reseq_graph::KChoice,
     /// ST-Isomap divisor for adjacent temporal neighbours (default 1 for jenkins, 10 for
     /// reweight).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub c_atn: Option<f64>,
     /// ST-Isomap divisor for non-trivial neighbours.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     pub c_ctn: f64,
     /// ST-Isomap temporal window in frames (default floor(0.15 s / frame time), at least 1).
     #[arg(long)]
@@ -339,7 +342,7 @@ pub struct SequenceOpts {
     #[arg(long, conflicts_with = "seconds")]
     pub frames: Option<usize>,
     /// Output length in seconds (the frames it makes at the clip's frame time, rounded).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seconds: Option<f64>,
     /// Frames the path must pass through, in order (comma separated).
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_parser = frame_number)]
@@ -353,18 +356,18 @@ pub struct SequenceOpts {
     pub playback: Option<PlaybackArg>,
     /// Forward playback: extra cost of each transition, in embedding units, on top of its
     /// embedding distance (0: the shortest forward path; larger: fewer jumps).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub jump_cost: f64,
     /// Motion-graph playback: the largest window distance of a transition, in units of the
     /// clip's own median step between consecutive windows.
-    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_THRESHOLD)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = reseq_sequence::motion_graph::DEFAULT_THRESHOLD)]
     pub threshold: f64,
     /// Motion-graph playback: the fixed cost of a transition on top of its distance (in the
     /// same units); larger gives fewer, longer copied segments.
-    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_PENALTY)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = reseq_sequence::motion_graph::DEFAULT_PENALTY)]
     pub penalty: f64,
     /// Motion-graph playback: the least playback between two transitions, in seconds.
-    #[arg(long, default_value_t = reseq_sequence::motion_graph::DEFAULT_DWELL_SECONDS)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = reseq_sequence::motion_graph::DEFAULT_DWELL_SECONDS)]
     pub dwell: f64,
     /// Motion-graph playback: 0 gives the cheapest path; another seed a variation of the same
     /// request (deterministic per seed).
@@ -408,7 +411,7 @@ pub struct PostOpts {
     #[arg(long, value_enum)]
     pub blend: Option<BlendArg>,
     /// Length of a blend in seconds.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.2)]
     pub blend_window: f64,
     /// With --root reintegrate: `match-source` (the default) brings the output's net turn to
     /// the source's with a slow constant yaw rate (at most 8 degrees/s), so that a lengthened

@@ -86,13 +86,20 @@ fn checked(path: &Path, folder: bool) -> Result<PathBuf> {
     if meta.as_ref().is_some_and(|m| m.file_type().is_symlink()) {
         let link = std::fs::read_link(path).map(|l| l.display().to_string()).unwrap_or_default();
         if !FOLLOW_SYMLINKS.load(Ordering::Relaxed) {
-            if std::fs::metadata(path).is_err() {
-                bail!(
+            match std::fs::metadata(path) {
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
                     "output {} is a dangling symbolic link (to {link}, which does not exist); \
                      reseq does not write through links: remove the link, or give \
                      --follow-symlinks to create {link}",
                     path.display()
-                );
+                ),
+                // A loop of links (ELOOP) or a target that cannot be looked at: not dangling.
+                Err(e) => bail!(
+                    "output {} is a symbolic link (to {link}) that cannot be followed: {e}; \
+                     reseq does not write through links: remove the link",
+                    path.display()
+                ),
+                Ok(_) => {}
             }
             bail!(
                 "output {} is a symbolic link (to {link}); reseq does not replace links or \

@@ -201,3 +201,214 @@ fn bad_fixture_artifacts_give_their_messages() {
         refused(&reseq(&["tangent", s(&art), "-o", s(&out)]), &out, &[&at, words]);
     }
 }
+
+// ---------- flags and the request ----------
+
+/// `reseq run walk.bvh --start 200 --end 40 FLAGS -o DIR`.
+fn run_with(dir: &Path, flags: &[&str]) -> (std::process::Output, std::path::PathBuf) {
+    let out = dir.join("run");
+    let walk = fixture("walk.bvh");
+    let mut args = vec!["run", &walk, "--start", "200", "--end", "40"];
+    args.extend(flags);
+    args.extend(["-o", s(&out)]);
+    (reseq(&args), out)
+}
+
+/// Each out-of-range setting names its flag and the rule; negative values given as a
+/// separate word (`--c-ctn -1`) reach the same check as `--c-ctn=-1`.
+#[test]
+fn out_of_range_flags_name_the_flag_and_the_rule() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["--frame-time", "-1"], "--frame-time must be a positive number of seconds, not -1"),
+        (&["--every", "0"], "--every must be at least 1"),
+        (&["--velocity-weight", "-1"], "--velocity-weight must be a non-negative number, not -1"),
+        (&["--c-ctn", "-1"], "--c-ctn must be a positive number, not -1"),
+        (&["--c-atn=0"], "--c-atn must be a positive number, not 0"),
+        (&["--tvwin", "0"], "--tvwin must be at least 1 frame"),
+        (&["--landmarks", "0"], "--landmarks must be at least 1 (leave it out for all-pairs geodesics)"),
+        (&["--jump-cost", "-1"], "--jump-cost must be a finite number >= 0, not -1"),
+        (&["--threshold", "-1"], "--threshold must be a finite number >= 0, not -1"),
+        (&["--penalty=inf"], "--penalty must be a finite number >= 0, not inf"),
+        (&["--seconds", "-1"], "--seconds must be a finite number of seconds > 0, not -1"),
+        (&["--blend-window", "-1"], "--blend-window must be a finite number of seconds >= 0, not -1"),
+        (&["--frames", "0"], "--frames must be at least 1"),
+        (&["--threads", "0"], "--threads must be at least 1"),
+        (&["--landmarks", "100000"], "--landmarks 100000 is more than the 360 frames of the motion"),
+        (&["--every", "1000"], "the motion has 1 frame(s) after the lead-in is dropped and --every is applied; re-sequencing needs at least 2"),
+        (&["--max-file-bytes", "10"], "walk.bvh: 161027 bytes is over the 10-byte limit for an input file (raise the limit with --max-file-bytes)"),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (flags, words) in cases {
+        let (o, out) = run_with(dir.path(), flags);
+        refused(&o, &out, &[words]);
+    }
+    // A negative count is no flag clap knows; the message says what counts are.
+    let (o, out) = run_with(dir.path(), &["--every", "-1"]);
+    refused(&o, &out, &["unexpected `-1`: reseq's counts, sizes and frame numbers are 0 or more"]);
+    // A frame number past the clip names the flag and the range.
+    let walk = fixture("walk.bvh");
+    let out = dir.path().join("run");
+    let o = reseq(&["run", &walk, "--start", "2000", "--end", "40", "-o", s(&out)]);
+    refused(
+        &o,
+        &out,
+        &["--start 2000 is out of range: the motion has 360 frames (0..=359, counted after the lead-in)"],
+    );
+}
+
+/// Each malformed `--joint-map` says what is wrong with it, after the usage.
+#[test]
+fn a_malformed_joint_map_says_what_is_wrong() {
+    let usage = "--joint-map must be `hips=L,R knees=L,R shoulders=L,R elbows=L,R`";
+    let cases: &[(&str, &str)] = &[
+        ("hips", "; `hips` has no `=`"),
+        ("hips=a,b knees=a,b shoulders=a,b elbows=a,b feet=a,b", "; unknown role `feet`"),
+        ("hips=a knees=a,b shoulders=a,b elbows=a,b", "; `hips=a` must name two joints, `L,R`"),
+        ("hips=a,b hips=a,b shoulders=a,b elbows=a,b", "; `hips` is given twice"),
+        ("hips=a,b shoulders=a,b elbows=a,b", "; `knees` is missing"),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (map, words) in cases {
+        let (o, out) = run_with(dir.path(), &["--metric", "lee", "--joint-map", map]);
+        refused(&o, &out, &[usage, words]);
+    }
+}
+
+/// The Lee metric on a skeleton that no naming profile knows asks for a joint map.
+#[test]
+fn lee_on_an_unknown_skeleton_asks_for_a_joint_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("x.bvh");
+    std::fs::write(&clip, edited(&[])).unwrap();
+    let out = dir.path().join("run");
+    let o = reseq(&["run", s(&clip), "--start", "0", "--end", "2", "--metric", "lee", "-o", s(&out)]);
+    refused(
+        &o,
+        &out,
+        &[
+            "the skeleton matches none of the joint naming profiles (",
+            "and no joint map was given; give a map naming its hips, knees, shoulders and elbows. Its joints are: hips, knee, foot",
+            ". Give it with --joint-map 'hips=L,R knees=L,R shoulders=L,R elbows=L,R', or use --metric l2",
+        ],
+    );
+}
+
+/// ASF/AMC order on the command line.
+#[test]
+fn asf_and_amc_must_come_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let (asf, amc) = (dir.path().join("s.asf"), dir.path().join("t.amc"));
+    std::fs::write(&asf, ":bonedata\n").unwrap();
+    std::fs::write(&amc, "1\n").unwrap();
+    let out = dir.path().join("m.art");
+    let o = reseq(&["parse", s(&amc), "-o", s(&out)]);
+    refused(&o, &out, &["t.amc: an .amc motion needs its .asf skeleton before it on the command line (for example `16.asf 16_15.amc`)"]);
+    let o = reseq(&["parse", s(&asf), "-o", s(&out)]);
+    refused(&o, &out, &["s.asf: an .asf skeleton needs at least one .amc motion after it"]);
+}
+
+// ---------- standard input ----------
+
+fn reseq_stdin(args: &[&str], stdin: std::process::Stdio) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_reseq"))
+        .args(args)
+        .stdin(stdin)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn standard_input_errors_name_stdin() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.art");
+    let o = reseq(&["parse", "-", "-", "-o", s(&out)]);
+    refused(&o, &out, &["`-` (standard input) is given more than once; it can be read only once"]);
+    let text = dir.path().join("t.txt");
+    std::fs::write(&text, "hello\n").unwrap();
+    let o = reseq_stdin(&["parse", "-", "-o", s(&out)], std::fs::File::open(&text).unwrap().into());
+    refused(&o, &out, &["<stdin>: cannot tell its format (a BVH starts with HIERARCHY, an .asf has a :bonedata section, an .amc holds :FULLY-SPECIFIED or numbered frames); give --format bvh|asf-amc"]);
+    let walk = std::fs::File::open(repo().join("fixtures/walk.bvh")).unwrap();
+    let o = reseq_stdin(&["parse", "-", "--max-file-bytes", "10", "-o", s(&out)], walk.into());
+    refused(&o, &out, &["<stdin>: more than 10 bytes came out of it, over the 10-byte limit for an input file (raise the limit with --max-file-bytes)"]);
+    // Standard input that is a folder cannot be read (EISDIR): bad input, exit 2.
+    let folder = std::fs::File::open(dir.path()).unwrap();
+    let o = reseq_stdin(&["parse", "-", "-o", s(&out)], folder.into());
+    refused(&o, &out, &["cannot read <stdin>: "]);
+}
+
+// ---------- outputs ----------
+
+#[cfg(unix)]
+#[test]
+fn outputs_that_are_not_plain_files_are_refused() {
+    use std::os::unix::fs::symlink;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let walk = fixture("walk.bvh");
+    let parse_to = |out: &Path| reseq(&["parse", &walk, "-o", s(out)]);
+    symlink("nowhere", d.join("dangling")).unwrap();
+    let o = parse_to(&d.join("dangling"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("output "), "{}", text(&o));
+    assert!(
+        text(&o).contains("dangling is a dangling symbolic link (to nowhere, which does not exist); reseq does not write through links: remove the link, or give --follow-symlinks to create nowhere"),
+        "{}",
+        text(&o)
+    );
+    assert!(!d.join("nowhere").exists());
+    std::fs::write(d.join("target.art"), "kept").unwrap();
+    symlink("target.art", d.join("link.art")).unwrap();
+    let o = parse_to(&d.join("link.art"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("link.art is a symbolic link (to target.art); reseq does not replace links or write through them: remove the link, or give --follow-symlinks to write to target.art"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(d.join("target.art")).unwrap(), "kept");
+    // A loop of links is no dangling link; followed, the chain is too long.
+    symlink("loop2", d.join("loop1")).unwrap();
+    symlink("loop1", d.join("loop2")).unwrap();
+    let o = parse_to(&d.join("loop1"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("loop1 is a symbolic link (to loop2) that cannot be followed: "), "{}", text(&o));
+    let o = reseq(&["--follow-symlinks", "parse", &walk, "-o", s(&d.join("loop1"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("loop1: more than 40 symbolic links in a chain"), "{}", text(&o));
+
+    std::fs::create_dir(d.join("folder")).unwrap();
+    let o = parse_to(&d.join("folder"));
+    refused(&o, &d.join("folder/x"), &["output ", "folder is a folder; give a file name"]);
+    std::fs::write(d.join("file.txt"), "kept").unwrap();
+    let (o, _) = run_with(d, &[]);
+    assert_ok(&o);
+    let walk2 = fixture("walk.bvh");
+    let o = reseq(&["run", &walk2, "--start", "200", "--end", "40", "-o", s(&d.join("file.txt"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("file.txt exists and is not a folder"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(d.join("file.txt")).unwrap(), "kept");
+    // Under a file there is no folder to look in (ENOTDIR).
+    let under = d.join("file.txt").join("m.art");
+    let o = parse_to(&under);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("cannot look at the output "), "{}", text(&o));
+    assert!(text(&o).contains("file.txt/m.art: "), "{}", text(&o));
+}
+
+#[cfg(unix)]
+#[test]
+fn fifos_are_never_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mkfifo = |p: &Path| {
+        let ok = std::process::Command::new("mkfifo").arg(p).status().unwrap().success();
+        assert!(ok, "mkfifo {}", p.display());
+    };
+    mkfifo(&d.join("fifo.art"));
+    let walk = fixture("walk.bvh");
+    let o = reseq(&["parse", &walk, "-o", s(&d.join("fifo.art"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("fifo.art is a FIFO (named pipe); reseq writes only regular files and folders (it never replaces anything else): write to a file and copy it there"), "{}", text(&o));
+    std::fs::create_dir(d.join("run")).unwrap();
+    mkfifo(&d.join("run/motion.art"));
+    let (o, _) = run_with(d, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("motion.art is a FIFO (named pipe); reseq replaces only regular files in an output folder: remove it first"), "{}", text(&o));
+    assert_eq!(std::fs::read_dir(d.join("run")).unwrap().count(), 1, "only the FIFO stays");
+}

@@ -22,7 +22,9 @@ pub use run::RunDir;
 /// What went wrong while rendering; messages say what and where.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    #[error("{0}")]
+    // Transparent: with `{0}` and `#[from]` the artifact's message was printed twice, once
+    // as this error's text and again as its source (`reseq plot` on a folder without a run).
+    #[error(transparent)]
     Artifact(#[from] reseq_artifacts::ArtifactError),
     #[error("cannot read {path}: {error}")]
     Read { path: String, error: std::io::Error },
