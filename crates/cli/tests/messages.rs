@@ -234,7 +234,7 @@ fn out_of_range_flags_name_the_flag_and_the_rule() {
         (&["--frames", "0"], "--frames must be at least 1"),
         (&["--threads", "0"], "--threads must be at least 1"),
         (&["--landmarks", "100000"], "--landmarks 100000 is more than the 360 frames of the motion"),
-        (&["--every", "1000"], "the motion has 1 frame(s) after the lead-in is dropped and --every is applied; re-sequencing needs at least 2"),
+        (&["--every", "1000"], "the motion has 1 frame(s) after the lead-in is dropped and --every is applied; re-sequencing needs at least 2 (try --lead-in keep, or a smaller --every)"),
         (&["--max-file-bytes", "10"], "walk.bvh: 161027 bytes is over the 10-byte limit for an input file (raise the limit with --max-file-bytes)"),
     ];
     let dir = tempfile::tempdir().unwrap();
@@ -411,4 +411,142 @@ fn fifos_are_never_replaced() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("motion.art is a FIFO (named pipe); reseq replaces only regular files in an output folder: remove it first"), "{}", text(&o));
     assert_eq!(std::fs::read_dir(d.join("run")).unwrap().count(), 1, "only the FIFO stays");
+}
+
+// ---------- the stage commands ----------
+
+/// A clip whose skeleton is its root alone (global dof excluded, nothing to linearise).
+const ROOT_ONLY: &str = "HIERARCHY\nROOT hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition \
+                         Yposition Zposition Zrotation Yrotation Xrotation\n\tEnd Site\n\t{\n\t\t\
+                         OFFSET 0 1 0\n\t}\n}\nMOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0 0 0 0\n1 \
+                         0 0 0 0 0\n2 0 0 0 0 0\n";
+
+/// A stage command's failure names the stage and the artifacts it read, then the stage's own
+/// words.
+#[test]
+fn stage_command_errors_name_the_stage_and_its_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (o, run) = run_with(d, &[]);
+    assert_ok(&o);
+    let art = |name: &str| run.join(name).display().to_string();
+    let out = d.join("out.art");
+
+    let root = d.join("root.bvh");
+    std::fs::write(&root, ROOT_ONLY).unwrap();
+    let m = d.join("root.art");
+    assert_ok(&reseq(&["parse", s(&root), "-o", s(&m)]));
+    let o = reseq(&["tangent", s(&m), "-o", s(&out)]);
+    refused(
+        &o,
+        &out,
+        &["tangent stage on ", "root.art: the skeleton has only its root joint (hips); with global degrees of freedom excluded the frame vectors would be empty (include them, or use a skeleton with more joints)"],
+    );
+    // min-k runs the stages in one go: the stage is named without a file.
+    let o = reseq(&["min-k", s(&root)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("error: tangent stage: the skeleton has only its root joint"), "{}", text(&o));
+
+    let clip = d.join("x.bvh");
+    std::fs::write(&clip, edited(&[])).unwrap();
+    let (xm, xt) = (d.join("x-motion.art"), d.join("x-tangent.art"));
+    assert_ok(&reseq(&["parse", s(&clip), "-o", s(&xm)]));
+    assert_ok(&reseq(&["tangent", s(&xm), "-o", s(&xt)]));
+    let o = reseq(&["metric", s(&xm), s(&xt), "--metric", "lee", "-o", s(&out)]);
+    refused(&o, &out, &["metric stage on ", "x-motion.art and ", "x-tangent.art: the skeleton matches none"]);
+    let o = reseq(&["min-k", s(&clip), "--metric", "lee"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("error: metric stage: the skeleton matches none"), "{}", text(&o));
+
+    let o = reseq(&["graph", &art("distances.art"), "--k", "1", "-o", s(&out)]);
+    refused(&o, &out, &["graph stage on ", "distances.art: the neighbourhood graph with k = 1 has 132 connected components; the smallest k that connects it is 6: use --k 6, --connect to join the components by their closest frames, or --keep-largest to keep only the largest component"]);
+    let o = reseq(&["geodesic", &art("graph.art"), "--landmarks", "100000", "-o", s(&out)]);
+    refused(&o, &out, &["geodesic stage on ", "graph.art: --landmarks 100000 is out of range: it must be from 1 to the 360 nodes"]);
+    let (g, e) = (art("graph.art"), art("embedding.art"));
+    let o = reseq(&["sequence", &g, &e, "--start", "10", "--end", "1", "-o", s(&out)]);
+    refused(&o, &out, &["sequence stage on ", "graph.art and ", "embedding.art: motion-graph playback compares poses: give the motion artifact with --motion motion.art (or choose --playback forward or --paper)"]);
+
+    // A path and a motion of different runs.
+    let hinge = fixture("hinge.bvh");
+    let hm = d.join("hinge-motion.art");
+    assert_ok(&reseq(&["parse", &hinge, "-o", s(&hm)]));
+    let o = reseq(&["postprocess", s(&hm), &art("path.art"), "-o", s(&out)]);
+    refused(&o, &out, &["postprocess stage on ", "hinge-motion.art and ", "path.art: "]);
+
+    // A neighbour table is no matrix.
+    let npy = d.join("g.npy");
+    let o = reseq(&["export", &art("graph.art"), "-o", s(&npy)]);
+    refused(&o, &npy, &["graph.art: a graph artifact is a table of frame numbers and distances, not one matrix; export it with --format csv"]);
+}
+
+// ---------- quality, render, plot ----------
+
+#[test]
+fn quality_errors_name_the_clip() {
+    let dir = tempfile::tempdir().unwrap();
+    let walk = fixture("walk.bvh");
+    let o = reseq(&["quality", &walk, "--feet", "lFoot"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--feet must be two joint names, `LEFT,RIGHT`, not `lFoot`"), "{}", text(&o));
+    for (flags, words) in [
+        (&["--feet", "a,b"][..], "foot joint `a` is not in the skeleton (joints: hip, abdomen,"),
+        (&["--feet", "lFoot,lFoot"], "the two feet must be different joints, got `lFoot` twice"),
+        (&["--foot-height=-1"], "foot height must be a finite number >= 0, not -1"),
+    ] {
+        let mut args = vec!["quality", &walk];
+        args.extend(flags);
+        let o = reseq(&args);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains("cannot score "), "{}", text(&o));
+        assert!(text(&o).contains(words), "{words}: {}", text(&o));
+    }
+    let clip = dir.path().join("x.bvh");
+    std::fs::write(&clip, edited(&[])).unwrap();
+    let o = reseq(&["quality", s(&clip)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("x.bvh: the skeleton matches none of the joint naming profiles (MotionBuilder/Mixamo, Daz, 3dsMax, CMU ASF) for the Lee weights; joints: hips, knee, foot"), "{}", text(&o));
+    let json = dir.path().join("report.json");
+    std::fs::write(&json, "{}\n").unwrap();
+    let o = reseq(&["quality", s(&json)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("cannot read "), "{}", text(&o));
+    assert!(text(&o).contains("report.json:1: expected `HIERARCHY`"), "{}", text(&o));
+    let o = reseq_stdin(&["quality", "-"], std::fs::File::open(&json).unwrap().into());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("<stdin>: not a BVH (it does not start with HIERARCHY)"), "{}", text(&o));
+}
+
+#[test]
+fn render_and_plot_say_what_they_need() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (o, run) = run_with(d, &[]);
+    assert_ok(&o);
+    let gif = d.join("a.gif");
+    let o = reseq(&["render", s(&run), "--up", "y", "-o", s(&gif)]);
+    refused(&o, &gif, &["--up applies to a clip; ", "run is a run folder, whose motion.art records its up axis"]);
+    let bvh = run.join("resequenced.bvh");
+    let o = reseq(&["render", s(&bvh), "--compare", "-o", s(&gif)]);
+    refused(&o, &gif, &["--compare needs a run folder (source and result); ", "resequenced.bvh is a clip"]);
+    let o = reseq(&["render", s(&bvh)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("give -o FILE.gif and/or --sheet FILE.png for a clip"), "{}", text(&o));
+
+    // A folder that holds no run: the missing file is named once.
+    let empty = d.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    for cmd in [&["render", s(&empty), "-o", s(&gif)][..], &["plot", s(&empty)]] {
+        let o = reseq(cmd);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let all = text(&o);
+        assert!(all.contains("reading "), "{all}");
+        assert_eq!(all.matches("motion.art: cannot read").count(), 1, "{all}");
+        assert!(!gif.exists());
+    }
+    // A run without its graph has nothing to plot.
+    std::fs::remove_file(run.join("graph.art")).unwrap();
+    let o = reseq(&["plot", s(&run), "-o", s(&d.join("plots"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("run has no graph.art or no embedding.art to plot"), "{}", text(&o));
+    assert!(!d.join("plots").exists());
 }
