@@ -662,3 +662,75 @@ fn short_lists_are_errors_that_say_how_to_fix_them() {
     let e = build_from_neighbours(&nb, &isomap(1)).unwrap_err();
     assert!(matches!(e, GraphError::InvalidNeighbours(_)), "{e}");
 }
+
+/// The words of each error a user can meet (issue 13: every message read by a test).
+#[test]
+fn each_error_reads_as_it_should() {
+    let msg = |r: Result<Graph, GraphError>| r.unwrap_err().to_string();
+    let zero = dist(0, vec![], vec![]);
+    assert_eq!(msg(build(&zero, &isomap(1))), "the distance matrix has no frames");
+    assert_eq!(
+        msg(build(&line(&[3.0]), &isomap(1))),
+        "a neighbourhood graph needs at least 2 frames, the distance matrix has 1"
+    );
+    let d = line(&[0.0, 1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(msg(build(&d, &isomap(0))), "k must be at least 1");
+    let s = GraphSettings { c_ctn: 0.0, ..isomap(1) };
+    assert_eq!(msg(build(&d, &s)), "c_ctn = 0 must be a positive finite number");
+    assert_eq!(msg(build(&d, &st(StVariant::Jenkins, 1, 0))), "tvwin must be at least 1 frame");
+    let mut asym = d.clone();
+    asym.values[1] = 1.5;
+    assert!(msg(build(&asym, &isomap(1))).starts_with("invalid distance matrix: "));
+    let overflow = GraphSettings { c_ctn: 1e-320, ..st(StVariant::Jenkins, 2, 1) };
+    let e = msg(build(&line(&[0.0, 1.0, 2.5, 4.5, 7.0, 10.0]), &overflow));
+    assert!(e.starts_with("the edge between frames "), "{e}");
+    assert!(e.contains("is not finite; use larger divisors (--c-atn, --c-ctn)"), "{e}");
+    let both = GraphSettings { connect: true, keep_largest: true, ..isomap(1) };
+    assert_eq!(msg(build(&d, &both)), "--connect and --keep-largest exclude each other: choose one");
+
+    // From neighbour lists.
+    let ten = line(&(0..10).map(f64::from).collect::<Vec<_>>());
+    assert_eq!(
+        msg(build_from_neighbours(&lists(&ten, 2), &isomap(3))),
+        "k = 3 needs more neighbours than the 2 the metric stage kept per frame: rerun it \
+         keeping more (--neighbours 3 or more)"
+    );
+    assert_eq!(
+        msg(build_from_neighbours(&lists(&ten, 4), &st(StVariant::Jenkins, 3, 2))),
+        "frame 0's 4 nearest frames hold fewer than the 2 non-trivial neighbours ST-Isomap needs \
+         at k = 3 (the rest are within tvwin = 2 frames of it or of a neighbour already chosen): \
+         rerun the metric stage keeping more (--neighbours 8)"
+    );
+    let mut nb = lists(&ten, 2);
+    nb.indices[0] = 0;
+    assert!(msg(build_from_neighbours(&nb, &isomap(1))).starts_with("invalid neighbour lists: "));
+    let connect = GraphSettings { connect: true, ..isomap(1) };
+    assert_eq!(
+        msg(build_from_neighbours(&lists(&line(&[0.0, 1.0, 100.0, 101.0]), 1), &connect)),
+        "--connect needs the whole distance matrix (the shortest pair between two components \
+         need not be in any frame's neighbour list): rerun the metric stage with --neighbours all"
+    );
+    // Three clusters that one neighbour per frame never joins.
+    let apart = line(&[0.0, 1.0, 2.0, 100.0, 101.0, 102.0, 200.0, 201.0]);
+    assert_eq!(
+        msg(build_from_neighbours(&lists(&apart, 1), &isomap(1))),
+        "the neighbourhood graph with k = 1 has 3 connected components, and no k up to the 1 \
+         neighbours the metric stage kept per frame connects it: use --keep-largest to keep \
+         only the largest component, or rerun the metric stage keeping more (--neighbours)"
+    );
+    let auto = GraphSettings { k: KChoice::Auto, ..isomap(1) };
+    assert_eq!(
+        msg(build_from_neighbours(&lists(&apart, 1), &auto)),
+        "no k up to the 1 neighbours the metric stage kept per frame connects the graph: give \
+         --k with --keep-largest, or rerun the metric stage keeping more (--neighbours)"
+    );
+    // Two clips of two frames, with a window (tvwin = 10) that makes every neighbour trivial.
+    let two = dist(
+        4,
+        vec![0.0, 1.0, 9.0, 9.0, 1.0, 0.0, 9.0, 9.0, 9.0, 9.0, 0.0, 1.0, 9.0, 9.0, 1.0, 0.0],
+        vec![0, 2],
+    );
+    let e = msg(build(&two, &st(StVariant::Jenkins, 1, 10)));
+    assert!(e.starts_with("the neighbourhood graph with k = 1 has 2 connected components, "), "{e}");
+    assert!(e.contains("connected components, and no k below the number of frames (4) connects it (clips whose frames never become non-trivial neighbours stay apart): use --connect"), "{e}");
+}
