@@ -790,3 +790,44 @@ fn f32_route_is_deterministic_across_threads() {
     };
     assert_eq!(run(1), run(2));
 }
+
+/// The words of each error a user can meet (issue 13: every message read by a test).
+#[test]
+fn each_error_reads_as_it_should() {
+    let msg = |g: &Geodesics, s: &MdsSettings| embed(g, s).unwrap_err().to_string();
+    let small = geodesics_from_points(&[vec![0.0], vec![1.0], vec![3.0]]);
+    assert_eq!(
+        msg(&small, &fixed(4)),
+        "cannot embed in 4 dimensions: the geodesic matrix has only 3 node(s)"
+    );
+    let lm = landmark_rows(&small, &[0, 2]);
+    assert_eq!(msg(&lm, &fixed(3)), "cannot embed in 3 dimensions from only 2 landmark(s)");
+    let empty = Geodesics { frames: vec![], values: vec![], sources: None };
+    assert_eq!(msg(&empty, &MdsSettings::default()), "the geodesic matrix has no nodes");
+    let mut short = small.clone();
+    short.values.pop();
+    assert_eq!(msg(&short, &fixed(1)), "the geodesic matrix has 8 values, expected 3 x 3");
+    let mut nan = small.clone();
+    nan.values[2] = f64::NAN;
+    nan.values[6] = f64::NAN;
+    assert_eq!(
+        msg(&nan, &fixed(1)),
+        "geodesic distance G[0][2] = NaN is not a finite non-negative number"
+    );
+    let mut diag = small.clone();
+    diag.values[4] = 1.0;
+    assert_eq!(msg(&diag, &fixed(1)), "the geodesic matrix has a nonzero diagonal: G[1][1] = 1");
+    let mut asym = small.clone();
+    asym.values[1] += 1.0;
+    assert_eq!(
+        msg(&asym, &fixed(1)),
+        "the geodesic matrix is not symmetric: G[0][1] = 2 but G[1][0] = 1"
+    );
+    let mut huge = small;
+    for v in &mut huge.values {
+        *v *= 1e160;
+    }
+    let e = msg(&huge, &fixed(1));
+    assert!(e.starts_with("geodesic distances up to 3e160 are too large for MDS, which squares and sums them over 3 nodes (the squares would overflow); the distances must stay below "), "{e}");
+    assert!(e.ends_with(": scale the input distances down"), "{e}");
+}
