@@ -778,3 +778,62 @@ fn nearest_does_not_depend_on_the_thread_count() {
     let bits = |nb: &Neighbours| nb.distances.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&a), bits(&b));
 }
+
+/// The words of each error a user can meet (issue 13: every message read by a test).
+#[test]
+fn each_error_reads_as_it_should() {
+    let (rots, pos) = still(3, DAZ.len());
+    let mo = motion(&DAZ, &rots, &pos, 1.0, &[0]);
+    let t = blank_tangent(&mo, GlobalDof::Exclude);
+    let l2 = MetricSettings::new(Metric::L2);
+    let msg = |m: &Motion, t: &Tangent, s: &MetricSettings| distances(m, t, s).unwrap_err().to_string();
+    assert_eq!(
+        msg(&mo, &t, &lee_settings(-1.0)),
+        "velocity weight -1 is not a finite non-negative number"
+    );
+    let empty = motion(&DAZ, &[], &[], 1.0, &[]);
+    assert_eq!(
+        msg(&empty, &blank_tangent(&empty, GlobalDof::Exclude), &l2),
+        "the motion has no frames; there is nothing to compare"
+    );
+    let mut broken = mo.clone();
+    broken.root_positions.pop();
+    assert!(msg(&broken, &t, &l2).starts_with("inconsistent motion: "));
+    let mut torn = t.clone();
+    torn.values.pop();
+    assert!(msg(&mo, &torn, &l2).starts_with("inconsistent tangent: "));
+    let mut short = t.clone();
+    short.frames = 2;
+    short.values.truncate(2 * short.dim);
+    assert_eq!(
+        msg(&mo, &short, &l2),
+        "the tangent has 2 frames but the motion has 3: they do not belong together"
+    );
+    let mut wrong = t.clone();
+    wrong.global = GlobalDof::Include;
+    let e = msg(&mo, &wrong, &l2);
+    assert!(e.starts_with(&format!("the tangent's frame vectors have {} values, but the motion's {} joints with global dof include give ", t.dim, DAZ.len())), "{e}");
+    assert!(e.ends_with(": they do not belong together"), "{e}");
+    let mut nan = t.clone();
+    nan.values[5] = f64::NAN;
+    assert_eq!(msg(&mo, &nan, &l2), "tangent frame 0 holds a value that is not finite");
+    let mut big = t.clone();
+    big.values[0] = 1e300;
+    let e = msg(&mo, &big, &l2);
+    assert!(e.starts_with("distance between frames 0 and "), "{e}");
+    assert!(e.ends_with(" is not finite (the input values are too large)"), "{e}");
+    let e = nearest(&mo, &t, &l2, 0).unwrap_err().to_string();
+    assert_eq!(e, "the number of nearest neighbours per frame must be at least 1");
+
+    let s = skeleton(&["a", "b", "c"]);
+    let e = joint_weights(&s, None).unwrap_err().to_string();
+    assert!(e.starts_with("the skeleton matches none of the joint naming profiles ("), "{e}");
+    assert!(e.ends_with(") and no joint map was given; give a map naming its hips, knees, shoulders and elbows. Its joints are: a, b, c"), "{e}");
+    let s = skeleton(&DAZ);
+    let missing = map(["hip", "nope", "lShin", "rShin", "lShldr", "rShldr", "lThigh", "rThigh"]);
+    let e = joint_weights(&s, Some(&missing)).unwrap_err().to_string();
+    assert!(e.starts_with("the joint map names hip joint `nope`, which the skeleton does not have; its joints are: "), "{e}");
+    let twice = map(["hip", "hip", "lShin", "rShin", "lShldr", "rShldr", "lThigh", "rThigh"]);
+    let e = joint_weights(&s, Some(&twice)).unwrap_err().to_string();
+    assert_eq!(e, "the joint map names joint `hip` twice");
+}
