@@ -282,6 +282,8 @@ mod tests {
 
         let empty = motion(&[], &[], 1.0, &[]);
         assert!(matches!(linearise(&empty, &EXCLUDE), Err(TangentError::NoFrames)));
+        let e = linearise(&empty, &EXCLUDE).unwrap_err().to_string();
+        assert_eq!(e, "the motion has no frames; there is nothing to linearise");
     }
 
     #[test]
@@ -317,6 +319,7 @@ mod tests {
         broken.rotations.pop();
         let e = linearise(&broken, &EXCLUDE).unwrap_err();
         assert!(matches!(e, TangentError::InvalidMotion(_)), "{e}");
+        assert!(e.to_string().starts_with("inconsistent motion: "), "{e}");
     }
 
     #[test]
