@@ -1054,3 +1054,53 @@ fn the_played_heading_drift_is_the_turning_of_the_played_material() {
     );
     assert_eq!(limit(2.0), (Some(whole.heading_drift_degrees), "<= source + 10".into()));
 }
+
+/// The words of each refusal (issue 13: every message read by a test).
+#[test]
+fn each_refusal_reads_as_it_should() {
+    let m = travelling(0.0, [0.0, 0.0, 10.0], 10);
+    let d = QualitySettings::default();
+    let msg = |out: &Motion, src: Option<&[usize]>, reference: &Motion, s: &QualitySettings| {
+        quality(out, src, reference, s).unwrap_err().to_string()
+    };
+    let nan = QualitySettings { foot_height: Some(-1.0), ..d.clone() };
+    assert_eq!(msg(&m, None, &m, &nan), "foot height must be a finite number >= 0, not -1");
+    assert_eq!(
+        msg(&m, Some(&[0, 1]), &m, &d),
+        "2 source frame numbers were given for 10 output frames"
+    );
+    let one = travelling(0.0, [0.0, 0.0, 10.0], 1);
+    assert_eq!(
+        msg(&m, None, &one, &d),
+        "the reference clip has 1 frame(s); the quality figures need at least 2"
+    );
+    let still = clip(
+        skeleton(["lFoot", "rFoot"]),
+        (0..5).map(|_| ([0.0, 90.0, 0.0], vec![quat::IDENTITY; JOINTS])).collect(),
+    );
+    assert_eq!(
+        msg(&still, None, &still, &d),
+        "the reference clip does not move (its median frame-to-frame distance is 0), so the \
+         discontinuity has no unit"
+    );
+    // An output that turns, played from reference frames where no joint turns (the
+    // reference turns only from frame 3 on).
+    let frame = |t: usize| if t < 3 { vec![quat::IDENTITY; JOINTS] } else { pose(t) };
+    let reference =
+        clip(skeleton(["lFoot", "rFoot"]), (0..5).map(|t| ([t as f64, 90.0, 0.0], frame(t))).collect());
+    let turning =
+        clip(skeleton(["lFoot", "rFoot"]), (0..5).map(|t| ([t as f64, 90.0, 0.0], pose(t))).collect());
+    assert_eq!(
+        msg(&turning, Some(&[0, 1, 0, 1, 0]), &reference, &d),
+        "no joint of the reference clip rotates (its mean frame-to-frame joint rotation is 0), \
+         so the tempo has no unit"
+    );
+    let mut broken = m.clone();
+    broken.root_positions[3][1] = f64::INFINITY;
+    let e = msg(&broken, None, &m, &d);
+    assert!(e.starts_with("the output clip is not a consistent motion: frame 3: root position"), "{e}");
+    let other =
+        clip(skeleton(["lToe", "rToe"]), (0..5).map(|t| ([0.0, 90.0, 0.0], pose(t))).collect());
+    let e = msg(&m, None, &other, &d);
+    assert!(e.starts_with("the output and reference skeletons differ ("), "{e}");
+}
