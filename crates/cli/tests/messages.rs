@@ -242,6 +242,14 @@ fn out_of_range_flags_name_the_flag_and_the_rule() {
         let (o, out) = run_with(dir.path(), flags);
         refused(&o, &out, &[words]);
     }
+    // A threshold that admits no transition of the walk (0 is not tried: it hangs the
+    // planner, see the report of issue 13's message tests).
+    let (o, out) = run_with(dir.path(), &["--threshold", "0.01"]);
+    refused(
+        &o,
+        &out,
+        &["sequence stage: motion-graph playback found no usable cycle of transitions (window distance at most 0.05 source steps, with the dwell): raise --threshold, or use --playback forward"],
+    );
     // A negative count is no flag clap knows; the message says what counts are.
     let (o, out) = run_with(dir.path(), &["--every", "-1"]);
     refused(&o, &out, &["unexpected `-1`: reseq's counts, sizes and frame numbers are 0 or more"]);

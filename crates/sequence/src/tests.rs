@@ -450,3 +450,66 @@ fn bad_jump_costs_are_refused_and_settings_recorded() {
     assert_eq!(h.settings.get("playback").unwrap(), "paper");
     assert_eq!(h.settings.get("jump_cost").unwrap(), "0");
 }
+
+/// The words of each error of the paper and forward modes (issue 13: every message read by a
+/// test).
+#[test]
+fn each_error_reads_as_it_should() {
+    let msg = |g: &Graph, e: &Embedding, s: &SequenceSettings| resequence(g, e, s).unwrap_err().to_string();
+    let (g, e) = chain(3);
+    assert_eq!(
+        msg(&g, &embedding(vec![0, 1], 1, vec![0.0, 1.0]), &settings(0, 1)),
+        "the graph has 3 nodes but the embedding has 2"
+    );
+    assert_eq!(
+        msg(&g, &embedding(vec![0, 1, 5], 1, vec![0.0, 1.0, 2.0]), &settings(0, 1)),
+        "the graph and the embedding cover different frames (first difference at node 2: graph \
+         frame 2, embedding frame 5)"
+    );
+    assert_eq!(
+        msg(&g, &embedding(vec![0, 1, 2], 2, vec![0.0, 1.0, 2.0]), &settings(0, 1)),
+        "the embedding has 3 coordinates, expected 3 nodes x 2 dims"
+    );
+    assert_eq!(
+        msg(&g, &e, &settings(0, 9)),
+        "end frame 9 is out of range: the motion has frames 0 to 2"
+    );
+    let mut kept =
+        graph(vec![0, 1, 2, 5, 6], 8, &[(0, 1, 1.0), (1, 2, 1.0), (2, 3, 1.0), (3, 4, 1.0)]);
+    kept.components = 2;
+    let ke = embedding(vec![0, 1, 2, 5, 6], 1, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(
+        msg(&kept, &ke, &settings(3, 6)),
+        "start frame 3 is not in the kept component: the graph dropped components and kept 5 \
+         of 8 frames"
+    );
+    let apart = graph((0..4).collect(), 4, &[(0, 1, 1.0), (2, 3, 1.0)]);
+    let ae = embedding((0..4).collect(), 1, vec![0.0, 1.0, 2.0, 3.0]);
+    assert_eq!(
+        msg(&apart, &ae, &settings(0, 3)),
+        "no path from frame 0 to frame 3: they are in different components"
+    );
+    let (g4, e4) = chain(4);
+    let long = SequenceSettings { min_frames: Some(100), ..settings(0, 3) };
+    assert_eq!(
+        msg(&g4, &e4, &long),
+        "cannot reach 100 frames: with every one of the 4 nodes as a waypoint the path has 4 \
+         frames"
+    );
+    let bad = SequenceSettings { jump_cost: -1.0, ..forward(0, 3) };
+    assert_eq!(msg(&g4, &e4, &bad), "the jump cost must be a finite number >= 0, not -1");
+    let mg = SequenceSettings { playback: Playback::MotionGraph, ..settings(0, 3) };
+    assert_eq!(
+        msg(&g4, &e4, &mg),
+        "motion-graph playback needs the motion artifact (motion.art) as well"
+    );
+    let (g10, e10) = chain(10);
+    let e = msg(&g10, &e10, &forward(7, 2));
+    assert!(e.starts_with("no forward path from frame 7 to frame 2: playing forward (frame i to i+1, or a transition to the frame after a non-trivial neighbour) never reaches it; the first frame of a clip is only reachable as the start"), "{e}");
+    let s = SequenceSettings { min_frames: Some(8), ..forward(2, 5) };
+    assert_eq!(
+        msg(&g10, &e10, &s),
+        "cannot reach 8 frames playing forward: with every frame that the path can reach and \
+         leave as a waypoint it has 4 frames"
+    );
+}
