@@ -235,6 +235,7 @@ fn out_of_range_flags_name_the_flag_and_the_rule() {
         (&["--threads", "0"], "--threads must be at least 1"),
         (&["--landmarks", "100000"], "--landmarks 100000 is more than the 360 frames of the motion"),
         (&["--every", "1000"], "the motion has 1 frame(s) after the lead-in is dropped and --every is applied; re-sequencing needs at least 2 (try --lead-in keep, or a smaller --every)"),
+        (&["--max-memory", "1000"], "but the memory budget is 1000 bytes: raise it with --max-memory (bytes, or 4G, 512M), or use fewer frames (--every N when parsing, or a shorter clip)"),
         (&["--max-file-bytes", "10"], "walk.bvh: 161027 bytes is over the 10-byte limit for an input file (raise the limit with --max-file-bytes)"),
     ];
     let dir = tempfile::tempdir().unwrap();
@@ -480,6 +481,9 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     assert_ok(&reseq(&["parse", &hinge, "-o", s(&hm)]));
     let o = reseq(&["postprocess", s(&hm), &art("path.art"), "-o", s(&out)]);
     refused(&o, &out, &["postprocess stage on ", "hinge-motion.art and ", "path.art: "]);
+
+    let o = reseq(&["sequence", &g, &e, "--motion", s(&hm), "--start", "10", "--end", "1", "-o", s(&out)]);
+    refused(&o, &out, &["sequence stage on ", "the motion has 240 frames but the graph indexes 360: they come from different runs"]);
 
     // A neighbour table is no matrix.
     let npy = d.join("g.npy");

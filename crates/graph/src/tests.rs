@@ -732,5 +732,5 @@ fn each_error_reads_as_it_should() {
     );
     let e = msg(build(&two, &st(StVariant::Jenkins, 1, 10)));
     assert!(e.starts_with("the neighbourhood graph with k = 1 has 2 connected components, "), "{e}");
-    assert!(e.contains("connected components, and no k below the number of frames (4) connects it (clips whose frames never become non-trivial neighbours stay apart): use --connect"), "{e}");
+    assert!(e.ends_with("connected components, and no k below the number of frames (4) connects it (clips whose frames never become non-trivial neighbours stay apart): use --connect to join the components by their closest frames, or --keep-largest to keep only the largest component"), "{e}");
 }

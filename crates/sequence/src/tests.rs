@@ -505,7 +505,7 @@ fn each_error_reads_as_it_should() {
     );
     let (g10, e10) = chain(10);
     let e = msg(&g10, &e10, &forward(7, 2));
-    assert!(e.starts_with("no forward path from frame 7 to frame 2: playing forward (frame i to i+1, or a transition to the frame after a non-trivial neighbour) never reaches it; the first frame of a clip is only reachable as the start"), "{e}");
+    assert!(e.starts_with("no forward path from frame 7 to frame 2: playing forward (frame i to i+1, or a transition to the frame after a non-trivial neighbour) never reaches it; the first frame of a clip is only reachable as the start (try --playback paper, another end frame, or a larger k)"), "{e}");
     let s = SequenceSettings { min_frames: Some(8), ..forward(2, 5) };
     assert_eq!(
         msg(&g10, &e10, &s),
