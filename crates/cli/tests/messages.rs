@@ -544,6 +544,22 @@ fn render_and_plot_say_what_they_need() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("give -o FILE.gif and/or --sheet FILE.png for a clip"), "{}", text(&o));
 
+    let o = reseq(&["render", s(&bvh), "--fps", "0", "-o", s(&gif)]);
+    refused(&o, &gif, &["invalid render setting: max fps 0 is outside (0, 50]"]);
+    // A run whose path belongs to another run (hinge.bvh has 240 frames, walk.bvh 360).
+    let hinge = fixture("hinge.bvh");
+    let other = d.join("other");
+    assert_ok(&reseq(&["run", &hinge, "--start", "100", "--end", "40", "-o", s(&other)]));
+    let mixed = d.join("mixed");
+    std::fs::create_dir(&mixed).unwrap();
+    for f in std::fs::read_dir(&run).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, mixed.join(f.file_name().unwrap())).unwrap();
+    }
+    std::fs::copy(other.join("path.art"), mixed.join("path.art")).unwrap();
+    let o = reseq(&["render", s(&mixed), "-o", s(&gif)]);
+    refused(&o, &gif, &["the run folder is inconsistent: path.art indexes 240 frames but motion.art has 360"]);
+
     // A folder that holds no run: the missing file is named once.
     let empty = d.join("empty");
     std::fs::create_dir(&empty).unwrap();
