@@ -165,7 +165,8 @@ fn lex(src: &str) -> Vec<Token> {
     let mut toks = Vec::new();
     let mut i = 0;
     let mut line = 1;
-    let count_lines = |from: usize, to: usize, s: &[char]| s[from..to].iter().filter(|&&c| c == '\n').count();
+    let count_lines =
+        |from: usize, to: usize, s: &[char]| s[from..to].iter().filter(|&&c| c == '\n').count();
     while i < s.len() {
         let c = s[i];
         if c == '\n' {
@@ -281,7 +282,8 @@ fn lex(src: &str) -> Vec<Token> {
         }
         if c.is_ascii_digit() {
             while i < s.len()
-                && (is_ident_char(s[i]) || (s[i] == '.' && s.get(i + 1).is_some_and(char::is_ascii_digit)))
+                && (is_ident_char(s[i])
+                    || (s[i] == '.' && s.get(i + 1).is_some_and(char::is_ascii_digit)))
             {
                 i += 1;
             }
@@ -386,7 +388,9 @@ fn split(file: &Path, src: &str) -> Split {
             if let Some(Token { tok: Tok::Ident(name), .. }) = toks.get(item_start + 1) {
                 let p = match &path_attr {
                     Some(p) => dir.join(p),
-                    None if dir.join(format!("{name}.rs")).exists() => dir.join(format!("{name}.rs")),
+                    None if dir.join(format!("{name}.rs")).exists() => {
+                        dir.join(format!("{name}.rs"))
+                    }
                     None => dir.join(name).join("mod.rs"),
                 };
                 out.test_files.push(p);
@@ -422,7 +426,10 @@ fn templates(file: &str, toks: &[Token]) -> Vec<Template> {
     };
     // `format!(` at k gives the string at k + 3.
     let through_format = |k: usize| {
-        if is_ident(toks.get(k), "format") && is_punct(toks.get(k + 1), '!') && is_punct(toks.get(k + 2), '(') {
+        if is_ident(toks.get(k), "format")
+            && is_punct(toks.get(k + 1), '!')
+            && is_punct(toks.get(k + 2), '(')
+        {
             str_at(k + 3)
         } else {
             str_at(k)
@@ -440,7 +447,10 @@ fn templates(file: &str, toks: &[Token]) -> Vec<Template> {
             && is_punct(toks.get(i + 2), '(')
         {
             str_at(i + 3)
-        } else if is_punct(toks.get(i), '.') && is_ident(toks.get(i + 1), "context") && is_punct(toks.get(i + 2), '(') {
+        } else if is_punct(toks.get(i), '.')
+            && is_ident(toks.get(i + 1), "context")
+            && is_punct(toks.get(i + 2), '(')
+        {
             through_format(i + 3)
         } else if is_punct(toks.get(i), '.')
             && is_ident(toks.get(i + 1), "with_context")
@@ -501,7 +511,8 @@ fn literal_runs(template: &str) -> Vec<String> {
         }
     }
     runs.push(cur);
-    let separator = |c: char| c.is_whitespace() || matches!(c, ':' | ',' | ';' | '.' | '`' | '(' | ')');
+    let separator =
+        |c: char| c.is_whitespace() || matches!(c, ':' | ',' | ';' | '.' | '`' | '(' | ')');
     runs.into_iter()
         .map(|r| normalise(r.trim_matches(separator)))
         .filter(|r| !r.is_empty())
@@ -642,7 +653,10 @@ fn every_user_facing_message_is_read_by_a_test() {
             read += 1;
         } else {
             // What a test must hold is said too, so that the missing test is easy to write.
-            unread.push(format!("{}:{}: {}    [a test must hold: {needles:?}]", t.file, t.line, t.text));
+            unread.push(format!(
+                "{}:{}: {}    [a test must hold: {needles:?}]",
+                t.file, t.line, t.text
+            ));
         }
     }
     eprintln!(
@@ -746,7 +760,10 @@ fn templates_split_into_literal_runs_and_needles() {
 
 #[test]
 fn a_message_is_read_only_by_a_string_holding_its_needles() {
-    let tests = vec![normalise("stderr was: x.bvh:3: joint `a` has no\n OFFSET"), "left, 3 frames".to_string()];
+    let tests = vec![
+        normalise("stderr was: x.bvh:3: joint `a` has no\n OFFSET"),
+        "left, 3 frames".to_string(),
+    ];
     assert!(read_by(&needles("{file}:{line}: joint `{j}` has no OFFSET").unwrap(), &tests));
     assert!(!read_by(&needles("{file}:{line}: joint `{j}` has no CHANNELS").unwrap(), &tests));
     // The runs of a short message must all be in one string, in order.

@@ -112,7 +112,11 @@ fn bvh_clip_errors_name_the_file() {
     refused(&o, &out, &["x.bvh: cannot drop 5 lead-in frames from a clip of 3"]);
     std::fs::write(
         &clip,
-        edited(&[(8, "\t\tOFFSET 0 0 0"), (12, "\t\t\tOFFSET 0 0 0"), (16, "\t\t\t\tOFFSET 0 0 0")]),
+        edited(&[
+            (8, "\t\tOFFSET 0 0 0"),
+            (12, "\t\t\tOFFSET 0 0 0"),
+            (16, "\t\t\t\tOFFSET 0 0 0"),
+        ]),
     )
     .unwrap();
     let o = reseq(&["parse", s(&clip), "-o", s(&out)]);
@@ -290,7 +294,8 @@ fn lee_on_an_unknown_skeleton_asks_for_a_joint_map() {
     let clip = dir.path().join("x.bvh");
     std::fs::write(&clip, edited(&[])).unwrap();
     let out = dir.path().join("run");
-    let o = reseq(&["run", s(&clip), "--start", "0", "--end", "2", "--metric", "lee", "-o", s(&out)]);
+    let o =
+        reseq(&["run", s(&clip), "--start", "0", "--end", "2", "--metric", "lee", "-o", s(&out)]);
     refused(
         &o,
         &out,
@@ -376,7 +381,11 @@ fn outputs_that_are_not_plain_files_are_refused() {
     symlink("loop1", d.join("loop2")).unwrap();
     let o = parse_to(&d.join("loop1"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("loop1 is a symbolic link (to loop2) that cannot be followed: "), "{}", text(&o));
+    assert!(
+        text(&o).contains("loop1 is a symbolic link (to loop2) that cannot be followed: "),
+        "{}",
+        text(&o)
+    );
     let o = reseq(&["--follow-symlinks", "parse", &walk, "-o", s(&d.join("loop1"))]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("loop1: more than 40 symbolic links in a chain"), "{}", text(&o));
@@ -454,7 +463,11 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     // min-k runs the stages in one go: the stage is named without a file.
     let o = reseq(&["min-k", s(&root)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("error: tangent stage: the skeleton has only its root joint"), "{}", text(&o));
+    assert!(
+        text(&o).contains("error: tangent stage: the skeleton has only its root joint"),
+        "{}",
+        text(&o)
+    );
 
     let clip = d.join("x.bvh");
     std::fs::write(&clip, edited(&[])).unwrap();
@@ -462,7 +475,11 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     assert_ok(&reseq(&["parse", s(&clip), "-o", s(&xm)]));
     assert_ok(&reseq(&["tangent", s(&xm), "-o", s(&xt)]));
     let o = reseq(&["metric", s(&xm), s(&xt), "--metric", "lee", "-o", s(&out)]);
-    refused(&o, &out, &["metric stage on ", "x-motion.art and ", "x-tangent.art: the skeleton matches none"]);
+    refused(
+        &o,
+        &out,
+        &["metric stage on ", "x-motion.art and ", "x-tangent.art: the skeleton matches none"],
+    );
     let o = reseq(&["min-k", s(&clip), "--metric", "lee"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("error: metric stage: the skeleton matches none"), "{}", text(&o));
@@ -470,7 +487,14 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     let o = reseq(&["graph", &art("distances.art"), "--k", "1", "-o", s(&out)]);
     refused(&o, &out, &["graph stage on ", "distances.art: the neighbourhood graph with k = 1 has 132 connected components; the smallest k that connects it is 6: use --k 6, --connect to join the components by their closest frames, or --keep-largest to keep only the largest component"]);
     let o = reseq(&["geodesic", &art("graph.art"), "--landmarks", "100000", "-o", s(&out)]);
-    refused(&o, &out, &["geodesic stage on ", "graph.art: --landmarks 100000 is out of range: it must be from 1 to the 360 nodes"]);
+    refused(
+        &o,
+        &out,
+        &[
+            "geodesic stage on ",
+            "graph.art: --landmarks 100000 is out of range: it must be from 1 to the 360 nodes",
+        ],
+    );
     let (g, e) = (art("graph.art"), art("embedding.art"));
     let o = reseq(&["sequence", &g, &e, "--start", "10", "--end", "1", "-o", s(&out)]);
     refused(&o, &out, &["sequence stage on ", "graph.art and ", "embedding.art: motion-graph playback compares poses: give the motion artifact with --motion motion.art (or choose --playback forward or --paper)"]);
@@ -482,8 +506,27 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     let o = reseq(&["postprocess", s(&hm), &art("path.art"), "-o", s(&out)]);
     refused(&o, &out, &["postprocess stage on ", "hinge-motion.art and ", "path.art: "]);
 
-    let o = reseq(&["sequence", &g, &e, "--motion", s(&hm), "--start", "10", "--end", "1", "-o", s(&out)]);
-    refused(&o, &out, &["sequence stage on ", "the motion has 240 frames but the graph indexes 360: they come from different runs"]);
+    let o = reseq(&[
+        "sequence",
+        &g,
+        &e,
+        "--motion",
+        s(&hm),
+        "--start",
+        "10",
+        "--end",
+        "1",
+        "-o",
+        s(&out),
+    ]);
+    refused(
+        &o,
+        &out,
+        &[
+            "sequence stage on ",
+            "the motion has 240 frames but the graph indexes 360: they come from different runs",
+        ],
+    );
 
     // A neighbour table is no matrix.
     let npy = d.join("g.npy");
@@ -499,7 +542,11 @@ fn quality_errors_name_the_clip() {
     let walk = fixture("walk.bvh");
     let o = reseq(&["quality", &walk, "--feet", "lFoot"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("--feet must be two joint names, `LEFT,RIGHT`, not `lFoot`"), "{}", text(&o));
+    assert!(
+        text(&o).contains("--feet must be two joint names, `LEFT,RIGHT`, not `lFoot`"),
+        "{}",
+        text(&o)
+    );
     for (flags, words) in [
         (&["--feet", "a,b"][..], "foot joint `a` is not in the skeleton (joints: hip, abdomen,"),
         (&["--feet", "lFoot,lFoot"], "the two feet must be different joints, got `lFoot` twice"),
@@ -525,7 +572,11 @@ fn quality_errors_name_the_clip() {
     assert!(text(&o).contains("report.json:1: expected `HIERARCHY`"), "{}", text(&o));
     let o = reseq_stdin(&["quality", "-"], std::fs::File::open(&json).unwrap().into());
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("<stdin>: not a BVH (it does not start with HIERARCHY)"), "{}", text(&o));
+    assert!(
+        text(&o).contains("<stdin>: not a BVH (it does not start with HIERARCHY)"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]
@@ -536,13 +587,25 @@ fn render_and_plot_say_what_they_need() {
     assert_ok(&o);
     let gif = d.join("a.gif");
     let o = reseq(&["render", s(&run), "--up", "y", "-o", s(&gif)]);
-    refused(&o, &gif, &["--up applies to a clip; ", "run is a run folder, whose motion.art records its up axis"]);
+    refused(
+        &o,
+        &gif,
+        &["--up applies to a clip; ", "run is a run folder, whose motion.art records its up axis"],
+    );
     let bvh = run.join("resequenced.bvh");
     let o = reseq(&["render", s(&bvh), "--compare", "-o", s(&gif)]);
-    refused(&o, &gif, &["--compare needs a run folder (source and result); ", "resequenced.bvh is a clip"]);
+    refused(
+        &o,
+        &gif,
+        &["--compare needs a run folder (source and result); ", "resequenced.bvh is a clip"],
+    );
     let o = reseq(&["render", s(&bvh)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("give -o FILE.gif and/or --sheet FILE.png for a clip"), "{}", text(&o));
+    assert!(
+        text(&o).contains("give -o FILE.gif and/or --sheet FILE.png for a clip"),
+        "{}",
+        text(&o)
+    );
 
     let o = reseq(&["render", s(&bvh), "--fps", "0", "-o", s(&gif)]);
     refused(&o, &gif, &["invalid render setting: max fps 0 is outside (0, 50]"]);
@@ -558,7 +621,11 @@ fn render_and_plot_say_what_they_need() {
     }
     std::fs::copy(other.join("path.art"), mixed.join("path.art")).unwrap();
     let o = reseq(&["render", s(&mixed), "-o", s(&gif)]);
-    refused(&o, &gif, &["the run folder is inconsistent: path.art indexes 240 frames but motion.art has 360"]);
+    refused(
+        &o,
+        &gif,
+        &["the run folder is inconsistent: path.art indexes 240 frames but motion.art has 360"],
+    );
 
     // A folder that holds no run: the missing file is named once.
     let empty = d.join("empty");

@@ -686,7 +686,10 @@ fn each_error_reads_as_it_should() {
     assert!(e.starts_with("the edge between frames "), "{e}");
     assert!(e.contains("is not finite; use larger divisors (--c-atn, --c-ctn)"), "{e}");
     let both = GraphSettings { connect: true, keep_largest: true, ..isomap(1) };
-    assert_eq!(msg(build(&d, &both)), "--connect and --keep-largest exclude each other: choose one");
+    assert_eq!(
+        msg(build(&d, &both)),
+        "--connect and --keep-largest exclude each other: choose one"
+    );
 
     // From neighbour lists.
     let ten = line(&(0..10).map(f64::from).collect::<Vec<_>>());
@@ -731,6 +734,9 @@ fn each_error_reads_as_it_should() {
         vec![0, 2],
     );
     let e = msg(build(&two, &st(StVariant::Jenkins, 1, 10)));
-    assert!(e.starts_with("the neighbourhood graph with k = 1 has 2 connected components, "), "{e}");
+    assert!(
+        e.starts_with("the neighbourhood graph with k = 1 has 2 connected components, "),
+        "{e}"
+    );
     assert!(e.ends_with("connected components, and no k below the number of frames (4) connects it (clips whose frames never become non-trivial neighbours stay apart): use --connect to join the components by their closest frames, or --keep-largest to keep only the largest component"), "{e}");
 }

@@ -786,7 +786,8 @@ fn each_error_reads_as_it_should() {
     let mo = motion(&DAZ, &rots, &pos, 1.0, &[0]);
     let t = blank_tangent(&mo, GlobalDof::Exclude);
     let l2 = MetricSettings::new(Metric::L2);
-    let msg = |m: &Motion, t: &Tangent, s: &MetricSettings| distances(m, t, s).unwrap_err().to_string();
+    let msg =
+        |m: &Motion, t: &Tangent, s: &MetricSettings| distances(m, t, s).unwrap_err().to_string();
     assert_eq!(
         msg(&mo, &t, &lee_settings(-1.0)),
         "velocity weight -1 is not a finite non-negative number"

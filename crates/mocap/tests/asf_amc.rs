@@ -709,7 +709,10 @@ fn each_bad_file_says_what_is_wrong() {
             "dof `tx` of bone `knee` is not supported (bones other than the root take rotation \
              dofs only)",
         ),
-        ("asf_limits_count.asf", "`limits` of bone `knee` (a pair per dof, 1 dofs on line 33) needs 2 numbers, found 4"),
+        (
+            "asf_limits_count.asf",
+            "`limits` of bone `knee` (a pair per dof, 1 dofs on line 33) needs 2 numbers, found 4",
+        ),
         ("asf_bad_axis_order.asf", "unknown rotation order `XYY` (expected a permutation of XYZ"),
         ("asf_unterminated_bone.asf", "`begin` inside the bone block opened on line 27 (no `end`)"),
         ("asf_unknown_section.asf", "unknown ASF section `:hierarchie` (expected :version,"),
@@ -727,7 +730,10 @@ fn each_bad_file_says_what_is_wrong() {
             "amc_no_frames.amc",
             "no frames (an AMC file lists a frame number, then one line per bone)",
         ),
-        ("amc_unknown_keyword.amc", "unknown AMC keyword `:DEGREE` (expected :FULLY-SPECIFIED, :DEGREES or :RADIANS)"),
+        (
+            "amc_unknown_keyword.amc",
+            "unknown AMC keyword `:DEGREE` (expected :FULLY-SPECIFIED, :DEGREES or :RADIANS)",
+        ),
         ("amc_empty.amc", "file is empty"),
         ("amc_binary_garbage.amc", "not UTF-8 text (binary data or another encoding)"),
     ];

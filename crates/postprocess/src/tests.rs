@@ -400,14 +400,18 @@ fn bad_input_is_refused() {
 fn each_refusal_reads_as_it_should() {
     let src = motion(&walk(10), vec![0]);
     let s = PostSettings::default();
-    let msg = |m: &Motion, p: &Path, s: &PostSettings| postprocess(m, p, s).unwrap_err().to_string();
+    let msg =
+        |m: &Motion, p: &Path, s: &PostSettings| postprocess(m, p, s).unwrap_err().to_string();
     let w = PostSettings { blend_window: -0.1, ..PostSettings::default() };
     assert_eq!(
         msg(&src, &path(vec![0, 1], 10), &w),
         "the blend window must be a finite number of seconds >= 0, not -0.1"
     );
     assert_eq!(msg(&src, &path(vec![], 10), &s), "the path has no frames");
-    assert_eq!(msg(&src, &path(vec![0, 10], 10), &s), "path frame 10 is past the motion's 10 frames");
+    assert_eq!(
+        msg(&src, &path(vec![0, 10], 10), &s),
+        "path frame 10 is past the motion's 10 frames"
+    );
     let mut broken = src.clone();
     broken.rotations.pop();
     let e = msg(&broken, &path(vec![0], 10), &s);

@@ -1086,10 +1086,14 @@ fn each_refusal_reads_as_it_should() {
     // An output that turns, played from reference frames where no joint turns (the
     // reference turns only from frame 3 on).
     let frame = |t: usize| if t < 3 { vec![quat::IDENTITY; JOINTS] } else { pose(t) };
-    let reference =
-        clip(skeleton(["lFoot", "rFoot"]), (0..5).map(|t| ([t as f64, 90.0, 0.0], frame(t))).collect());
-    let turning =
-        clip(skeleton(["lFoot", "rFoot"]), (0..5).map(|t| ([t as f64, 90.0, 0.0], pose(t))).collect());
+    let reference = clip(
+        skeleton(["lFoot", "rFoot"]),
+        (0..5).map(|t| ([t as f64, 90.0, 0.0], frame(t))).collect(),
+    );
+    let turning = clip(
+        skeleton(["lFoot", "rFoot"]),
+        (0..5).map(|t| ([t as f64, 90.0, 0.0], pose(t))).collect(),
+    );
     assert_eq!(
         msg(&turning, Some(&[0, 1, 0, 1, 0]), &reference, &d),
         "no joint of the reference clip rotates (its mean frame-to-frame joint rotation is 0), \
@@ -1098,7 +1102,10 @@ fn each_refusal_reads_as_it_should() {
     let mut broken = m.clone();
     broken.root_positions[3][1] = f64::INFINITY;
     let e = msg(&broken, None, &m, &d);
-    assert!(e.starts_with("the output clip is not a consistent motion: frame 3: root position"), "{e}");
+    assert!(
+        e.starts_with("the output clip is not a consistent motion: frame 3: root position"),
+        "{e}"
+    );
     let other =
         clip(skeleton(["lToe", "rToe"]), (0..5).map(|t| ([0.0, 90.0, 0.0], pose(t))).collect());
     let e = msg(&m, None, &other, &d);

@@ -455,7 +455,9 @@ fn bad_jump_costs_are_refused_and_settings_recorded() {
 /// test).
 #[test]
 fn each_error_reads_as_it_should() {
-    let msg = |g: &Graph, e: &Embedding, s: &SequenceSettings| resequence(g, e, s).unwrap_err().to_string();
+    let msg = |g: &Graph, e: &Embedding, s: &SequenceSettings| {
+        resequence(g, e, s).unwrap_err().to_string()
+    };
     let (g, e) = chain(3);
     assert_eq!(
         msg(&g, &embedding(vec![0, 1], 1, vec![0.0, 1.0]), &settings(0, 1)),
