@@ -23,19 +23,19 @@ pub struct RenderArgs {
     #[arg(long)]
     pub compare: bool,
     /// Width of one panel in pixels.
-    #[arg(long, default_value_t = 480)]
+    #[arg(long, default_value_t = PreviewOptions::default().panel_width)]
     pub width: u32,
     /// Height of one panel in pixels.
-    #[arg(long, default_value_t = 360)]
+    #[arg(long, default_value_t = PreviewOptions::default().panel_height)]
     pub height: u32,
     /// Play at no more than this many frames per second (frames are skipped).
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = PreviewOptions::default().max_fps)]
     pub fps: f64,
     /// At most this many GIF frames (longer motions are sampled more sparsely).
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = PreviewOptions::default().max_frames)]
     pub max_frames: usize,
     /// Frames in the contact sheet.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = SheetOptions::default().count)]
     pub sheet_frames: usize,
     /// A clip's vertical axis [default: detected from the rest pose]; a run folder's is the
     /// one its motion.art records.

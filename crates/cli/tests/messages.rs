@@ -58,10 +58,14 @@ fn refused(o: &std::process::Output, out: &Path, must: &[&str]) {
 
 // ---------- BVH text ----------
 
+/// One BVH case: (line, replacement) edits of the fixture, extra flags, the line the
+/// message names, and its words.
+type BvhCase<'a> = (&'a [(usize, &'a str)], &'a [&'a str], usize, &'a str);
+
 /// BVH texts each refused with its message and line, through `reseq parse`.
 #[test]
 fn bvh_text_errors_name_file_line_and_problem() {
-    let cases: &[(&[(usize, &str)], &[&str], usize, &str)] = &[
+    let cases: &[BvhCase] = &[
         (&[(20, "}\nROOT other")], &[], 21, "second ROOT: a BVH file holds one skeleton"),
         (&[(3, "x")], &[], 3, "expected `{` on a line of its own, found `x`"),
         (&[(4, "")], &[], 2, "joint `hips` has no OFFSET"),
