@@ -698,10 +698,18 @@ fn each_error_reads_as_it_should() {
         "a neighbourhood graph needs at least 2 frames, the distance matrix has 1"
     );
     let d = line(&[0.0, 1.0, 2.0, 3.0, 4.0]);
-    assert_eq!(msg(build(&d, &isomap(0))), "k must be at least 1");
+    assert_eq!(msg(build(&d, &isomap(0))), "invalid setting: k must be at least 1, not 0");
+    let zero_k = component_count(&d, &isomap(1), 0, Connectivity::Union).unwrap_err();
+    assert_eq!(zero_k.to_string(), "k must be at least 1");
     let s = GraphSettings { c_ctn: 0.0, ..isomap(1) };
-    assert_eq!(msg(build(&d, &s)), "c_ctn = 0 must be a positive finite number");
-    assert_eq!(msg(build(&d, &st(StVariant::Jenkins, 1, 0))), "tvwin must be at least 1 frame");
+    assert_eq!(
+        msg(build(&d, &s)),
+        "invalid setting: c_ctn must be a positive finite number, not 0"
+    );
+    assert_eq!(
+        msg(build(&d, &st(StVariant::Jenkins, 1, 0))),
+        "invalid setting: tvwin must be at least 1, not 0"
+    );
     let mut asym = d.clone();
     asym.values[1] = 1.5;
     assert!(msg(build(&asym, &isomap(1))).starts_with("invalid distance matrix: "));

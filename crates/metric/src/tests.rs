@@ -791,7 +791,7 @@ fn each_error_reads_as_it_should() {
         |m: &Motion, t: &Tangent, s: &MetricSettings| distances(m, t, s).unwrap_err().to_string();
     assert_eq!(
         msg(&mo, &t, &lee_settings(-1.0)),
-        "velocity weight -1 is not a finite non-negative number"
+        "invalid setting: velocity_weight must be a finite number >= 0, not -1"
     );
     let empty = motion(&DAZ, &[], &[], 1.0, &[]);
     assert_eq!(

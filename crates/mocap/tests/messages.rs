@@ -38,12 +38,12 @@ fn a_missing_file_cannot_be_read() {
 fn impossible_read_settings_are_refused_before_reading() {
     let every = ReadOptions { every: 0, ..ReadOptions::default() };
     let err = parse_bvh(CLIP.as_bytes(), "x.bvh", &every).unwrap_err();
-    assert_eq!(err.to_string(), "invalid setting: every must be at least 1");
+    assert_eq!(err.to_string(), "invalid setting: every must be at least 1, not 0");
     let time = ReadOptions { frame_time: Some(-1.0), ..ReadOptions::default() };
     let err = parse_bvh(CLIP.as_bytes(), "x.bvh", &time).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "invalid setting: frame time override -1 is not a number of seconds from 0.000001 to 3600"
+        "invalid setting: frame_time must be a number of seconds from 0.000001 to 3600, not -1"
     );
 }
 

@@ -405,7 +405,7 @@ fn each_refusal_reads_as_it_should() {
     let w = PostSettings { blend_window: -0.1, ..PostSettings::default() };
     assert_eq!(
         msg(&src, &path(vec![0, 1], 10), &w),
-        "the blend window must be a finite number of seconds >= 0, not -0.1"
+        "invalid setting: blend_window must be a finite number >= 0, not -0.1"
     );
     assert_eq!(msg(&src, &path(vec![], 10), &s), "the path has no frames");
     assert_eq!(

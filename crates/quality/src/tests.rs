@@ -313,6 +313,7 @@ fn bad_settings_and_inputs_are_errors_not_panics() {
     let d = QualitySettings::default();
     let zero = QualitySettings { tvwin: Some(0), ..d.clone() };
     assert_eq!(quality(&m, None, &m, &zero), Err(QualityError::ZeroTvwin));
+    assert_eq!(QualityError::ZeroTvwin.to_string(), "tvwin must be at least 1 frame");
     let nan = QualitySettings { foot_height: Some(f64::NAN), ..d.clone() };
     assert!(matches!(quality(&m, None, &m, &nan), Err(QualityError::FootHeight(_))));
     assert_eq!(

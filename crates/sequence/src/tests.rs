@@ -505,7 +505,10 @@ fn each_error_reads_as_it_should() {
          frames"
     );
     let bad = SequenceSettings { jump_cost: -1.0, ..forward(0, 3) };
-    assert_eq!(msg(&g4, &e4, &bad), "the jump cost must be a finite number >= 0, not -1");
+    assert_eq!(
+        msg(&g4, &e4, &bad),
+        "invalid setting: jump_cost must be a finite number >= 0, not -1"
+    );
     let mg = SequenceSettings { playback: Playback::MotionGraph, ..settings(0, 3) };
     assert_eq!(
         msg(&g4, &e4, &mg),

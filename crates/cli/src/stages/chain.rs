@@ -36,10 +36,10 @@ pub struct Tail {
 pub fn settings_from_flags(flags: &[&str]) -> Result<(RunSettings, RunArgs)> {
     let argv = ["reseq", "run"].into_iter().chain(flags.iter().copied());
     let cli = <Cli as clap::Parser>::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?;
-    let Command::Run(args) = cli.command else {
-        bail!("`reseq run` flags did not parse as a run");
-    };
-    Ok((RunSettings::new(&args)?, args))
+    match cli.command {
+        Command::Run(args) => Ok((RunSettings::new(&args)?, args)),
+        _ => unreachable!("the argument list names `run`"),
+    }
 }
 
 /// The whole chain on `source`: parse, then every stage, each after the budget check for
