@@ -1,7 +1,7 @@
 """scikit-learn's Isomap on reseq's features, timed, and the comparisons of bench/README.md.
 
 Usage: sklearn_isomap.py FEATURES.npy OUT.json [--no-fit] [--geodesics G.npy]
-       [--embedding NAME=E.npy ...]
+       [--embedding NAME=E.npy ...] [--curve]
 
 Fits Isomap(n_neighbors=10, n_components=4, path_method='D', eigen_solver='arpack') unless
 --no-fit, records the fit's wall clock and the peak RSS at the end of the fit (ru_maxrss, so the
@@ -10,13 +10,21 @@ comparisons below do not count), then:
   entries, diagonal included, as reseq and Tenenbaum's Isomap.m compute it);
 - the same figure for each --embedding (reseq's, first 4 coordinates) against dist_matrix_;
 - the largest relative difference |G_reseq - G_sklearn| / G_sklearn over the off-diagonal
-  entries, when --geodesics is given.
+  entries, when --geodesics is given;
+- with --curve, the reference residual-variance curve R(1..10) against dist_matrix_: the top 10
+  eigenpairs of B = -1/2 J G^2 J by ARPACK (to its default tolerance), Y_d their first d
+  coordinates, R(d) = 1 - rho^2 of G and Y_d's distances (after the timed fit, so not timed).
 Everything is chunked by rows so that the comparisons add little memory.
 """
+import time
+
+# The process's own clock from here (before numpy and sklearn are imported): the time to the
+# end of the fit is the end-to-end figure, without the comparisons that follow it.
+T_START = time.perf_counter()
+
 import json
 import resource
 import sys
-import time
 
 import numpy as np
 
@@ -66,6 +74,21 @@ def max_relative_difference(A, B, chunk=512):
     return worst, worst_abs
 
 
+def reference_curve(G, dims=10):
+    """R(1..dims) of classical MDS on the geodesics G: top eigenpairs of -1/2 J G^2 J."""
+    from scipy.sparse.linalg import eigsh
+    B = np.asarray(G, dtype=np.float64) ** 2
+    B -= B.mean(axis=0, keepdims=True)
+    B -= B.mean(axis=1, keepdims=True)
+    B *= -0.5
+    values, vectors = eigsh(B, k=dims, which="LA")
+    del B
+    order = np.argsort(values)[::-1]
+    values, vectors = values[order], vectors[:, order]
+    Y = vectors * np.sqrt(np.maximum(values, 0.0))
+    return [residual_variance(G, Y[:, :d]) for d in range(1, dims + 1)]
+
+
 def main():
     args = sys.argv[1:]
     features, out = args[0], args[1]
@@ -113,6 +136,7 @@ def main():
         iso = Isomap(n_neighbors=10, n_components=4, path_method="D", eigen_solver="arpack")
         Y = iso.fit_transform(X)
         result["fit_seconds"] = time.perf_counter() - t0
+        result["seconds_to_fit_end"] = time.perf_counter() - T_START
         result["fit_peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         G = iso.dist_matrix_
         result["residual_variance"] = residual_variance(G, Y)
@@ -126,9 +150,12 @@ def main():
         if geodesics is not None:
             R = np.load(geodesics, mmap_mode="r")
             rel, ab = max_relative_difference(R, G)
+            del R
             result["geodesic_max_relative_difference"] = rel
             result["geodesic_max_absolute_difference"] = ab
             result["geodesic_max"] = float(np.max(G))
+    if fit and "--curve" in rest:
+        result["reference_curve"] = reference_curve(G)
     with open(out, "w") as f:
         json.dump(result, f, indent=1)
 

@@ -10,6 +10,8 @@
 //! own features (`reseq export tangent.art`), in a venv under target/bench-venv that this task
 //! creates with pip. Writes bench/out/results.md and bench/out/results.json.
 
+mod library;
+
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -30,6 +32,8 @@ pub struct BenchOpts {
     pub synthetic_only: bool,
     /// Clip names of the library (empty: every Daz-release clip; `issue12`: [`ISSUE_12`]).
     pub clips: Vec<String>,
+    /// Only the whole libraries (skip the subsets and the synthetic library).
+    pub libraries_only: bool,
 }
 
 /// The 17-clip, 11,717-frame library of issue 12 (connected at k = 10).
@@ -162,9 +166,13 @@ fn venv(root: &Path) -> Result<PathBuf> {
     Ok(python)
 }
 
+/// `reseq run` on `inputs` (clips and how to read them) with the benchmark's settings and
+/// `join` (how a disconnected graph is handled: `--keep-largest`, `--connect` or nothing).
+#[allow(clippy::too_many_arguments)]
 fn reseq_run(
     bin: &Path,
-    bvh: &Path,
+    inputs: &[String],
+    join: Option<&str>,
     out: &Path,
     landmarks: Option<usize>,
     neighbours: &str,
@@ -172,26 +180,15 @@ fn reseq_run(
     ends: (usize, usize),
 ) -> Result<Reseq> {
     let mut args: Vec<String> = [
-        "run",
-        "--lead-in",
-        "keep",
-        "--global",
-        "exclude",
-        "--metric",
-        "l2",
-        "--method",
-        "isomap",
-        "--k",
-        "10",
-        "--dims",
-        "4",
-        "--keep-largest",
+        "run", "--global", "exclude", "--metric", "l2", "--method", "isomap", "--k", "10",
+        "--dims", "4",
     ]
     .map(String::from)
     .into();
+    args.extend(join.map(String::from));
     args.extend(["--start".into(), ends.0.to_string(), "--end".into(), ends.1.to_string()]);
     args.extend(["--neighbours".into(), neighbours.into()]);
-    args.push(bvh.display().to_string());
+    args.extend(inputs.iter().cloned());
     args.extend(["-o".into(), out.display().to_string()]);
     if let Some(l) = landmarks {
         args.extend(["--landmarks".into(), l.to_string()]);
@@ -503,7 +500,28 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
     if opts.synthetic_only {
         sizes.clear();
     }
-    let python = if sizes.is_empty() { PathBuf::new() } else { venv(root)? };
+    if opts.libraries_only {
+        sizes.clear();
+    }
+    let python = if sizes.is_empty() && opts.synthetic_only { PathBuf::new() } else { venv(root)? };
+    // The whole libraries first: issue 12's and every Daz-release clip, each as reseq reads
+    // a library (clips as separate files).
+    let mut libraries = Vec::new();
+    if !opts.synthetic_only {
+        let issue12: Vec<PathBuf> =
+            ISSUE_12.iter().map(|c| bvh_dir.join(format!("{c}.bvh"))).collect();
+        for (name, files) in [("issue12", issue12), ("daz", clip_names(&bvh_dir)?)] {
+            libraries.push(library::run(
+                &bin,
+                &python,
+                &script,
+                &work,
+                name,
+                &files,
+                opts.landmarks,
+            )?);
+        }
+    }
     for &n in &sizes {
         let t0 = Instant::now();
         let mut notes = Vec::new();
@@ -519,17 +537,19 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
         // A subset BVH re-read with --lead-in keep numbers its frames 0..n like the library.
         let ends = kept_ends(&text)?;
         let nb = K.to_string();
+        let inputs = [bvh.display().to_string(), "--lead-in".into(), "keep".into()];
+        let largest = Some("--keep-largest");
         // Full Isomap holds about 3 node x node matrices (geodesics, their encoding, B).
         let full = if 3 * dense <= budget {
-            Some(reseq_run(&bin, &bvh, &full_dir, None, &nb, &work, ends)?)
+            Some(reseq_run(&bin, &inputs, largest, &full_dir, None, &nb, &work, ends)?)
         } else {
             notes.push(format!("reseq full skipped: 3 x {n}^2 x 8 bytes is over {budget}"));
             None
         };
-        let landmark = Some(reseq_run(&bin, &bvh, &lm_dir, Some(l), &nb, &work, ends)?);
+        let landmark = Some(reseq_run(&bin, &inputs, largest, &lm_dir, Some(l), &nb, &work, ends)?);
         let dense_dir = work.join(format!("dense_{n}"));
         let dense_run = if 5 * dense <= budget {
-            let r = reseq_run(&bin, &bvh, &dense_dir, None, "all", &work, ends)?;
+            let r = reseq_run(&bin, &inputs, largest, &dense_dir, None, "all", &work, ends)?;
             let _ = std::fs::remove_dir_all(&dense_dir);
             Some(r)
         } else {
@@ -609,13 +629,18 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
         });
     }
     if !opts.synthetic_only {
-        let md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+        let mut md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
+        md.push('\n');
+        md.push_str(&library::render(&libraries, opts.landmarks));
         std::fs::write(out_dir.join("results.md"), md)?;
-        let json = serde_json::to_string_pretty(&results)? + "\n";
+        let json = serde_json::to_string_pretty(&serde_json::json!({
+            "libraries": libraries,
+            "subsets": results,
+        }))? + "\n";
         std::fs::write(out_dir.join("results.json"), json)?;
         println!("wrote {}", out_dir.join("results.md").display());
     }
-    if opts.synthetic > 0 {
+    if opts.synthetic > 0 && !opts.libraries_only {
         println!("synthetic library: {} frames", opts.synthetic);
         let t0 = Instant::now();
         let sy = synthetic(&bin, &library, opts.synthetic, opts.noise, opts.landmarks, &work)?;

@@ -69,6 +69,10 @@ enum Task {
         /// Run only the synthetic library.
         #[arg(long)]
         synthetic_only: bool,
+        /// Only the whole libraries (issue 12's 17 clips and every Daz-release clip, as
+        /// `reseq run` reads a library): no subsets, no synthetic library.
+        #[arg(long)]
+        libraries_only: bool,
         /// The library: clip names in ../shared/mocap/cmu/bvh (without .bvh), in order;
         /// default every Daz-release clip. `issue12` names the 17 clips of issue 12.
         #[arg(long, value_delimiter = ',')]
@@ -113,7 +117,16 @@ fn task(command: Task) -> Result<()> {
         Task::Paper => paper::run(&root()),
         Task::Quality => quality::run(&root()),
         Task::Fuzz { seconds } => fuzz::run(&root(), seconds),
-        Task::Bench { sizes, landmarks, sklearn_max, synthetic, noise, synthetic_only, clips } => {
+        Task::Bench {
+            sizes,
+            landmarks,
+            sklearn_max,
+            synthetic,
+            noise,
+            synthetic_only,
+            clips,
+            libraries_only,
+        } => {
             let opts = bench::BenchOpts {
                 clips,
                 sizes,
@@ -122,6 +135,7 @@ fn task(command: Task) -> Result<()> {
                 synthetic,
                 noise,
                 synthetic_only,
+                libraries_only,
             };
             bench::run(&root(), &opts)
         }
