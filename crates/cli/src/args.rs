@@ -441,8 +441,8 @@ pub struct PostOpts {
     /// With --root reintegrate: `match-source` (the default) brings the output's net turn to
     /// the source's with a slow constant yaw rate (at most 8 degrees/s), so that a lengthened
     /// straight walk stays straight; `free` keeps whatever turn the copied runs add up to.
-    #[arg(long, value_enum, default_value = "match-source")]
-    pub heading: HeadingArg,
+    #[arg(long, value_enum, default_value_t = reseq_postprocess::PostSettings::default().heading)]
+    pub heading: reseq_postprocess::Heading,
     /// With any post-process on: `on` holds a foot where the source has it planted (two-bone
     /// IK on the leg, released over 0.1 s); `off` leaves the legs as blended. Default: on,
     /// except with `--playback paper`, whose paths play the local motion backwards (holding
@@ -455,12 +455,6 @@ pub struct PostOpts {
 pub enum Switch {
     On,
     Off,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HeadingArg {
-    MatchSource,
-    Free,
 }
 
 impl PostOpts {
@@ -476,7 +470,7 @@ impl PostOpts {
             }),
             blend: self.blend.unwrap_or(if mode.paper { Blend::None } else { Blend::Inertialize }),
             blend_window: self.blend_window,
-            match_heading: self.heading == HeadingArg::MatchSource,
+            heading: self.heading,
             foot_lock: self.foot_lock.map_or_else(
                 || reseq_postprocess::default_foot_lock(paper_playback),
                 |s| s == Switch::On,

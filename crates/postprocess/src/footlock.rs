@@ -450,7 +450,7 @@ pub(crate) fn lock(
 mod tests {
     #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
     use super::*;
-    use crate::{postprocess, Blend, PostSettings, RootMode};
+    use crate::{postprocess, Blend, Heading, PostSettings, RootMode};
     use reseq_artifacts::euler::joint_rotation;
     use reseq_artifacts::{Channel, Joint, Path};
 
@@ -541,7 +541,7 @@ mod tests {
     }
 
     fn settings(root: RootMode, blend: Blend, foot_lock: bool) -> PostSettings {
-        PostSettings { root, blend, blend_window: 0.2, match_heading: false, foot_lock }
+        PostSettings { root, blend, blend_window: 0.2, heading: Heading::Free, foot_lock }
     }
 
     fn feet_of(m: &Motion, t: usize) -> [[f64; 3]; 2] {

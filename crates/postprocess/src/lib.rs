@@ -79,6 +79,20 @@ impl RootMode {
     }
 }
 
+/// With re-integration, what happens to the output's net turn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Heading {
+    /// Spread the difference between the output's net turn and the source's over the output
+    /// as a constant yaw rate (at most `MAX_HEADING_RATE`), so that a lengthened straight walk
+    /// stays straight ([`straighten`]).
+    #[default]
+    MatchSource,
+    /// Keep whatever turn the copied runs add up to.
+    Free,
+}
+
 /// How a jump is smoothed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -121,10 +135,8 @@ pub struct PostSettings {
     pub blend: Blend,
     /// Length of a blend in seconds (finite, >= 0; 0 turns blending off).
     pub blend_window: f64,
-    /// With re-integration: spread the difference between the output's net turn and the
-    /// source's over the output as a constant yaw rate (at most `MAX_HEADING_RATE`), so that
-    /// a lengthened straight walk stays straight ([`straighten`]).
-    pub match_heading: bool,
+    /// With re-integration: whether the output's net turn is brought to the source's.
+    pub heading: Heading,
     /// Footskate cleanup: hold a foot planted on the output frames whose source frame has it
     /// in contact (two-bone IK on the leg, let go smoothly; [`footlock`]). Applies only when
     /// some post-process is on.
@@ -137,7 +149,7 @@ impl Default for PostSettings {
             root: RootMode::Source,
             blend: Blend::None,
             blend_window: DEFAULT_BLEND_WINDOW,
-            match_heading: true,
+            heading: Heading::default(),
             foot_lock: true,
         }
     }
@@ -589,7 +601,7 @@ pub fn postprocess(
         shown.push(out);
     }
 
-    if settings.root == RootMode::Reintegrate && settings.match_heading {
+    if settings.root == RootMode::Reintegrate && settings.heading == Heading::MatchSource {
         straighten(source, frames, &mut shown, raw);
     }
     if settings.foot_lock && !settings.is_off() {

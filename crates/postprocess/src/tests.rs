@@ -69,7 +69,7 @@ fn path(frames: Vec<usize>, total_frames: usize) -> Path {
 }
 
 fn settings(root: RootMode, blend: Blend, blend_window: f64) -> PostSettings {
-    PostSettings { root, blend, blend_window, match_heading: false, foot_lock: false }
+    PostSettings { root, blend, blend_window, heading: Heading::Free, foot_lock: false }
 }
 
 fn all_settings() -> Vec<PostSettings> {
@@ -435,7 +435,7 @@ fn header_records_every_setting() {
     assert!(on.foot_lock);
     let h = header(&on);
     assert_eq!(h.settings.get("foot_lock").map(String::as_str), Some("true"));
-    assert_eq!(h.settings.get("match_heading").map(String::as_str), Some("true"));
+    assert_eq!(h.settings.get("heading").map(String::as_str), Some("match-source"));
     assert_eq!(h.settings.len(), 5, "every field: {:?}", h.settings);
 }
 

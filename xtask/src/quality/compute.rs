@@ -506,7 +506,7 @@ mod tests {
         assert!(GLOBALS.contains(&global));
         // The harness's post-processing is the CLI's default, foot locking and heading included.
         let p = post_settings();
-        assert!(p.match_heading && p.foot_lock && !p.is_off());
+        assert!(p.heading == reseq_postprocess::Heading::MatchSource && p.foot_lock && !p.is_off());
         // As `reseq run`, foot locking is off on paper paths only.
         for playback in PLAYBACKS {
             let q = post_settings_for(playback);
