@@ -43,7 +43,6 @@ const UNREACHABLE: &[(&str, &str)] = &[
         "the demo's own settings do not parse",
         "the demo's flags are constants of the binary (the demo test runs them)",
     ),
-    ("the demo's settings did not make a run", "as above: constant flags that name `run`"),
     ("cannot render report.json", "serde_json of a plain derived struct, which cannot fail"),
     ("no clip given", "clap requires one clip, and an .asf alone is refused before this line"),
     (

@@ -24,28 +24,26 @@ pub fn run_all(a: &RunArgs) -> Result<()> {
 pub fn demo(a: &DemoArgs) -> Result<()> {
     // `reseq run`'s own defaults (clap's definitions are the one place they are written),
     // with the demo's request; the clip is the embedded one, so the placeholder is not read.
+    let (start, end, frames) =
+        (DEMO_START.to_string(), DEMO_END.to_string(), DEMO_FRAMES.to_string());
+    let out = a.out.display().to_string();
     let flags = [
-        "reseq".to_owned(),
-        "run".to_owned(),
-        DEMO_NAME.to_owned(),
-        "--method".to_owned(),
-        "st-isomap".to_owned(),
-        "--metric".to_owned(),
-        "lee".to_owned(),
-        "--start".to_owned(),
-        DEMO_START.to_string(),
-        "--end".to_owned(),
-        DEMO_END.to_string(),
-        "--frames".to_owned(),
-        DEMO_FRAMES.to_string(),
-        "--out".to_owned(),
-        a.out.display().to_string(),
+        DEMO_NAME,
+        "--method",
+        "st-isomap",
+        "--metric",
+        "lee",
+        "--start",
+        &start,
+        "--end",
+        &end,
+        "--frames",
+        &frames,
+        "--out",
+        &out,
     ];
-    let cli = <Cli as clap::Parser>::try_parse_from(flags)
+    let (_, run) = super::chain::settings_from_flags(&flags)
         .map_err(|e| anyhow!("the demo's own settings do not parse: {e}"))?;
-    let Command::Run(run) = cli.command else {
-        bail!("the demo's settings did not make a run");
-    };
     let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
     print_summary(&report, &a.out);
     println!(
