@@ -59,10 +59,6 @@ const UNREACHABLE: &[(&str, &str)] = &[
 /// Messages that an input may reach but that no test reads yet: the work left (issue 13).
 /// Shrink-only: the test fails when one of them becomes read, so that it leaves this list.
 const NOT_YET_READ: &[&str] = &[
-    "-byte limit for artifacts",
-    "bytes its envelope announces",
-    "which this reseq no longer reads (it reads",
-    "but the envelope says",
     "cannot encode",
     "cannot read the link",
     "cannot render report.html",

@@ -126,7 +126,7 @@ pub enum Problem {
     NotAnArtifact,
     #[error("written in artifact format version {found}, newer than the version {supported} this reseq reads; re-run the stage with this reseq or upgrade it")]
     NewerVersion { found: u32, supported: u32 },
-    #[error("written in artifact format version {found}, which this reseq no longer reads (it reads {supported})")]
+    #[error("written in artifact format version {found}, which this reseq no longer reads (it reads version {supported}); re-run the stage with this reseq")]
     OlderVersion { found: u32, supported: u32 },
     #[error("unknown artifact kind code {0}")]
     UnknownKind(u8),
@@ -138,7 +138,7 @@ pub enum Problem {
     Corrupted,
     #[error("cannot decode the contents: {0}")]
     Decode(String),
-    #[error("header says {header} but the envelope says {envelope}")]
+    #[error("the header inside says it holds a {header} artifact, but the envelope says a {envelope} artifact")]
     KindMismatch { header: ArtifactKind, envelope: ArtifactKind },
     #[error("inconsistent {kind} payload: {message}")]
     Invalid { kind: ArtifactKind, message: String },
@@ -669,6 +669,76 @@ mod tests {
         t.frames = 3;
         let (bytes, _) = encode(&h, &t).unwrap();
         assert!(matches!(decode::<Tangent>(&bytes), Err(Problem::Invalid { .. })));
+    }
+
+    /// The words of each refusal of the envelope, on bytes crafted from a valid artifact
+    /// (issue 13: every message read by a test), through the file reader where a file is
+    /// what reaches it.
+    #[test]
+    fn each_envelope_refusal_reads_as_it_should() {
+        let (h, t) = sample();
+        let (bytes, _) = encode(&h, &t).unwrap();
+        let msg = |b: &[u8]| decode::<Tangent>(b).unwrap_err().to_string();
+        let mut older = bytes.clone();
+        older[8..12].copy_from_slice(&(FORMAT_VERSION - 1).to_le_bytes());
+        assert_eq!(
+            msg(&older),
+            format!(
+                "written in artifact format version {}, which this reseq no longer reads (it \
+                 reads version {FORMAT_VERSION}); re-run the stage with this reseq",
+                FORMAT_VERSION - 1
+            )
+        );
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert_eq!(
+            msg(&longer),
+            format!("longer than the {} bytes its envelope announces", bytes.len())
+        );
+        // A body whose header names another kind than the envelope, under a valid checksum.
+        let mut body = bytes[PREFIX_LEN..bytes.len() - DIGEST_LEN].to_vec();
+        assert_eq!(body[0], 1, "the header's kind comes first: Tangent, serde variant 1");
+        body[0] = 0; // Motion
+        let mismatched = sealed(ArtifactKind::Tangent, &body);
+        let words = "the header inside says it holds a motion artifact, but the envelope says a \
+                     tangent artifact";
+        assert_eq!(msg(&mismatched), words);
+        assert_eq!(read_header(&mismatched).unwrap_err().to_string(), words);
+        // Encoding a payload under a header of another kind is refused the same way.
+        let wrong = Header::new(ArtifactKind::Motion, "test", "0");
+        assert_eq!(encode(&wrong, &t).unwrap_err().to_string(), words);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.art");
+        assert_eq!(
+            write(&path, &wrong, &t).unwrap_err().to_string(),
+            format!("{}: {words}", path.display())
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
+
+        // An envelope announcing more than the limit is refused from its prefix.
+        let mut huge = bytes[..PREFIX_LEN].to_vec();
+        huge[13..21].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        std::fs::write(&path, &huge).unwrap();
+        let expected = (1u64 << 40) + (PREFIX_LEN + DIGEST_LEN) as u64;
+        assert_eq!(
+            read_bytes(&path).unwrap_err().to_string(),
+            format!(
+                "{}: the envelope announces {expected} bytes, over the 17179869184-byte limit \
+                 for artifacts",
+                path.display()
+            )
+        );
+        // Trailing bytes are read (one past the announced length) and refused.
+        std::fs::write(&path, &longer).unwrap();
+        let e = read::<Tangent>(&path).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "{}: longer than the {} bytes its envelope announces",
+                path.display(),
+                bytes.len()
+            )
+        );
     }
 
     #[test]

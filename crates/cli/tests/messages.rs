@@ -210,6 +210,69 @@ fn bad_fixture_artifacts_give_their_messages() {
     }
 }
 
+/// Artifacts crafted from a valid motion.art (another format version, a byte too many, a
+/// header of another kind under a valid checksum, an envelope announcing a terabyte), each
+/// given to a stage that reads a motion artifact: exit 2, the file and the words.
+#[test]
+fn crafted_artifacts_give_their_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let motion = dir.path().join("motion.art");
+    assert_ok(&reseq(&["parse", &fixture("walk.bvh"), "-o", s(&motion)]));
+    let bytes = std::fs::read(&motion).unwrap();
+    let version = reseq_artifacts::FORMAT_VERSION;
+    // magic (8) | version (4) | kind (1) | body length (8) | body | blake3 (32)
+    let (prefix, digest) = (21, 32);
+    let seal = |mut b: Vec<u8>| {
+        b.truncate(b.len() - digest);
+        let hash = *blake3::hash(&b).as_bytes();
+        b.extend_from_slice(&hash);
+        b
+    };
+    let mut older = bytes.clone();
+    older[8..12].copy_from_slice(&(version - 1).to_le_bytes());
+    let mut longer = bytes.clone();
+    longer.push(b'\n');
+    let mut mismatched = bytes.clone();
+    assert_eq!(mismatched[prefix], 0, "the header's kind comes first: Motion, serde variant 0");
+    mismatched[prefix] = 1; // Tangent
+    let mismatched = seal(mismatched);
+    let mut huge = bytes[..prefix].to_vec();
+    huge[13..21].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    let older_words = format!(
+        "older.art: written in artifact format version {}, which this reseq no longer reads (it \
+         reads version {version}); re-run the stage with this reseq",
+        version - 1
+    );
+    let longer_words =
+        format!("longer.art: longer than the {} bytes its envelope announces", bytes.len());
+    let cases: &[(&str, Vec<u8>, &str)] = &[
+        ("older.art", older, &older_words),
+        ("longer.art", longer, &longer_words),
+        (
+            "mismatched.art",
+            mismatched,
+            "mismatched.art: the header inside says it holds a tangent artifact, but the \
+             envelope says a motion artifact",
+        ),
+        (
+            "huge.art",
+            huge,
+            "huge.art: the envelope announces 1099511627829 bytes, over the 17179869184-byte \
+             limit for artifacts",
+        ),
+    ];
+    let out = dir.path().join("t.art");
+    for (name, crafted, words) in cases {
+        let art = dir.path().join(name);
+        std::fs::write(&art, crafted).unwrap();
+        refused(&reseq(&["tangent", s(&art), "-o", s(&out)]), &out, &[words]);
+        // inspect reads the header alone, through the same checks.
+        let o = reseq(&["inspect", s(&art)]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(words), "{words}: {}", text(&o));
+    }
+}
+
 // ---------- flags and the request ----------
 
 /// `reseq run walk.bvh --start 200 --end 40 FLAGS -o DIR`.
