@@ -47,6 +47,11 @@ const UNREACHABLE: &[(&str, &str)] = &[
     ("cannot render report.json", "serde_json of a plain derived struct, which cannot fail"),
     ("no clip given", "clap requires one clip, and an .asf alone is refused before this line"),
     (
+        "reseq run` flags did not parse as a run",
+        "chain::settings_from_flags puts `run` before the flags it is given, so clap parses a \
+         run or refuses the flags with its own message",
+    ),
+    (
         "worker threads",
         "the global pool is built once, at start-up, before anything else could have built it",
     ),

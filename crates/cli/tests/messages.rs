@@ -290,19 +290,19 @@ fn run_with(dir: &Path, flags: &[&str]) -> (std::process::Output, std::path::Pat
 #[test]
 fn out_of_range_flags_name_the_flag_and_the_rule() {
     let cases: &[(&[&str], &str)] = &[
-        (&["--frame-time", "-1"], "--frame-time must be a positive number of seconds, not -1"),
-        (&["--every", "0"], "--every must be at least 1"),
-        (&["--velocity-weight", "-1"], "--velocity-weight must be a non-negative number, not -1"),
-        (&["--c-ctn", "-1"], "--c-ctn must be a positive number, not -1"),
-        (&["--c-atn=0"], "--c-atn must be a positive number, not 0"),
-        (&["--tvwin", "0"], "--tvwin must be at least 1 frame"),
-        (&["--landmarks", "0"], "--landmarks must be at least 1 (leave it out for all-pairs geodesics)"),
+        (&["--frame-time", "-1"], "--frame-time must be a number of seconds from 0.000001 to 3600, not -1"),
+        (&["--every", "0"], "--every must be at least 1, not 0"),
+        (&["--velocity-weight", "-1"], "--velocity-weight must be a finite number >= 0, not -1"),
+        (&["--c-ctn", "-1"], "--c-ctn must be a positive finite number, not -1"),
+        (&["--c-atn=0"], "--c-atn must be a positive finite number, not 0"),
+        (&["--tvwin", "0"], "--tvwin must be at least 1, not 0"),
+        (&["--landmarks", "0"], "--landmarks must be at least 1, not 0"),
         (&["--jump-cost", "-1"], "--jump-cost must be a finite number >= 0, not -1"),
         (&["--threshold", "-1"], "--threshold must be a finite number >= 0, not -1"),
         (&["--penalty=inf"], "--penalty must be a finite number >= 0, not inf"),
         (&["--seconds", "-1"], "--seconds must be a finite number of seconds > 0, not -1"),
-        (&["--blend-window", "-1"], "--blend-window must be a finite number of seconds >= 0, not -1"),
-        (&["--frames", "0"], "--frames must be at least 1"),
+        (&["--blend-window", "-1"], "--blend-window must be a finite number >= 0, not -1"),
+        (&["--frames", "0"], "--frames must be at least 1, not 0"),
         (&["--threads", "0"], "--threads must be at least 1"),
         (&["--landmarks", "100000"], "--landmarks 100000 is more than the 360 frames of the motion"),
         (&["--every", "1000"], "the motion has 1 frame(s) after the lead-in is dropped and --every is applied; re-sequencing needs at least 2 (try --lead-in keep, or a smaller --every)"),
@@ -336,10 +336,11 @@ fn out_of_range_flags_name_the_flag_and_the_rule() {
     );
 }
 
-/// Each malformed `--joint-map` says what is wrong with it, after the usage.
+/// Each malformed `--joint-map` says what is wrong with it, after the flag and the form.
 #[test]
 fn a_malformed_joint_map_says_what_is_wrong() {
-    let usage = "--joint-map must be `hips=L,R knees=L,R shoulders=L,R elbows=L,R`";
+    let usage = "for '--joint-map <JOINT_MAP>': a joint map is `hips=L,R knees=L,R \
+                 shoulders=L,R elbows=L,R` (joint names, left then right)";
     let cases: &[(&str, &str)] = &[
         ("hips", "; `hips` has no `=`"),
         ("hips=a,b knees=a,b shoulders=a,b elbows=a,b feet=a,b", "; unknown role `feet`"),

@@ -839,3 +839,28 @@ fn each_error_reads_as_it_should() {
     let e = joint_weights(&s, Some(&twice)).unwrap_err().to_string();
     assert_eq!(e, "the joint map names joint `hip` twice");
 }
+
+/// A joint map reads back from the text it displays as; each malformed text says what is
+/// wrong with it after the form (the CLI's `--joint-map` shows this message through clap).
+#[test]
+fn joint_maps_parse_from_their_text_and_say_what_is_wrong() {
+    let m = map(["hip", "abdomen", "lShin", "rShin", "lShldr", "rShldr", "lThigh", "rThigh"]);
+    let text = m.to_string();
+    assert_eq!(text.parse::<JointMap>().unwrap(), m, "{text}");
+    let form = "a joint map is `hips=L,R knees=L,R shoulders=L,R elbows=L,R` (joint names, left \
+                then right); ";
+    for (bad, why) in [
+        ("hips", "`hips` has no `=`"),
+        ("hips=a,b knees=a,b shoulders=a,b elbows=a,b feet=a,b", "unknown role `feet`"),
+        (
+            "hips=a,b,c knees=a,b shoulders=a,b elbows=a,b",
+            "`hips=a,b,c` must name two joints, `L,R`",
+        ),
+        ("hips=a,b hips=a,b shoulders=a,b elbows=a,b", "`hips` is given twice"),
+        ("", "`hips` is missing"),
+        ("hips=a,b knees=a,b shoulders=a,b", "`elbows` is missing"),
+    ] {
+        let e = bad.parse::<JointMap>().unwrap_err().to_string();
+        assert_eq!(e, format!("{form}{why}"), "{bad:?}");
+    }
+}
