@@ -75,12 +75,6 @@ const NOT_YET_READ: &[&str] = &[
     "nothing to draw",
     "drawing failed",
     "encoding | failed",
-    "is not a node of the graph",
-    "the graph is malformed",
-    "the path cost is not finite (embedding coordinates too large",
-    "through the motion graph; try another length, or a larger --threshold",
-    "decision frames is too large a plan; ask for fewer frames",
-    "bytes left of the memory budget: raise --max-memory, or ask for fewer frames",
 ];
 
 // ---------- the lexer ----------

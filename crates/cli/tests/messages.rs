@@ -336,6 +336,41 @@ fn out_of_range_flags_name_the_flag_and_the_rule() {
     );
 }
 
+/// Requests the planner cannot meet or hold: a length no path has, a plan too large, a plan
+/// over the memory budget, jump costs that overflow the path's cost (exit 2, nothing left).
+#[test]
+fn requests_the_planner_cannot_meet_say_what_to_change() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["--frames", "3"],
+            &["sequence stage: no path of 3 frames (within 2%) from frame 200 to frame 40 through the motion graph; try another length, or a larger --threshold"],
+        ),
+        (
+            &["--frames", "100000000"],
+            &["sequence stage: 100000000 frames over ", " decision frames is too large a plan; ask for fewer frames"],
+        ),
+        (
+            // One thread: the stages' scratch (per thread) then fits in the budget on any
+            // machine, and the planner's tables do not.
+            &["--frames", "20000", "--max-memory", "60M", "--threads", "1"],
+            &[
+                "sequence stage: planning 20000 frames over ",
+                " decision frames needs about ",
+                " bytes left of the memory budget: raise --max-memory, or ask for fewer frames",
+            ],
+        ),
+        (
+            &["--playback", "forward", "--jump-cost", "1e308", "--via", "100"],
+            &["sequence stage: the path cost is not finite: its transitions at a jump cost of 1e308 each add up past the largest floating-point number; give a smaller --jump-cost"],
+        ),
+    ];
+    for (flags, words) in cases {
+        let (o, out) = run_with(dir.path(), flags);
+        refused(&o, &out, words);
+    }
+}
+
 /// Each malformed `--joint-map` says what is wrong with it, after the flag and the form.
 #[test]
 fn a_malformed_joint_map_says_what_is_wrong() {

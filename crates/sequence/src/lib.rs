@@ -138,8 +138,14 @@ pub enum SequenceError {
          path has {reached} frames"
     )]
     TooLong { wanted: usize, reached: usize, nodes: usize },
-    #[error("the path cost is not finite (embedding coordinates too large)")]
-    InfiniteCost,
+    /// Each leg's cost is finite (Dijkstra relaxes no infinite cost, and a step between
+    /// embedding points is below 1.4e154), so only the jump costs of several legs add up past
+    /// the largest `f64`.
+    #[error(
+        "the path cost is not finite: its transitions at a jump cost of {jump_cost:e} each add \
+         up past the largest floating-point number; give a smaller --jump-cost"
+    )]
+    InfiniteCost { jump_cost: f64 },
     #[error("invalid setting: {0}")]
     Setting(#[from] InvalidSetting),
     #[error("the motion has {motion} frames but the graph indexes {graph}: they come from different runs")]
@@ -288,7 +294,7 @@ pub fn resequence(g: &Graph, e: &Embedding, s: &SequenceSettings) -> Result<Path
         }
     }
     if !cost.is_finite() {
-        return Err(SequenceError::InfiniteCost);
+        return Err(SequenceError::InfiniteCost { jump_cost: s.jump_cost });
     }
     let frames: Vec<usize> = nodes.iter().map(|&a| g.frames[a]).collect();
     Ok(Path {

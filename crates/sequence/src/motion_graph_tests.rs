@@ -236,6 +236,38 @@ fn bad_settings_and_frames_are_errors() {
     ));
 }
 
+/// The words of the motion-graph planner's refusals of a request (issue 13: every message
+/// read by a test): a length no path has, a plan too large to hold, a plan over the budget.
+#[test]
+fn requests_it_cannot_plan_read_as_they_should() {
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let msg = |s: &SequenceSettings, budget: u128| {
+        plan_within(&g, &e, &m, s, budget).unwrap_err().to_string()
+    };
+    // Playing from 10 to 100 takes more than 2 frames whatever the transitions.
+    assert_eq!(
+        msg(&settings(10, 100, Some(2)), u128::MAX),
+        "no path of 2 frames (within 2%) from frame 10 to frame 100 through the motion graph; \
+         try another length, or a larger --threshold"
+    );
+    let e1 = msg(&settings(10, 100, Some(100_000_000)), u128::MAX);
+    assert!(e1.starts_with("100000000 frames over "), "{e1}");
+    assert!(e1.ends_with(" decision frames is too large a plan; ask for fewer frames"), "{e1}");
+    let e2 = msg(&settings(10, 100, Some(600)), 1000);
+    assert!(e2.starts_with("planning 600 frames over "), "{e2}");
+    assert!(e2.contains(" decision frames needs about "), "{e2}");
+    assert!(
+        e2.ends_with(
+            " bytes of tables, more than the 1000 bytes left of the memory budget: raise \
+             --max-memory, or ask for fewer frames"
+        ),
+        "{e2}"
+    );
+    // The same request within an ample budget plans.
+    assert!(plan_within(&g, &e, &m, &settings(10, 100, Some(600)), 1 << 30).is_ok());
+}
+
 /// The synthetic clip as three clips (windows cut at their bounds) and at 120 Hz (windows of
 /// 13 samples two frames apart, so a sum stops early after whole groups of four pairs).
 fn variants() -> Vec<Motion> {

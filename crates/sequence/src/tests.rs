@@ -505,7 +505,10 @@ fn each_error_reads_as_it_should() {
          frames"
     );
     let bad = SequenceSettings { jump_cost: -1.0, ..forward(0, 3) };
-    assert_eq!(msg(&g4, &e4, &bad), "the jump cost must be a finite number >= 0, not -1");
+    assert_eq!(
+        msg(&g4, &e4, &bad),
+        "invalid setting: jump_cost must be a finite number >= 0, not -1"
+    );
     let mg = SequenceSettings { playback: Playback::MotionGraph, ..settings(0, 3) };
     assert_eq!(
         msg(&g4, &e4, &mg),
@@ -520,4 +523,32 @@ fn each_error_reads_as_it_should() {
         "cannot reach 8 frames playing forward: with every frame that the path can reach and \
          leave as a waypoint it has 4 frames"
     );
+
+    // Graphs built in memory (a library caller's) that no decoded artifact can be: a frame
+    // list out of order, so that a frame of the motion has no node, and broken row offsets.
+    let mut shuffled = graph(vec![0, 2, 1], 3, &[(0, 1, 1.0), (1, 2, 1.0)]);
+    shuffled.frames = vec![0, 2, 1];
+    let se = embedding(vec![0, 2, 1], 1, vec![0.0, 1.0, 2.0]);
+    assert_eq!(msg(&shuffled, &se, &settings(1, 0)), "start frame 1 is not a node of the graph");
+    let (mut broken, be) = chain(3);
+    broken.row_offsets.pop();
+    assert_eq!(
+        msg(&broken, &be, &settings(0, 2)),
+        "the graph is malformed: row offsets or neighbours are inconsistent"
+    );
+    // Two clips with two cross edges: 0 -> 15 must take the transition 4 -> 15 and 15 -> 7
+    // the transition 16 -> 7, each leg at a finite cost of about 1e308, the path at twice it.
+    let mut edges: Vec<_> = (1..20).filter(|&i| i != 10).map(|i| (i - 1, i, 1.0)).collect();
+    edges.extend([(4, 14, 1.0), (6, 16, 1.0)]);
+    let mut clips = graph((0..20).collect(), 20, &edges);
+    clips.clip_starts = vec![0, 10];
+    let ce = embedding((0..20).collect(), 1, (0..20).map(|f| (f % 10) as f64).collect());
+    let pricey = SequenceSettings { jump_cost: 1e308, via: vec![15], ..forward(0, 7) };
+    assert_eq!(
+        msg(&clips, &ce, &pricey),
+        "the path cost is not finite: its transitions at a jump cost of 1e308 each add up past \
+         the largest floating-point number; give a smaller --jump-cost"
+    );
+    let one_leg = SequenceSettings { jump_cost: 1e308, ..forward(0, 15) };
+    assert!(resequence(&clips, &ce, &one_leg).is_ok(), "one transition stays finite");
 }
