@@ -58,10 +58,6 @@ const UNREACHABLE: &[(&str, &str)] = &[
 /// Messages that an input may reach but that no test reads yet: the work left (issue 13).
 /// Shrink-only: the test fails when one of them becomes read, so that it leaves this list.
 const NOT_YET_READ: &[&str] = &[
-    "-byte limit for artifacts",
-    "bytes its envelope announces",
-    "which this reseq no longer reads (it reads",
-    "but the envelope says",
     "cannot encode",
     "cannot read the link",
     "cannot render report.html",
@@ -73,12 +69,6 @@ const NOT_YET_READ: &[&str] = &[
     "nothing to draw",
     "drawing failed",
     "encoding | failed",
-    "is not a node of the graph",
-    "the graph is malformed",
-    "the path cost is not finite (embedding coordinates too large",
-    "through the motion graph; try another length, or a larger --threshold",
-    "decision frames is too large a plan; ask for fewer frames",
-    "bytes left of the memory budget: raise --max-memory, or ask for fewer frames",
 ];
 
 // ---------- the lexer ----------
