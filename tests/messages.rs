@@ -56,6 +56,23 @@ const UNREACHABLE: &[(&str, &str)] = &[
         "the global pool is built once, at start-up, before anything else could have built it",
     ),
     (
+        "lists two rotation channels about one axis, so its computed rotation cannot be written \
+         as Euler angles",
+        "postprocess validates the source first, which refuses a channel listed twice, and \
+         joint_angles has angles for distinct rotation axes (non-finite ones are the \
+         non-finite-channel message)",
+    ),
+    (
+        "drawing failed",
+        "plotters draws into a String and a buffer of the figure's size with the shipped font \
+         registered: no backend or font error (extreme values draw: extreme_values_still_draw)",
+    ),
+    (
+        "encoding | failed",
+        "the GIF (fixed palette, frames cut inside the screen) and PNG (a valid pixmap) \
+         encoders write into a Vec; bytes that do not decode are RenderError::Decode",
+    ),
+    (
         "frames is more than a neighbour list can number (4294967295",
         "needs over 4294967295 frames, which no clip within the file-size and memory limits has",
     ),
@@ -66,15 +83,8 @@ const UNREACHABLE: &[(&str, &str)] = &[
 const NOT_YET_READ: &[&str] = &[
     "cannot encode",
     "cannot read the link",
-    "cannot render report.html",
     "the eigendecomposition of the",
     "iterations: the worst residual of the top",
-    "lists two rotation channels about one axis, so its computed rotation cannot be written as \
-     Euler angles",
-    "has a non-finite channel value (source values too large",
-    "nothing to draw",
-    "drawing failed",
-    "encoding | failed",
 ];
 
 // ---------- the lexer ----------

@@ -63,7 +63,8 @@ pub fn rotation_order(joint: &Joint) -> Option<[Channel; 3]> {
 /// the `b` axis where `q` turns it, then the twist about `b` of the rest. Both are exact for
 /// a rotation the channels can express (a copied or blended hinge) and otherwise the
 /// closest such rotation in those terms. None for anything else (no rotation channel, a
-/// repeated axis, a position channel).
+/// repeated axis, a position channel). The angles are not checked: a rotation or a previous
+/// value that is not finite gives angles that are not (the caller says so).
 pub fn joint_angles(q: Quat, rotation: &[Channel], previous: Option<&[f64]>) -> Option<Vec<f64>> {
     if rotation.iter().any(|c| !c.is_rotation()) {
         return None;
@@ -84,10 +85,9 @@ pub fn joint_angles(q: Quat, rotation: &[Channel], previous: Option<&[f64]>) -> 
             let beta = twist(&rest, b.axis());
             Some(vec![unwrap(alpha.to_degrees(), 0), unwrap(beta.to_degrees(), 1)])
         }
-        [a, b, c] => {
+        [a, b, c] if a.axis() != b.axis() && b.axis() != c.axis() && a.axis() != c.axis() => {
             let p = previous.filter(|p| p.len() == 3).map(|p| [p[0], p[1], p[2]]);
-            let e = quat_to_euler(quat::from_na(q.quaternion()), [a, b, c], p);
-            e.iter().all(|v| v.is_finite()).then(|| e.to_vec())
+            Some(quat_to_euler(quat::from_na(q.quaternion()), [a, b, c], p).to_vec())
         }
         _ => None,
     }
@@ -343,6 +343,13 @@ mod tests {
         let a = joint_angles(q, &[Z, X, Y], None).unwrap();
         assert!((a[1] - 20.0).abs() < 1e-9, "{a:?}");
         assert_eq!(joint_angles(q, &[X, X], None), None);
+        assert_eq!(joint_angles(q, &[X, Y, X], None), None);
+        // A rotation that is not finite gives angles that are not, for the caller to refuse.
+        let nan = [f64::NAN; 4];
+        for order in [&[X][..], &[Z, X], &[Z, X, Y]] {
+            let a = joint_angles(nan, order, None).unwrap();
+            assert!(a.iter().any(|v| v.is_nan()), "{order:?}: {a:?}");
+        }
         assert_eq!(joint_angles(q, &[Channel::Xposition], None), None);
         assert_eq!(joint_angles(q, &[], None), None);
     }

@@ -63,8 +63,9 @@ pub fn main() -> ExitCode {
 /// The exit status of a failure (README, "Exit status"): 1 for what the input does not
 /// explain — an output that could not be written ([`OutputError`]), a disk that fails a read
 /// or a write (EIO, ENOSPC, EFBIG, EDQUOT, EROFS), an eigensolver that did not converge, a
-/// preview that could not be drawn or encoded — and 2 for bad usage or bad input (everything
-/// else: every stage error names the input or setting that caused it).
+/// preview that could not be drawn or encoded, or that does not decode once written — and 2
+/// for bad usage or bad input (everything else: every stage error names the input or
+/// setting that caused it).
 fn exit_status(e: &anyhow::Error) -> u8 {
     use reseq_mds::MdsError;
     use reseq_render::RenderError;
@@ -81,7 +82,12 @@ fn exit_status(e: &anyhow::Error) -> u8 {
             )
             || matches!(
                 c.downcast_ref::<RenderError>(),
-                Some(RenderError::Write { .. } | RenderError::Draw(_) | RenderError::Encode { .. })
+                Some(
+                    RenderError::Write { .. }
+                        | RenderError::Draw(_)
+                        | RenderError::Encode { .. }
+                        | RenderError::Decode { .. }
+                )
             )
     });
     if internal {
@@ -231,6 +237,8 @@ mod exit_status_tests {
         assert_eq!(exit_status(&e), 1);
         let draw = reseq_render::RenderError::Draw("the font failed".into());
         assert_eq!(exit_status(&anyhow::Error::new(draw)), 1);
+        let written = reseq_render::gif_info(b"GIF89a").unwrap_err();
+        assert_eq!(exit_status(&anyhow::Error::new(written)), 1);
         // Bad input and bad settings.
         let missing = std::io::Error::from(std::io::ErrorKind::NotFound);
         assert_eq!(exit_status(&Err::<(), _>(missing).context("clip.bvh").unwrap_err()), 2);

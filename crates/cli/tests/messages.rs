@@ -637,6 +637,71 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     refused(&o, &npy, &["graph.art: a graph artifact is a table of frame numbers and distances, not one matrix; export it with --format csv"]);
 }
 
+/// walk.bvh with `edit(frame, values)` applied to each motion line and the root OFFSET
+/// replaced by `root_offset`.
+fn walk_with(root_offset: &str, edit: impl Fn(usize, &mut Vec<String>)) -> String {
+    let text = std::fs::read_to_string(repo().join("fixtures/walk.bvh")).unwrap();
+    let mut out = Vec::new();
+    let (mut in_motion, mut frame, mut offset_seen) = (false, 0, false);
+    for line in text.lines() {
+        if in_motion && !line.trim().is_empty() && !line.starts_with("Frame") {
+            let mut values: Vec<String> = line.split_whitespace().map(str::to_string).collect();
+            edit(frame, &mut values);
+            out.push(values.join(" "));
+            frame += 1;
+            continue;
+        }
+        in_motion |= line == "MOTION";
+        if !offset_seen && line.trim_start().starts_with("OFFSET") {
+            offset_seen = true;
+            out.push(format!("  OFFSET {root_offset}"));
+            continue;
+        }
+        out.push(line.to_string());
+    }
+    assert_eq!(frame, 360);
+    out.join("\n") + "\n"
+}
+
+/// Finite values too large for what is computed from them: the stage that overflows says
+/// so (exit 2, as for any bad input, and no run folder or output left).
+#[test]
+fn values_too_large_are_refused_where_they_overflow() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The root translated by 1e308 from an OFFSET of 1e308: every joint is at infinity, so
+    // neither the report's preview nor `render` has a finite position to frame.
+    let far = d.join("far.bvh");
+    std::fs::write(&far, walk_with("1e308 0 0", |_, v| v[0] = "1e308".into())).unwrap();
+    let out = d.join("run");
+    let o = reseq(&["run", s(&far), "--start", "200", "--end", "40", "--paper", "-o", s(&out)]);
+    refused(
+        &o,
+        &out,
+        &["cannot render report.html: nothing to draw: no finite joint positions to frame"],
+    );
+    let gif = d.join("far.gif");
+    let o = reseq(&["render", s(&far), "-o", s(&gif)]);
+    refused(&o, &gif, &["nothing to draw: no finite joint positions to frame"]);
+    // A root that alternates between -1e308 and 1e308: its steps overflow when the root is
+    // re-integrated along the new order.
+    let swing = d.join("swing.bvh");
+    let alternate = |f: usize, v: &mut Vec<String>| {
+        v[0] = if f % 2 == 0 { "-1e308" } else { "1e308" }.into();
+    };
+    std::fs::write(&swing, walk_with("0 0 0", alternate)).unwrap();
+    let flags = ["--start", "200", "--end", "40", "--playback", "forward", "-o", s(&out)];
+    let o = reseq(&[&["run", s(&swing)][..], &flags].concat());
+    refused(
+        &o,
+        &out,
+        &[
+            "postprocess stage: output frame ",
+            " has a non-finite channel value (source values too large)",
+        ],
+    );
+}
+
 // ---------- quality, render, plot ----------
 
 #[test]

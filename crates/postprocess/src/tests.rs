@@ -405,7 +405,7 @@ fn each_refusal_reads_as_it_should() {
     let w = PostSettings { blend_window: -0.1, ..PostSettings::default() };
     assert_eq!(
         msg(&src, &path(vec![0, 1], 10), &w),
-        "the blend window must be a finite number of seconds >= 0, not -0.1"
+        "invalid setting: blend_window must be a finite number >= 0, not -0.1"
     );
     assert_eq!(msg(&src, &path(vec![], 10), &s), "the path has no frames");
     assert_eq!(
@@ -416,6 +416,25 @@ fn each_refusal_reads_as_it_should() {
     broken.rotations.pop();
     let e = msg(&broken, &path(vec![0], 10), &s);
     assert!(e.starts_with("the source motion is inconsistent: "), "{e}");
+    // Finite root positions whose steps overflow: the re-integrated root is not finite.
+    let mut rows = walk(10);
+    for (f, r) in rows.iter_mut().enumerate() {
+        r[0] = if f % 2 == 0 { -1e308 } else { 1e308 };
+    }
+    let huge = motion(&rows, vec![0]);
+    for s in all_settings().into_iter().filter(|s| s.root == RootMode::Reintegrate) {
+        for heading in [false, true] {
+            let s = PostSettings { match_heading: heading, ..s.clone() };
+            let e = msg(&huge, &path(vec![0, 1, 2, 7, 8], 10), &s);
+            let frame = e
+                .strip_prefix("output frame ")
+                .and_then(|r| {
+                    r.strip_suffix(" has a non-finite channel value (source values too large)")
+                })
+                .and_then(|f| f.parse::<usize>().ok());
+            assert!(frame.is_some_and(|f| f < 5), "{s:?}: {e}");
+        }
+    }
 }
 
 #[test]

@@ -11,7 +11,7 @@ pub struct GifInfo {
 }
 
 fn bad(what: &'static str, e: impl std::fmt::Display) -> RenderError {
-    RenderError::Encode { what, message: format!("cannot decode: {e}") }
+    RenderError::Decode { what, message: e.to_string() }
 }
 
 /// Decodes every frame of `bytes`.

@@ -40,4 +40,7 @@ pub enum RenderError {
     Draw(String),
     #[error("encoding {what} failed: {message}")]
     Encode { what: &'static str, message: String },
+    /// Bytes given to [`gif_info`] or [`png_size`] that do not decode as that format.
+    #[error("the {what} does not decode: {message}")]
+    Decode { what: &'static str, message: String },
 }

@@ -143,8 +143,13 @@ pub fn embedding_plot(
     Ok(Figure { svg, png: png_of_rgb(&rgb, size)?, elements })
 }
 
-/// A range holding `lo..hi` with a 6 % margin on each side.
+/// A range holding `lo..hi` with a 6 % margin on each side. Its ends are kept within a
+/// quarter of the largest f64, so that its span is finite: on a span that overflows
+/// plotters' tick search loops forever (an embedding artifact's coordinates are any finite
+/// numbers); points beyond the ends are clipped.
 fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
+    const END: f64 = f64::MAX / 4.0;
+    let (lo, hi) = (lo.clamp(-END, END), hi.clamp(-END, END));
     let pad = ((hi - lo) * 0.06).max(1e-6);
     lo - pad..hi + pad
 }
@@ -329,12 +334,15 @@ where
     let len = rv.len();
     let curve: Vec<(f64, f64)> = rv.iter().enumerate().map(|(i, &r)| ((i + 1) as f64, r)).collect();
     let top = rv.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-6);
+    // A range with an infinite end makes plotters' tick search loop forever (an artifact's
+    // residual variances are any finite numbers): the 10% headroom stops at the largest f64.
+    let y_top = (top * 1.1).min(f64::MAX);
     let mut chart = ChartBuilder::on(&root)
         .caption("Residual variance of the embedding", (FONT, 28))
         .margin(24)
         .x_label_area_size(60)
         .y_label_area_size(90)
-        .build_cartesian_2d(0.5..len as f64 + 0.5, 0.0..top * 1.1)
+        .build_cartesian_2d(0.5..len as f64 + 0.5, 0.0..y_top)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -471,6 +479,45 @@ mod tests {
         let (g, e) = chain(3000);
         let f = embedding_plot(&g, &e, &path((0..100).collect(), 3000)).unwrap();
         assert!(f.elements <= SVG_MAX_ELEMENTS && f.svg.is_some(), "{}", f.elements);
+    }
+
+    /// What cannot be plotted says so (issue 13: every message read by a test).
+    #[test]
+    fn an_empty_embedding_is_nothing_to_draw() {
+        let (g, mut e) = chain(4);
+        e.residual_variance.clear();
+        assert_eq!(
+            residual_variance_plot(&e).unwrap_err().to_string(),
+            "nothing to draw: the embedding has no residual-variance curve"
+        );
+        let none = Embedding { frames: vec![], coords: vec![], ..e };
+        assert_eq!(
+            embedding_plot(&g, &none, &path(vec![0], 4)).unwrap_err().to_string(),
+            "nothing to draw: the embedding has no nodes"
+        );
+    }
+
+    /// Extreme but finite values still draw: coordinates at the ends of f64 (whose padded
+    /// span once overflowed, and plotters looped forever on it), and residual variances up
+    /// to the largest f64 (whose 10% headroom once made an infinite axis).
+    #[test]
+    fn extreme_values_still_draw() {
+        let (g, mut e) = chain(6);
+        for (i, c) in e.coords.iter_mut().enumerate() {
+            *c = if i % 2 == 0 { f64::MAX } else { -f64::MAX };
+        }
+        for spread in [false, true] {
+            if spread {
+                e.coords[3] = 1e-300; // the second coordinate then spans about f64::MAX
+            }
+            let f = embedding_plot(&g, &e, &path(vec![0, 1, 4], 6)).unwrap();
+            assert!(png_size_ok(&f.png));
+        }
+        for rv in [f64::MAX, 1.7e308, 1e-300] {
+            e.residual_variance = vec![rv, 1e-300];
+            let f = residual_variance_plot(&e).unwrap();
+            assert!(png_size_ok(&f.png), "{rv}");
+        }
     }
 
     fn png_size_ok(png: &[u8]) -> bool {

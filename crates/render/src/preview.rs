@@ -798,6 +798,39 @@ mod tests {
         assert!(matches!(preview_gif(&past, &o), Err(RenderError::Inconsistent(_))));
     }
 
+    /// The words of what cannot be drawn (issue 13: every message read by a test).
+    #[test]
+    fn nothing_to_draw_says_what_is_missing() {
+        let m = walker(5);
+        let (o, so) = (PreviewOptions::default(), SheetOptions::default());
+        let gif = |p: &[Sequence]| preview_gif(p, &o).unwrap_err().to_string();
+        let sheet = |p: &[Sequence]| contact_sheet_png(p, &so).unwrap_err().to_string();
+        assert_eq!(gif(&[]), "nothing to draw: no panels to render");
+        assert_eq!(sheet(&[]), "nothing to draw: no panels to render");
+        let empty = [Sequence::path("w", &m, &[])];
+        assert_eq!(gif(&empty), "nothing to draw: panel `w` has no frames");
+        // Every joint at infinity: an OFFSET of 1e308 plus a root translation of 1e308.
+        let mut far = m.clone();
+        far.skeleton.joints[0].offset = [1e308, 0.0, 0.0];
+        for p in &mut far.root_positions {
+            p[0] = 1e308;
+        }
+        let far = [Sequence::clip("far", &far)];
+        assert_eq!(gif(&far), "nothing to draw: no finite joint positions to frame");
+        assert_eq!(sheet(&far), "nothing to draw: no finite joint positions to frame");
+    }
+
+    /// Bytes that are not the format say so (the CLI reads back what it wrote with these).
+    #[test]
+    fn bytes_that_do_not_decode_say_so() {
+        let e = crate::gif_info(b"GIF89a").unwrap_err().to_string();
+        assert!(e.starts_with("the GIF does not decode: "), "{e}");
+        let e = crate::png_size(b"\x89PNG").unwrap_err().to_string();
+        assert!(e.starts_with("the PNG does not decode: "), "{e}");
+        let good = preview_gif(&[Sequence::clip("w", &walker(5))], &PreviewOptions::default());
+        assert!(crate::gif_info(&good.unwrap()).is_ok());
+    }
+
     #[test]
     fn jumps_are_non_consecutive_steps() {
         assert_eq!(jumps_of(&[3, 4, 5, 9, 10, 2]), vec![false, false, false, true, false, true]);
