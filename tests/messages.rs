@@ -45,6 +45,19 @@ const UNREACHABLE: &[(&str, &str)] = &[
     ),
     ("the demo's settings did not make a run", "as above: constant flags that name `run`"),
     ("cannot render report.json", "serde_json of a plain derived struct, which cannot fail"),
+    (
+        "cannot encode",
+        "bincode's serde encoder fails only on I/O (the \"cannot write\" message) or on sequences \
+         of unknown length, which reseq's derived payloads never hold; the streaming writer's two \
+         checks and the CLI's digest (into io::sink, of headers made by each payload's own \
+         stage) are invariants",
+    ),
+    (
+        "the eigendecomposition of the",
+        "faer's symmetric eigensolver on a finite matrix (check_geodesics bounds every entry): \
+         its QR iteration has 32 n^2 sweeps where finite input needs about 2 n, and the \
+         eigenvalues of a finite symmetric matrix are finite",
+    ),
     ("no clip given", "clap requires one clip, and an .asf alone is refused before this line"),
     (
         "reseq run` flags did not parse as a run",
@@ -80,12 +93,7 @@ const UNREACHABLE: &[(&str, &str)] = &[
 
 /// Messages that an input may reach but that no test reads yet: the work left (issue 13).
 /// Shrink-only: the test fails when one of them becomes read, so that it leaves this list.
-const NOT_YET_READ: &[&str] = &[
-    "cannot encode",
-    "cannot read the link",
-    "the eigendecomposition of the",
-    "iterations: the worst residual of the top",
-];
+const NOT_YET_READ: &[&str] = &[];
 
 // ---------- the lexer ----------
 

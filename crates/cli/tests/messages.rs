@@ -512,6 +512,39 @@ fn outputs_that_are_not_plain_files_are_refused() {
     assert!(text(&o).contains("file.txt/m.art: "), "{}", text(&o));
 }
 
+/// A link whose target cannot be read: a zombie process's `/proc/PID/cwd` is a symbolic
+/// link that `readlink` refuses (ENOENT), so following `-o` through it stops there.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_link_that_cannot_be_read_is_named() {
+    use std::os::unix::fs::symlink;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let proc_dir = format!("/proc/{}", child.id());
+    // Until it is waited for, the exited child stays a zombie.
+    let zombie = || {
+        std::fs::read_to_string(format!("{proc_dir}/stat"))
+            .is_ok_and(|s| s.rsplit(')').next().is_some_and(|r| r.trim_start().starts_with('Z')))
+    };
+    for _ in 0..2000 {
+        if zombie() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(zombie(), "{proc_dir} did not become a zombie");
+    let out = dir.path().join("out.art");
+    symlink(format!("{proc_dir}/cwd"), &out).unwrap();
+    let o = reseq(&["--follow-symlinks", "parse", &fixture("walk.bvh"), "-o", s(&out)]);
+    child.wait().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let words = format!("cannot read the link {proc_dir}/cwd: No such file or directory");
+    assert!(text(&o).contains(&words), "{words}: {}", text(&o));
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    assert!(std::fs::symlink_metadata(&out).unwrap().file_type().is_symlink(), "link kept");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing else written");
+}
+
 #[cfg(unix)]
 #[test]
 fn fifos_are_never_replaced() {

@@ -418,6 +418,34 @@ fn subspace_iteration_finds_the_top_algebraic_eigenvalues_past_large_negative_on
     assert_pairs_agree(b.as_ref(), 1e-8);
 }
 
+/// A clustered spectrum (60 eigenvalues 0.001 apart) stalls subspace iteration, the last
+/// resort of the Krylov route above 1200 columns: its rate l_21 / l_10 is 0.989, so after
+/// 500 iterations the residuals are far above 1e-10 l_1, and it says so (issue 13). Block
+/// Lanczos, whose basis here reaches all 60 columns, is exact on the same matrix.
+#[test]
+fn subspace_iteration_that_stalls_says_how_far_it_got() {
+    let n = 60;
+    let b = Mat::from_fn(n, n, |i, j| if i == j { 1.0 - 0.001 * i as f64 } else { 0.0 });
+    let e = subspace_top(b.as_ref(), 10).unwrap_err();
+    let m = e.to_string();
+    match e {
+        MdsError::NotConverged { n: 60, pairs: 10, iterations: 500, residual, tolerance } => {
+            assert!(residual > 1e3 * tolerance, "{m}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        m.starts_with(
+            "subspace iteration on the 60 x 60 MDS matrix did not converge in 500 iterations: \
+             the worst residual of the top 10 eigenpairs is "
+        ),
+        "{m}"
+    );
+    assert!(m.ends_with(" x l_1, the tolerance is 1e-10 x l_1"), "{m}");
+    let (vals, _) = krylov_top(b.as_ref(), 10).unwrap();
+    assert!((vals[9] - 0.991).abs() < 1e-12, "{vals:?}");
+}
+
 #[test]
 fn subspace_path_embedding_is_exact_on_a_plane_and_deterministic_across_threads() {
     let mut r = Lcg(123);
