@@ -720,7 +720,7 @@ fn values_too_large_are_refused_where_they_overflow() {
     // re-integrated along the new order.
     let swing = d.join("swing.bvh");
     let alternate = |f: usize, v: &mut Vec<String>| {
-        v[0] = if f % 2 == 0 { "-1e308" } else { "1e308" }.into();
+        v[0] = if f.is_multiple_of(2) { "-1e308" } else { "1e308" }.into();
     };
     std::fs::write(&swing, walk_with("0 0 0", alternate)).unwrap();
     let flags = ["--start", "200", "--end", "40", "--playback", "forward", "-o", s(&out)];

@@ -419,7 +419,7 @@ fn each_refusal_reads_as_it_should() {
     // Finite root positions whose steps overflow: the re-integrated root is not finite.
     let mut rows = walk(10);
     for (f, r) in rows.iter_mut().enumerate() {
-        r[0] = if f % 2 == 0 { -1e308 } else { 1e308 };
+        r[0] = if f.is_multiple_of(2) { -1e308 } else { 1e308 };
     }
     let huge = motion(&rows, vec![0]);
     for s in all_settings().into_iter().filter(|s| s.root == RootMode::Reintegrate) {
