@@ -44,10 +44,40 @@ const UNREACHABLE: &[(&str, &str)] = &[
         "the demo's flags are constants of the binary (the demo test runs them)",
     ),
     ("cannot render report.json", "serde_json of a plain derived struct, which cannot fail"),
+    (
+        "cannot encode",
+        "bincode's serde encoder fails only on I/O (the \"cannot write\" message) or on sequences \
+         of unknown length, which reseq's derived payloads never hold; the streaming writer's two \
+         checks and the CLI's digest (into io::sink, of headers made by each payload's own \
+         stage) are invariants",
+    ),
+    (
+        "the eigendecomposition of the",
+        "faer's symmetric eigensolver on a finite matrix (check_geodesics bounds every entry): \
+         its QR iteration has 32 n^2 sweeps where finite input needs about 2 n, and the \
+         eigenvalues of a finite symmetric matrix are finite",
+    ),
     ("no clip given", "clap requires one clip, and an .asf alone is refused before this line"),
     (
         "worker threads",
         "the global pool is built once, at start-up, before anything else could have built it",
+    ),
+    (
+        "lists two rotation channels about one axis, so its computed rotation cannot be written \
+         as Euler angles",
+        "postprocess validates the source first, which refuses a channel listed twice, and \
+         joint_angles has angles for distinct rotation axes (non-finite ones are the \
+         non-finite-channel message)",
+    ),
+    (
+        "drawing failed",
+        "plotters draws into a String and a buffer of the figure's size with the shipped font \
+         registered: no backend or font error (extreme values draw: extreme_values_still_draw)",
+    ),
+    (
+        "encoding | failed",
+        "the GIF (fixed palette, frames cut inside the screen) and PNG (a valid pixmap) \
+         encoders write into a Vec; bytes that do not decode are RenderError::Decode",
     ),
     (
         "frames is more than a neighbour list can number (4294967295",
@@ -57,19 +87,7 @@ const UNREACHABLE: &[(&str, &str)] = &[
 
 /// Messages that an input may reach but that no test reads yet: the work left (issue 13).
 /// Shrink-only: the test fails when one of them becomes read, so that it leaves this list.
-const NOT_YET_READ: &[&str] = &[
-    "cannot encode",
-    "cannot read the link",
-    "cannot render report.html",
-    "the eigendecomposition of the",
-    "iterations: the worst residual of the top",
-    "lists two rotation channels about one axis, so its computed rotation cannot be written as \
-     Euler angles",
-    "has a non-finite channel value (source values too large",
-    "nothing to draw",
-    "drawing failed",
-    "encoding | failed",
-];
+const NOT_YET_READ: &[&str] = &[];
 
 // ---------- the lexer ----------
 

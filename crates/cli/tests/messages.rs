@@ -512,6 +512,39 @@ fn outputs_that_are_not_plain_files_are_refused() {
     assert!(text(&o).contains("file.txt/m.art: "), "{}", text(&o));
 }
 
+/// A link whose target cannot be read: a zombie process's `/proc/PID/cwd` is a symbolic
+/// link that `readlink` refuses (ENOENT), so following `-o` through it stops there.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_link_that_cannot_be_read_is_named() {
+    use std::os::unix::fs::symlink;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let proc_dir = format!("/proc/{}", child.id());
+    // Until it is waited for, the exited child stays a zombie.
+    let zombie = || {
+        std::fs::read_to_string(format!("{proc_dir}/stat"))
+            .is_ok_and(|s| s.rsplit(')').next().is_some_and(|r| r.trim_start().starts_with('Z')))
+    };
+    for _ in 0..2000 {
+        if zombie() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(zombie(), "{proc_dir} did not become a zombie");
+    let out = dir.path().join("out.art");
+    symlink(format!("{proc_dir}/cwd"), &out).unwrap();
+    let o = reseq(&["--follow-symlinks", "parse", &fixture("walk.bvh"), "-o", s(&out)]);
+    child.wait().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let words = format!("cannot read the link {proc_dir}/cwd: No such file or directory");
+    assert!(text(&o).contains(&words), "{words}: {}", text(&o));
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    assert!(std::fs::symlink_metadata(&out).unwrap().file_type().is_symlink(), "link kept");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing else written");
+}
+
 #[cfg(unix)]
 #[test]
 fn fifos_are_never_replaced() {
@@ -635,6 +668,71 @@ fn stage_command_errors_name_the_stage_and_its_inputs() {
     let npy = d.join("g.npy");
     let o = reseq(&["export", &art("graph.art"), "-o", s(&npy)]);
     refused(&o, &npy, &["graph.art: a graph artifact is a table of frame numbers and distances, not one matrix; export it with --format csv"]);
+}
+
+/// walk.bvh with `edit(frame, values)` applied to each motion line and the root OFFSET
+/// replaced by `root_offset`.
+fn walk_with(root_offset: &str, edit: impl Fn(usize, &mut Vec<String>)) -> String {
+    let text = std::fs::read_to_string(repo().join("fixtures/walk.bvh")).unwrap();
+    let mut out = Vec::new();
+    let (mut in_motion, mut frame, mut offset_seen) = (false, 0, false);
+    for line in text.lines() {
+        if in_motion && !line.trim().is_empty() && !line.starts_with("Frame") {
+            let mut values: Vec<String> = line.split_whitespace().map(str::to_string).collect();
+            edit(frame, &mut values);
+            out.push(values.join(" "));
+            frame += 1;
+            continue;
+        }
+        in_motion |= line == "MOTION";
+        if !offset_seen && line.trim_start().starts_with("OFFSET") {
+            offset_seen = true;
+            out.push(format!("  OFFSET {root_offset}"));
+            continue;
+        }
+        out.push(line.to_string());
+    }
+    assert_eq!(frame, 360);
+    out.join("\n") + "\n"
+}
+
+/// Finite values too large for what is computed from them: the stage that overflows says
+/// so (exit 2, as for any bad input, and no run folder or output left).
+#[test]
+fn values_too_large_are_refused_where_they_overflow() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The root translated by 1e308 from an OFFSET of 1e308: every joint is at infinity, so
+    // neither the report's preview nor `render` has a finite position to frame.
+    let far = d.join("far.bvh");
+    std::fs::write(&far, walk_with("1e308 0 0", |_, v| v[0] = "1e308".into())).unwrap();
+    let out = d.join("run");
+    let o = reseq(&["run", s(&far), "--start", "200", "--end", "40", "--paper", "-o", s(&out)]);
+    refused(
+        &o,
+        &out,
+        &["cannot render report.html: nothing to draw: no finite joint positions to frame"],
+    );
+    let gif = d.join("far.gif");
+    let o = reseq(&["render", s(&far), "-o", s(&gif)]);
+    refused(&o, &gif, &["nothing to draw: no finite joint positions to frame"]);
+    // A root that alternates between -1e308 and 1e308: its steps overflow when the root is
+    // re-integrated along the new order.
+    let swing = d.join("swing.bvh");
+    let alternate = |f: usize, v: &mut Vec<String>| {
+        v[0] = if f.is_multiple_of(2) { "-1e308" } else { "1e308" }.into();
+    };
+    std::fs::write(&swing, walk_with("0 0 0", alternate)).unwrap();
+    let flags = ["--start", "200", "--end", "40", "--playback", "forward", "-o", s(&out)];
+    let o = reseq(&[&["run", s(&swing)][..], &flags].concat());
+    refused(
+        &o,
+        &out,
+        &[
+            "postprocess stage: output frame ",
+            " has a non-finite channel value (source values too large)",
+        ],
+    );
 }
 
 // ---------- quality, render, plot ----------
