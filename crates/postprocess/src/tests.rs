@@ -423,8 +423,8 @@ fn each_refusal_reads_as_it_should() {
     }
     let huge = motion(&rows, vec![0]);
     for s in all_settings().into_iter().filter(|s| s.root == RootMode::Reintegrate) {
-        for heading in [false, true] {
-            let s = PostSettings { match_heading: heading, ..s.clone() };
+        for heading in [Heading::Free, Heading::MatchSource] {
+            let s = PostSettings { heading, ..s.clone() };
             let e = msg(&huge, &path(vec![0, 1, 2, 7, 8], 10), &s);
             let frame = e
                 .strip_prefix("output frame ")
