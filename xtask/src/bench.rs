@@ -628,7 +628,13 @@ pub fn run(root: &Path, opts: &BenchOpts) -> Result<()> {
             notes,
         });
     }
-    if !opts.synthetic_only {
+    if opts.libraries_only {
+        // Beside the whole run's results, which it leaves as they are.
+        std::fs::write(out_dir.join("libraries.md"), library::render(&libraries, opts.landmarks))?;
+        let json = serde_json::to_string_pretty(&libraries)? + "\n";
+        std::fs::write(out_dir.join("libraries.json"), json)?;
+        println!("wrote {}", out_dir.join("libraries.md").display());
+    } else if !opts.synthetic_only {
         let mut md = render(&results, opts, clips.len(), total, t_all.elapsed().as_secs_f64());
         md.push('\n');
         md.push_str(&library::render(&libraries, opts.landmarks));

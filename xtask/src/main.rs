@@ -70,7 +70,8 @@ enum Task {
         #[arg(long)]
         synthetic_only: bool,
         /// Only the whole libraries (issue 12's 17 clips and every Daz-release clip, as
-        /// `reseq run` reads a library): no subsets, no synthetic library.
+        /// `reseq run` reads a library): no subsets, no synthetic library; written to
+        /// bench/out/libraries.md, results.md is left as it is.
         #[arg(long)]
         libraries_only: bool,
         /// The library: clip names in ../shared/mocap/cmu/bvh (without .bvh), in order;
