@@ -429,6 +429,10 @@ fn synthetic(
             "sequence",
             &at("graph.art"),
             &at("embedding.art"),
+            // Forward playback: the motion-graph planner's pose scan over all 200k frames of
+            // the motion is quadratic in them and not what this library measures.
+            "--playback",
+            "forward",
             "--start",
             &start,
             "--end",
@@ -670,7 +674,7 @@ fn render_synthetic(sy: &Synthetic, secs: f64) -> String {
          offset, uniform in +-{} degrees / length units, on every channel), one BVH (one clip) \
          per copy; each stage its own process \
          (`reseq parse`, `tangent`, `metric --neighbours {K}`, `graph --k {K} --keep-largest`, \
-         `geodesic --landmarks {}`, `mds --dims 4`, `sequence`, `write-bvh`), artifacts written \
+         `geodesic --landmarks {}`, `mds --dims 4`, `sequence --playback forward`, `write-bvh`), artifacts written \
          to disk between them. Largest component: {} nodes; path: {} frames. Writing the input \
          BVH took {:.1} s (not counted).\n",
         sy.frames, sy.copies, sy.noise, sy.landmarks, sy.nodes, sy.path_frames, sy.setup_seconds
