@@ -231,7 +231,11 @@ fn chain(data: &[u8]) -> Option<()> {
         root: reseq_postprocess::RootMode::Reintegrate,
         blend: reseq_postprocess::Blend::Inertialize,
         foot_lock: settings[7] & 8 != 0,
-        match_heading: settings[7] & 16 != 0,
+        heading: if settings[7] & 16 != 0 {
+            reseq_postprocess::Heading::MatchSource
+        } else {
+            reseq_postprocess::Heading::Free
+        },
         ..Default::default()
     };
     match reseq_postprocess::postprocess(&motion, &path, &post) {
