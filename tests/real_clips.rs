@@ -145,7 +145,8 @@ fn library_neighbour_lists_give_the_dense_graphs() {
 
 /// The f32 route `reseq run` takes above 5000 nodes, against the f64 route of the stage
 /// commands on a real library graph (five walks and a dance, Isomap, L2, k = 10): the
-/// geodesics are the f64 ones rounded to f32 (so within 2^-24 relative) and the bits of the
+/// geodesics through separators are within 2^-24 + 1e-12 relative of the f64 ones, those by
+/// a Dijkstra from every node are the f64 ones rounded to f32 and the bits of the
 /// implementation before the packed queue, and the embedding
 /// has the f64 route's eigenvalues within 2e-6 l_1 and R(1..10) within 1e-4.
 #[test]
@@ -173,13 +174,22 @@ fn f32_geodesics_and_implicit_mds_agree_with_the_f64_route_on_a_library() {
     let graph = reseq_graph::build_from_neighbours(&lists, &s).unwrap();
     assert!(graph.nodes() > 2000, "{} nodes", graph.nodes());
     let full = reseq_geodesic::all_pairs(&graph).unwrap();
-    let compact = reseq_geodesic::all_pairs_f32(&graph).unwrap();
+    let every = reseq_geodesic::all_pairs_f32_every_row(&graph).unwrap();
     // The packed decrease-key queue gives the bits of the binary heap it replaced.
     let before = reseq_geodesic::baseline::all_pairs_f32(&graph).unwrap();
-    assert!(compact == before, "all_pairs_f32 differs from the implementation before its queue");
-    for (i, (&c, &f)) in compact.values.iter().zip(&full.values).enumerate() {
+    assert!(
+        every == before,
+        "all_pairs_f32_every_row differs from the implementation before its queue"
+    );
+    for (i, (&c, &f)) in every.values.iter().zip(&full.values).enumerate() {
         assert_eq!(c, f as f32, "entry {i}");
         assert!((c as f64 - f).abs() <= f * 2f64.powi(-24), "entry {i}");
+    }
+    // Through separators (what run uses): within 2^-24 + 1e-12 relative of the f64 matrix.
+    let compact = reseq_geodesic::all_pairs_f32(&graph).unwrap();
+    assert_eq!(compact.frames, full.frames);
+    for (i, (&c, &f)) in compact.values.iter().zip(&full.values).enumerate() {
+        assert!((c as f64 - f).abs() <= f * (2f64.powi(-24) + 1e-12), "entry {i}: {c} vs {f}");
     }
     let mds = reseq_mds::MdsSettings { dims: reseq_mds::Dims::Fixed(4) };
     let dense = reseq_mds::embed(&full, &mds).unwrap();

@@ -687,23 +687,34 @@ fn bench_bfs_order(c: &mut Criterion, g: &Graph) {
     });
 }
 
-/// Alternates baseline and new `rounds` times on `g`, printing the medians.
+/// Alternates baseline (a Dijkstra from every node, `all_pairs_f32_every_row`) and new (the
+/// stage's `all_pairs_f32`, through separators) `rounds` times on `g`, printing the medians.
 fn paired(name: &str, g: &Graph, rounds: usize) {
     use std::time::Instant;
     let (mut old, mut new, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
     for round in 0..rounds {
         let t = Instant::now();
-        let a = reseq_geodesic::baseline::all_pairs_f32(g).expect("baseline");
+        let a = reseq_geodesic::all_pairs_f32_every_row(g).expect("baseline");
         let ta = t.elapsed().as_secs_f64();
         drop(a);
         let t = Instant::now();
         let b = reseq_geodesic::all_pairs_f32(g).expect("new");
         let tb = t.elapsed().as_secs_f64();
         if round == 0 {
-            // Bits checked outside the timing, once: rerun the baseline for them.
-            let a = reseq_geodesic::baseline::all_pairs_f32(g).expect("baseline");
-            let same = a.values.iter().zip(&b.values).all(|(x, y)| x.to_bits() == y.to_bits());
-            assert!(same && a.values.len() == b.values.len(), "{name}: the bits differ");
+            // Checked outside the timing, once: rerun the baseline. Both are within 2^-24
+            // (+1e-12) relative of the f64 matrix, so within one f32 step of each other.
+            let a = reseq_geodesic::all_pairs_f32_every_row(g).expect("baseline");
+            assert_eq!(a.values.len(), b.values.len());
+            let mut differ = 0usize;
+            for (&x, &y) in a.values.iter().zip(&b.values) {
+                let step = f64::from(x.max(y)) * 2f64.powi(-23);
+                assert!(f64::from((x - y).abs()) <= step, "{name}: {x} and {y}");
+                differ += usize::from(x.to_bits() != y.to_bits());
+            }
+            eprintln!(
+                "paired {name}: {differ} of {} entries differ by one f32 step",
+                a.values.len()
+            );
         }
         drop(b);
         eprintln!("paired {name} round {round}: baseline {ta:.3} s, new {tb:.3} s");

@@ -4,13 +4,17 @@
 //! Dijkstra from every node (or from `L` landmarks) over the graph's CSR rows with a binary
 //! heap of packed `u64` entries and decrease-key, sources in parallel. Each source's row is
 //! computed serially into its own slice of the output, so the result does not depend on the
-//! number of threads; nor, to the bit, on the queue (see `dijkstra`).
+//! number of threads; nor, to the bit, on the queue (see `dijkstra`). The `f32` all-pairs
+//! route of `reseq run` ([`all_pairs_f32`]) runs a full Dijkstra only from the hubs of small
+//! separators and assembles every other row from theirs (`separators.rs`).
 //!
 //! Landmarks (de Silva & Tenenbaum's max-min choice): the first landmark is the node farthest
 //! from node 0 (a node on the rim of the data, rather than the arbitrary first frame), each
 //! next one the node farthest from every landmark chosen so far (ties: the lowest index).
 //! The choice needs each landmark's row before the next can be chosen, so it runs one
 //! Dijkstra after another; the output is `L x n`, `O(nL)` memory instead of `O(n^2)`.
+
+mod separators;
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
@@ -72,9 +76,11 @@ pub enum GeodesicError {
 /// sources, or None for all pairs) on `threads` worker threads: the `L x n` (or `n x n`)
 /// result, the landmark search's rows, and per thread Dijkstra's scratch, counted as 64
 /// bytes per node: the queue holds each node at most once (8 bytes) with a 4-byte slot per
-/// node, and `all_pairs_f32` adds an `f64` row (8), 20 bytes in all (the 64 date from a
-/// lazy-deletion heap and are kept as a margin). The CLI checks it against `--max-memory`
-/// before the stage starts; the graph itself is loaded.
+/// node, and `all_pairs_f32` adds two `f64` rows (16), 28 bytes in all (the 64 date from a
+/// lazy-deletion heap and are kept as a margin). `all_pairs_f32`'s `f32` result is half of
+/// the `n x n` `f64` matrix counted here, and its hubs' `f64` rows at most a quarter (at
+/// most `n / 8` hubs). The CLI checks it against `--max-memory` before the stage starts; the
+/// graph itself is loaded.
 pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
     use reseq_artifacts::memory::matrix_bytes;
     let heap = threads.max(1) as u128 * n as u128 * 4 * 16;
@@ -121,15 +127,72 @@ pub struct CompactGeodesics {
     pub values: Vec<f32>,
 }
 
-/// [`all_pairs`] stored in `f32`: every entry is exactly `all_pairs(g).values[i] as f32`.
+/// [`all_pairs`] stored in `f32`, within a relative `2^-24 + 1e-14` of it: a full Dijkstra
+/// from the hubs of small separators only, every other row assembled from theirs
+/// (`separators`), which on the 11,717-node library graph is a fraction of the time of a
+/// Dijkstra from every node ([`all_pairs_f32_every_row`], used when the graph has no small
+/// separators).
+///
+/// Each entry is an `f64` path sum that can differ from [`all_pairs`]'s in the last few bits
+/// (added in another order along the same shortest path, at most about `1e-15` relative on
+/// these graphs), rounded to the nearest `f32` (`2^-24` relative). The result is made exactly
+/// symmetric by the `min` of each pair. The bits do not depend on the thread count: every
+/// row is computed by one thread from the hub rows, which are finished first.
+pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
+    all_pairs_f32_with(g, separators::Partition::DEFAULT)
+}
+
+fn all_pairs_f32_with(
+    g: &Graph,
+    partition: separators::Partition,
+) -> Result<CompactGeodesics, GeodesicError> {
+    check(g)?;
+    let csr = Csr::new(g);
+    let n = csr.nodes();
+    // Row 0 decides connectivity (the first unreachable pair in row-major order is in it when
+    // there is one) and where the first Voronoi centre goes.
+    let mut queue = Queue::new(n);
+    let mut row0 = vec![f64::INFINITY; n];
+    dijkstra(&csr, 0, &mut row0, &mut queue);
+    disconnected(g, row0.iter().position(|v| v.is_infinite()).map(|to| (0, to)))?;
+    let Some(hubs) = separators::hubs(&csr, &row0, &mut queue, partition) else {
+        return every_row_f32(g, &csr);
+    };
+    drop(row0);
+    let rows = separators::hub_rows(&csr, &hubs);
+    let mut values = square(n, 0.0f32)?;
+    values.par_chunks_mut(n).enumerate().for_each_init(
+        || separators::Scratch::new(n),
+        |scratch, (src, out)| match hubs.slot[src] {
+            ABSENT => separators::row(&csr, &hubs, &rows, src, out, scratch),
+            k => {
+                let full = &rows[k as usize * n..(k as usize + 1) * n];
+                for (o, &d) in out.iter_mut().zip(full) {
+                    *o = d as f32;
+                }
+            }
+        },
+    );
+    drop(rows);
+    symmetrise_min(&mut values, n);
+    Ok(CompactGeodesics { frames: g.frames.clone(), values })
+}
+
+/// [`all_pairs`] stored in `f32` by a Dijkstra from every node: every entry is exactly
+/// `all_pairs(g).values[i] as f32`.
 ///
 /// Dijkstra runs in `f64` (weights and sums as in [`all_pairs`], the same bits), and each
 /// finished row is rounded to the nearest `f32`. Rounding is monotone, so it commutes with
 /// the `min` of the symmetrisation: the result is the `f64` matrix rounded entry by entry,
-/// within a relative `2^-24` (6.0e-8) of it, far inside the 1e-5 the embedding needs.
-pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
+/// within a relative `2^-24` (6.0e-8) of it. [`all_pairs_f32`] uses it on graphs without
+/// small separators; public (doc-hidden) for the bench's same-run ratio and the tests.
+#[doc(hidden)]
+pub fn all_pairs_f32_every_row(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
     check(g)?;
-    let csr = Csr::new(g);
+    every_row_f32(g, &Csr::new(g))
+}
+
+fn every_row_f32(g: &Graph, csr: &Csr) -> Result<CompactGeodesics, GeodesicError> {
     let n = csr.nodes();
     let mut values = square(n, 0.0f32)?;
     let unreachable = values
@@ -139,7 +202,7 @@ pub fn all_pairs_f32(g: &Graph) -> Result<CompactGeodesics, GeodesicError> {
             || (Queue::new(n), vec![0.0f64; n]),
             |(queue, dist), (src, row)| {
                 dist.fill(f64::INFINITY);
-                dijkstra(&csr, src, dist, queue);
+                dijkstra(csr, src, dist, queue);
                 for (out, &d) in row.iter_mut().zip(dist.iter()) {
                     *out = d as f32;
                 }

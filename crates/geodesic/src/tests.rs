@@ -249,6 +249,17 @@ fn one_thread_and_two_threads_give_identical_bits() {
     check_shape(&one);
     let bits = |v: &Geodesics| v.values.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&one), bits(&two));
+    // The same for the f32 storage through separators (4-node cells: many hubs, rows
+    // borrowed across both threads' chunks).
+    let cells = separators::Partition { nodes_per_cell: 4, max_hub_share: 1 };
+    let run_f32 = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| all_pairs_f32_with(&g, cells).unwrap())
+    };
+    assert_eq!(run_f32(1), run_f32(2));
 }
 
 // ---------- landmarks ----------
@@ -350,8 +361,8 @@ mod synthetic;
 /// Known answer on a mocap-shaped graph (a noisy closed curve's union kNN graph, 1500
 /// nodes, 24 strips of the symmetrisation, an odd count): the tuned stage gives the bits of
 /// the plain reference Dijkstra (binary heap, serial min symmetrisation) kept with the
-/// benches, and the f32 storage is exactly that matrix rounded to f32, so within 2^-24
-/// relative of it.
+/// benches; the f32 storage by a Dijkstra from every node is exactly that matrix rounded to
+/// f32, and the one through separators (8 cells here) is within its bound of it.
 #[test]
 fn f32_storage_is_the_f64_matrix_rounded_on_a_synthetic_graph() {
     let g = synthetic::bench_graph(1500);
@@ -360,12 +371,25 @@ fn f32_storage_is_the_f64_matrix_rounded_on_a_synthetic_graph() {
     check_shape(&full);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&full.values), bits(&reference));
+    let every = all_pairs_f32_every_row(&g).unwrap();
+    assert_eq!(every.frames, full.frames);
+    assert_f32_is_rounded(&every.values, &full.values);
+    let csr = Csr::new(&g);
+    let hubs = separators::hubs(
+        &csr,
+        &reference[..1500],
+        &mut Queue::new(1500),
+        separators::Partition::DEFAULT,
+    );
+    let hubs = hubs.expect("a curve's kNN graph has small separators");
+    assert!(hubs.hubs.len() * 10 < 1500, "{} hubs", hubs.hubs.len());
     let compact = all_pairs_f32(&g).unwrap();
     assert_eq!(compact.frames, full.frames);
-    assert_f32_is_rounded(&compact.values, &full.values);
+    assert_f32_is_close(&compact.values, &full.values);
 }
 
-/// The same on random graphs of every small size (strip counts 1 and 2, partial strips).
+/// The same on random graphs of every small size (strip counts 1 and 2, partial strips),
+/// through separators of 3-node cells.
 #[test]
 fn f32_storage_is_the_f64_matrix_rounded_on_random_graphs() {
     for (n, seed) in [(1, 1), (2, 2), (63, 3), (64, 4), (65, 5), (130, 6), (200, 7)] {
@@ -385,9 +409,14 @@ fn f32_storage_is_the_f64_matrix_rounded_on_random_graphs() {
         let g = graph(n, &edges);
         let full = all_pairs(&g).unwrap();
         check_shape(&full);
-        assert_f32_is_rounded(&all_pairs_f32(&g).unwrap().values, &full.values);
+        assert_f32_is_rounded(&all_pairs_f32_every_row(&g).unwrap().values, &full.values);
+        assert_f32_is_close(&all_pairs_f32_with(&g, SMALL_CELLS).unwrap().values, &full.values);
     }
 }
+
+/// Cells of 3 nodes and no limit on the hubs: the separator path on any graph of 4 or more.
+const SMALL_CELLS: separators::Partition =
+    separators::Partition { nodes_per_cell: 3, max_hub_share: 1 };
 
 fn assert_f32_is_rounded(compact: &[f32], full: &[f64]) {
     assert_eq!(compact.len(), full.len());
@@ -399,12 +428,54 @@ fn assert_f32_is_rounded(compact: &[f32], full: &[f64]) {
     }
 }
 
+/// `all_pairs_f32`'s bound: within `2^-24 + 1e-12` relative of the f64 matrix (the f32
+/// rounding and the other order of the f64 path sum), exactly symmetric, zero diagonal.
+fn assert_f32_is_close(compact: &[f32], full: &[f64]) {
+    assert_eq!(compact.len(), full.len());
+    let n = (full.len() as f64).sqrt() as usize;
+    for (i, (&c, &f)) in compact.iter().zip(full).enumerate() {
+        assert!((c as f64 - f).abs() <= f * (2f64.powi(-24) + 1e-12), "entry {i}: {c} vs {f}");
+        assert_eq!(
+            c.to_bits(),
+            compact[(i % n) * n + i / n].to_bits(),
+            "entry {i} is not symmetric"
+        );
+        if i % n == i / n {
+            assert_eq!(c.to_bits(), 0.0f32.to_bits(), "diagonal entry {i}");
+        }
+    }
+}
+
+/// Where every node would be a hub (a complete graph: each node has a neighbour in every
+/// other cell), the stage falls back to a Dijkstra from every node, with its exact bits.
+#[test]
+fn a_graph_without_small_separators_falls_back_to_every_row() {
+    let n = 400;
+    let mut edges = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            edges.push((a, b, 1.0 + ((a * 7 + b * 13) % 17) as f64 / 16.0));
+        }
+    }
+    let g = graph(n, &edges);
+    let csr = Csr::new(&g);
+    let mut row0 = vec![f64::INFINITY; n];
+    let mut queue = Queue::new(n);
+    dijkstra(&csr, 0, &mut row0, &mut queue);
+    assert!(separators::hubs(&csr, &row0, &mut queue, separators::Partition::DEFAULT).is_none());
+    assert_eq!(all_pairs_f32(&g).unwrap(), all_pairs_f32_every_row(&g).unwrap());
+}
+
 #[test]
 fn f32_storage_reports_the_same_disconnected_pair() {
     let g = graph(5, &[(0, 1, 1.0), (2, 3, 1.0), (3, 4, 2.0)]);
     let (a, b) = (all_pairs(&g).unwrap_err(), all_pairs_f32(&g).unwrap_err());
     assert_eq!(a.to_string(), b.to_string());
     assert!(matches!(b, GeodesicError::Disconnected { from: 0, to: 2, .. }), "{b}");
+    let c = all_pairs_f32_every_row(&g).unwrap_err();
+    assert_eq!(a.to_string(), c.to_string());
+    let d = all_pairs_f32_with(&g, SMALL_CELLS).unwrap_err();
+    assert_eq!(a.to_string(), d.to_string());
 }
 
 // ---------- the packed queue ----------
@@ -451,8 +522,24 @@ proptest! {
         let full = all_pairs(&g).unwrap();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         prop_assert_eq!(bits(&full.values), bits(&reference));
-        assert_f32_is_rounded(&all_pairs_f32(&g).unwrap().values, &reference);
+        assert_f32_is_rounded(&all_pairs_f32_every_row(&g).unwrap().values, &reference);
         let old = baseline::all_pairs_f32(&g).unwrap();
-        prop_assert_eq!(&all_pairs_f32(&g).unwrap(), &old);
+        prop_assert_eq!(&all_pairs_f32_every_row(&g).unwrap(), &old);
+        assert_f32_is_close(&all_pairs_f32_with(&g, SMALL_CELLS).unwrap().values, &reference);
+    }
+
+    /// Through separators of 3-node cells on random graphs (integer weights: many equal
+    /// paths, ties between hubs), against Floyd-Warshall.
+    #[test]
+    fn separators_give_the_shortest_paths((n, edges) in random_graph(60, true)) {
+        let g = graph(n, &edges);
+        let fw = floyd_warshall(n, &edges);
+        if fw.iter().all(|d| d.is_finite()) {
+            assert_f32_is_close(&all_pairs_f32_with(&g, SMALL_CELLS).unwrap().values, &fw);
+            assert_f32_is_close(&all_pairs_f32(&g).unwrap().values, &fw);
+        } else {
+            let a = all_pairs(&g).unwrap_err().to_string();
+            prop_assert_eq!(all_pairs_f32_with(&g, SMALL_CELLS).unwrap_err().to_string(), a);
+        }
     }
 }
