@@ -173,11 +173,13 @@ fn chain(data: &[u8]) -> Option<()> {
     if reseq_geodesic::peak_bytes(nodes, landmarks, 1) > BUDGET {
         return None;
     }
-    let geo =
-        match reseq_geodesic::geodesics(&graph, &reseq_geodesic::GeodesicSettings { landmarks }) {
-            Ok(g) => g,
-            Err(e) => return refused(e),
-        };
+    let geo = match reseq_geodesic::geodesics(
+        &graph,
+        &reseq_geodesic::GeodesicSettings { landmarks, ..Default::default() },
+    ) {
+        Ok(g) => g,
+        Err(e) => return refused(e),
+    };
     let geo: Geodesics = hand_on(geo, forged_for(4))?;
 
     let sources = geo.sources.as_ref().map(Vec::len);

@@ -316,18 +316,26 @@ impl GraphOpts {
 /// Landmark Isomap (METHOD section 6): geodesics from a few landmarks instead of all pairs.
 #[derive(Args, Debug, Clone, Default)]
 pub struct LandmarkOpts {
-    /// Compute geodesics only from L landmarks (max-min choice: the node farthest from node
-    /// 0, then repeatedly the node farthest from those chosen, ties the lowest node) and
-    /// embed every frame by Landmark MDS; the geodesic and mds stages then need memory for
-    /// L x n distances rather than n x n (the distance matrix is still n x n). The residual
-    /// variance is computed on the L x L landmark block. Default: all pairs.
+    /// Compute geodesics only from L landmarks (see --landmark-choice) and embed every frame
+    /// by Landmark MDS; the geodesic and mds stages then need memory for L x n distances
+    /// rather than n x n (the distance matrix is still n x n). The residual variance is
+    /// computed on the L x L landmark block. Default: all pairs.
     #[arg(long)]
     pub landmarks: Option<usize>,
+    /// How the landmarks are chosen: `even`, every (n/L)-th node in frame order (its
+    /// embedding tracks full Isomap's most closely); `max-min`, de Silva & Tenenbaum's
+    /// farthest-point choice (the node farthest from node 0, then repeatedly the node
+    /// farthest from those chosen, ties the lowest node).
+    #[arg(long, value_enum, default_value_t = reseq_geodesic::LandmarkChoice::default())]
+    pub landmark_choice: reseq_geodesic::LandmarkChoice,
 }
 
 impl LandmarkOpts {
     pub fn settings(&self) -> reseq_geodesic::GeodesicSettings {
-        reseq_geodesic::GeodesicSettings { landmarks: self.landmarks }
+        reseq_geodesic::GeodesicSettings {
+            landmarks: self.landmarks,
+            landmark_choice: self.landmark_choice,
+        }
     }
 }
 

@@ -18,7 +18,7 @@ fn header_text(v: &serde_json::Value) -> String {
 }
 
 /// Header entries that are not settings: the inputs, and facts about the algorithm.
-const NOT_SETTINGS: [&str; 4] = ["algorithm", "symmetrise", "landmark_choice", "geodesics"];
+const NOT_SETTINGS: [&str; 3] = ["algorithm", "symmetrise", "geodesics"];
 
 #[test]
 fn report_settings_and_every_header_agree_key_for_key() {

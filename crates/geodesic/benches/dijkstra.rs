@@ -762,7 +762,14 @@ fn benches(c: &mut Criterion) {
             b.iter(|| reseq_geodesic::all_pairs(black_box(&small)).map(|g| g.values.len()))
         });
         stage.bench_function("landmarks100/20000", |b| {
-            b.iter(|| reseq_geodesic::landmarks(black_box(&large), 100).map(|g| g.values.len()))
+            b.iter(|| {
+                reseq_geodesic::landmarks(
+                    black_box(&large),
+                    100,
+                    reseq_geodesic::LandmarkChoice::MaxMin,
+                )
+                .map(|g| g.values.len())
+            })
         });
         stage.finish();
     }

@@ -8,22 +8,44 @@
 //! route of `reseq run` ([`all_pairs_f32`]) runs a full Dijkstra only from the hubs of small
 //! separators and assembles every other row from theirs (`separators.rs`).
 //!
-//! Landmarks (de Silva & Tenenbaum's max-min choice): the first landmark is the node farthest
-//! from node 0 (a node on the rim of the data, rather than the arbitrary first frame), each
-//! next one the node farthest from every landmark chosen so far (ties: the lowest index).
-//! The choice needs each landmark's row before the next can be chosen, so it runs one
-//! Dijkstra after another; the output is `L x n`, `O(nL)` memory instead of `O(n^2)`.
+//! Landmarks ([`LandmarkChoice`]): evenly spaced in frame order (the default; rows in
+//! parallel), or de Silva & Tenenbaum's max-min choice: the first landmark is the node
+//! farthest from node 0 (a node on the rim of the data, rather than the arbitrary first
+//! frame), each next one the node farthest from every landmark chosen so far (ties: the
+//! lowest index), which needs each landmark's row before the next can be chosen, so it runs
+//! one Dijkstra after another. The output is `L x n`, `O(nL)` memory instead of `O(n^2)`.
 
 mod separators;
 
 use rayon::prelude::*;
 use reseq_artifacts::{ArtifactKind, Geodesics, Graph, Header, Payload};
 
-/// The geodesic stage's one setting: all pairs (the default) or `L` landmark rows.
+/// The geodesic stage's settings: all pairs (the default) or `L` landmark rows, and how the
+/// landmarks are chosen.
 #[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
 pub struct GeodesicSettings {
-    /// `Some(L)`: only the geodesics from `L` max-min landmarks (`L x n`), for Landmark MDS.
+    /// `Some(L)`: only the geodesics from `L` landmarks (`L x n`), for Landmark MDS.
     pub landmarks: Option<usize>,
+    /// Which nodes are the landmarks (unused for all pairs).
+    pub landmark_choice: LandmarkChoice,
+}
+
+/// How Landmark Isomap's `L` landmarks are chosen among the `n` nodes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum LandmarkChoice {
+    /// Node `floor(i n / L)` for `i = 0..L`: evenly spaced in frame order, so every stretch of
+    /// motion is sampled in proportion to its length, as full Isomap weighs every frame
+    /// alike. With 500 landmarks its embedding's R(4) was within 1.1e-4 of full Isomap's on
+    /// three libraries (11,717, 13,471 and 807 frames), max-min's 1.5e-3 to 3.6e-3 away
+    /// (bench/README.md). No landmark depends on another's row, so the rows run in parallel.
+    #[default]
+    Even,
+    /// de Silva & Tenenbaum's max-min: the node farthest from node 0, then repeatedly the node
+    /// farthest from every landmark chosen so far (ties: the lowest index). It covers the rim
+    /// of the data, which over-weights rare poses against full Isomap.
+    MaxMin,
 }
 
 impl GeodesicSettings {
@@ -36,24 +58,19 @@ impl GeodesicSettings {
     }
 }
 
-/// The header of a geodesics artifact: the settings, the algorithm, and with landmarks the
-/// rule that chose them.
+/// The header of a geodesics artifact: the settings and the algorithm.
 pub fn header(settings: &GeodesicSettings) -> Header {
-    let h = Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
+    Header::new(ArtifactKind::Geodesics, env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION"))
         .settings_of(settings)
         .setting("algorithm", "dijkstra-binary-heap")
-        .setting("symmetrise", "min");
-    match settings.landmarks {
-        Some(_) => h.setting("landmark_choice", "maxmin-from-farthest-of-0"),
-        None => h,
-    }
+        .setting("symmetrise", "min")
 }
 
 /// The stage: all pairs, or the landmark rows when `settings.landmarks` is set.
 pub fn geodesics(g: &Graph, settings: &GeodesicSettings) -> Result<Geodesics, GeodesicError> {
     match settings.landmarks {
         None => all_pairs(g),
-        Some(l) => landmarks(g, l),
+        Some(l) => landmarks(g, l, settings.landmark_choice),
     }
 }
 
@@ -314,12 +331,16 @@ fn pick_min<T: PartialOrd>(a: T, b: T) -> T {
     }
 }
 
-/// Geodesics from `count` max-min landmarks: row `i` holds the distances from node
+/// Geodesics from `count` landmarks chosen by `choice`: row `i` holds the distances from node
 /// `sources[i]` to every node (`count x n`), with `sources` in the order they were chosen.
 ///
 /// The landmark block is made exactly symmetric, `G[i][s_j] = G[j][s_i] = min of the two`,
 /// which is what Landmark MDS needs of it; the other entries are Dijkstra's values.
-pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
+pub fn landmarks(
+    g: &Graph,
+    count: usize,
+    choice: LandmarkChoice,
+) -> Result<Geodesics, GeodesicError> {
     check(g)?;
     let csr = Csr::new(g);
     let n = csr.nodes();
@@ -329,19 +350,72 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     let size = n
         .checked_mul(count)
         .ok_or_else(|| GeodesicError::InvalidGraph(format!("{count} x {n} is too many")))?;
-    let mut queue = Queue::new(n);
-    let disconnected = |from: usize, row: &[f64]| {
-        row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
-            from,
-            to,
-            from_frame: g.frames[from],
-            to_frame: g.frames[to],
-        })
+    let (mut values, sources) = match choice {
+        LandmarkChoice::Even => even_landmarks(g, &csr, count, size)?,
+        LandmarkChoice::MaxMin => max_min_landmarks(g, &csr, count, size)?,
     };
+    for i in 0..count {
+        for j in i + 1..count {
+            let (a, b) = (i * n + sources[j], j * n + sources[i]);
+            let m = values[a].min(values[b]);
+            values[a] = m;
+            values[b] = m;
+        }
+    }
+    Ok(Geodesics { frames: g.frames.clone(), values, sources: Some(sources) })
+}
+
+/// The first unreachable node of `row` (Dijkstra's from `from`), as the stage's error.
+fn unreachable_in(g: &Graph, from: usize, row: &[f64]) -> Option<GeodesicError> {
+    row.iter().position(|v| v.is_infinite()).map(|to| GeodesicError::Disconnected {
+        from,
+        to,
+        from_frame: g.frames[from],
+        to_frame: g.frames[to],
+    })
+}
+
+/// [`LandmarkChoice::Even`]: nodes `floor(i n / count)`, distinct since `count <= n`, the
+/// first node 0 (so a disconnected graph is reported from node 0, as by the other routes).
+fn even_landmarks(
+    g: &Graph,
+    csr: &Csr,
+    count: usize,
+    size: usize,
+) -> Result<(Vec<f64>, Vec<usize>), GeodesicError> {
+    let n = csr.nodes();
+    let sources: Vec<usize> = (0..count).map(|i| i * n / count).collect();
+    let mut values = vec![f64::INFINITY; size];
+    let first_unreachable = values
+        .par_chunks_mut(n)
+        .zip(&sources)
+        .map_init(
+            || Queue::new(n),
+            |queue, (row, &src)| {
+                dijkstra(csr, src, row, queue);
+                row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
+            },
+        )
+        .flatten()
+        .min();
+    disconnected(g, first_unreachable)?;
+    Ok((values, sources))
+}
+
+/// [`LandmarkChoice::MaxMin`]: one Dijkstra after another, each next landmark the node
+/// farthest from those chosen.
+fn max_min_landmarks(
+    g: &Graph,
+    csr: &Csr,
+    count: usize,
+    size: usize,
+) -> Result<(Vec<f64>, Vec<usize>), GeodesicError> {
+    let n = csr.nodes();
+    let mut queue = Queue::new(n);
     // From node 0 only to find the first landmark: the farthest node (lowest index on ties).
     let mut row0 = vec![f64::INFINITY; n];
-    dijkstra(&csr, 0, &mut row0, &mut queue);
-    if let Some(e) = disconnected(0, &row0) {
+    dijkstra(csr, 0, &mut row0, &mut queue);
+    if let Some(e) = unreachable_in(g, 0, &row0) {
         return Err(e);
     }
     let mut next = farthest(&row0);
@@ -354,8 +428,8 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
     for i in 0..count {
         let src = next;
         let row = &mut values[i * n..(i + 1) * n];
-        dijkstra(&csr, src, row, &mut queue);
-        if let Some(e) = disconnected(src, row) {
+        dijkstra(csr, src, row, &mut queue);
+        if let Some(e) = unreachable_in(g, src, row) {
             return Err(e);
         }
         for (m, &v) in nearest.iter_mut().zip(row.iter()) {
@@ -373,15 +447,7 @@ pub fn landmarks(g: &Graph, count: usize) -> Result<Geodesics, GeodesicError> {
             next = chosen.iter().position(|c| !c).unwrap_or(0);
         }
     }
-    for i in 0..count {
-        for j in i + 1..count {
-            let (a, b) = (i * n + sources[j], j * n + sources[i]);
-            let m = values[a].min(values[b]);
-            values[a] = m;
-            values[b] = m;
-        }
-    }
-    Ok(Geodesics { frames: g.frames.clone(), values, sources: Some(sources) })
+    Ok((values, sources))
 }
 
 /// The index of the largest value, the lowest index on ties.

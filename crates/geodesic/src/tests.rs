@@ -164,10 +164,11 @@ fn header_records_the_algorithm() {
     assert_eq!(h.kind, ArtifactKind::Geodesics);
     assert_eq!(h.settings["algorithm"], "dijkstra-binary-heap");
     assert_eq!(h.settings["landmarks"], "default");
-    assert!(!h.settings.contains_key("landmark_choice"));
-    let h = header(&GeodesicSettings { landmarks: Some(500) });
+    assert_eq!(h.settings["landmark_choice"], "even");
+    let s = GeodesicSettings { landmarks: Some(500), landmark_choice: LandmarkChoice::MaxMin };
+    let h = header(&s);
     assert_eq!(h.settings["landmarks"], "500");
-    assert_eq!(h.settings["landmark_choice"], "maxmin-from-farthest-of-0");
+    assert_eq!(h.settings["landmark_choice"], "max-min");
 }
 
 /// A connected random graph: a random spanning tree plus extra edges.
@@ -275,7 +276,7 @@ fn landmarks_are_chosen_max_min() {
     // Farthest from {9, 0}: nodes 4 and 5 are both 4 away, the lower wins. Then nodes 2, 6
     // and 7 are 2 away from the set, and 2 wins.
     let g = chain(10);
-    let geo = landmarks(&g, 4).unwrap();
+    let geo = landmarks(&g, 4, LandmarkChoice::MaxMin).unwrap();
     assert_eq!(geo.sources, Some(vec![9, 0, 4, 2]));
     assert_eq!(geo.values.len(), 4 * 10);
     geo.validate().unwrap();
@@ -284,6 +285,28 @@ fn landmarks_are_chosen_max_min() {
             assert_eq!(geo.get(i, b), (s as f64 - b as f64).abs());
         }
     }
+}
+
+#[test]
+fn landmarks_are_chosen_evenly_in_frame_order() {
+    // Nodes floor(i 10 / 4): 0, 2, 5, 7; all ten when every node is a landmark.
+    let g = chain(10);
+    let geo = landmarks(&g, 4, LandmarkChoice::Even).unwrap();
+    assert_eq!(geo.sources, Some(vec![0, 2, 5, 7]));
+    geo.validate().unwrap();
+    for (i, &s) in [0usize, 2, 5, 7].iter().enumerate() {
+        for b in 0..10 {
+            assert_eq!(geo.get(i, b), (s as f64 - b as f64).abs());
+        }
+    }
+    let all = landmarks(&g, 10, LandmarkChoice::Even).unwrap();
+    assert_eq!(all.sources, Some((0..10).collect()));
+    assert_eq!(landmarks(&g, 1, LandmarkChoice::Even).unwrap().sources, Some(vec![0]));
+    // A disconnected graph is reported from node 0, as by all_pairs.
+    let split = graph(4, &[(0, 1, 1.0), (2, 3, 1.0)]);
+    let (a, b) = (all_pairs(&split).unwrap_err(), landmarks(&split, 2, LandmarkChoice::Even));
+    assert_eq!(b.unwrap_err().to_string(), a.to_string());
+    assert_eq!(GeodesicSettings::default().landmark_choice, LandmarkChoice::Even);
 }
 
 #[test]
@@ -308,7 +331,15 @@ fn landmark_rows_are_the_all_pairs_rows() {
     edges.dedup_by(|x, y| x.0 == y.0 && x.1 == y.1);
     let g = graph(n, &edges);
     let full = all_pairs(&g).unwrap();
-    let geo = landmarks(&g, 15).unwrap();
+    let even = landmarks(&g, 15, LandmarkChoice::Even).unwrap();
+    let geo = landmarks(&g, 15, LandmarkChoice::MaxMin).unwrap();
+    for (i, &s) in even.sources.clone().unwrap().iter().enumerate() {
+        assert_eq!(s, i * n / 15);
+        for b in 0..n {
+            let (x, y) = (even.get(i, b), full.get(s, b));
+            assert!((x - y).abs() <= 1e-12 * y.max(1.0), "row {s} col {b}: {x} vs {y}");
+        }
+    }
     let sources = geo.sources.clone().unwrap();
     for (i, &s) in sources.iter().enumerate() {
         for b in 0..n {
@@ -330,24 +361,34 @@ fn landmark_rows_are_the_all_pairs_rows() {
     }
     // Deterministic, and the same bits on one thread.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    assert_eq!(pool.install(|| landmarks(&g, 15).unwrap()), geo);
+    assert_eq!(pool.install(|| landmarks(&g, 15, LandmarkChoice::MaxMin).unwrap()), geo);
+    assert_eq!(pool.install(|| landmarks(&g, 15, LandmarkChoice::Even).unwrap()), even);
+    for i in 0..15 {
+        for j in 0..15 {
+            let s = even.sources.as_ref().unwrap();
+            assert_eq!(even.get(i, s[j]).to_bits(), even.get(j, s[i]).to_bits());
+        }
+    }
 }
 
 #[test]
 fn all_nodes_as_landmarks_and_bad_counts() {
     let g = chain(5);
-    let geo = landmarks(&g, 5).unwrap();
+    let geo = landmarks(&g, 5, LandmarkChoice::MaxMin).unwrap();
     let mut s = geo.sources.clone().unwrap();
     s.sort_unstable();
     assert_eq!(s, vec![0, 1, 2, 3, 4]);
     // Duplicate frames: every node 0 away from the first landmark; sources stay distinct.
     let zero = graph(3, &[(0, 1, 0.0), (1, 2, 0.0)]);
-    assert_eq!(landmarks(&zero, 3).unwrap().sources, Some(vec![0, 1, 2]));
-    assert!(matches!(landmarks(&g, 0), Err(GeodesicError::LandmarksOutOfRange { .. })));
-    assert!(matches!(landmarks(&g, 6), Err(GeodesicError::LandmarksOutOfRange { .. })));
-    let split = graph(4, &[(0, 1, 1.0), (2, 3, 1.0)]);
-    assert!(matches!(landmarks(&split, 2), Err(GeodesicError::Disconnected { .. })));
-    let s = GeodesicSettings { landmarks: Some(3) };
+    assert_eq!(landmarks(&zero, 3, LandmarkChoice::MaxMin).unwrap().sources, Some(vec![0, 1, 2]));
+    for choice in [LandmarkChoice::Even, LandmarkChoice::MaxMin] {
+        let out_of_range =
+            |l| matches!(landmarks(&g, l, choice), Err(GeodesicError::LandmarksOutOfRange { .. }));
+        assert!(out_of_range(0) && out_of_range(6));
+        let split = graph(4, &[(0, 1, 1.0), (2, 3, 1.0)]);
+        assert!(matches!(landmarks(&split, 2, choice), Err(GeodesicError::Disconnected { .. })));
+    }
+    let s = GeodesicSettings { landmarks: Some(3), ..Default::default() };
     assert_eq!(geodesics(&g, &s).unwrap().sources.map(|s| s.len()), Some(3));
     assert_eq!(header(&s).settings["landmarks"], "3");
     assert_eq!(header(&GeodesicSettings::default()).settings["landmarks"], "default");

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use reseq_artifacts::{Graph, Method};
-use reseq_geodesic::{all_pairs, landmarks};
+use reseq_geodesic::{all_pairs, landmarks, LandmarkChoice};
 
 /// A graph of `n` nodes (frames 0..n) with the undirected `edges` of weight 1.
 fn graph(n: usize, edges: &[(u32, u32)], components: usize) -> Graph {
@@ -52,6 +52,6 @@ fn each_error_reads_as_it_should() {
     let e = all_pairs(&torn).unwrap_err().to_string();
     assert!(e.starts_with("invalid graph: "), "{e}");
     let chain = graph(3, &[(0, 1), (1, 2)], 1);
-    let e = landmarks(&chain, 4).unwrap_err().to_string();
+    let e = landmarks(&chain, 4, LandmarkChoice::Even).unwrap_err().to_string();
     assert_eq!(e, "--landmarks 4 is out of range: it must be from 1 to the 3 nodes");
 }

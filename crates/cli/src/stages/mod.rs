@@ -373,9 +373,11 @@ mod landmark_tests {
 
     #[test]
     fn a_refused_setting_names_its_flag() {
-        let e = geodesic_settings(&LandmarkOpts { landmarks: Some(0) }).unwrap_err();
+        let e = geodesic_settings(&LandmarkOpts { landmarks: Some(0), ..Default::default() })
+            .unwrap_err();
         assert_eq!(e.to_string(), "--landmarks must be at least 1, not 0");
-        let s = geodesic_settings(&LandmarkOpts { landmarks: Some(7) }).unwrap();
+        let s =
+            geodesic_settings(&LandmarkOpts { landmarks: Some(7), ..Default::default() }).unwrap();
         assert_eq!(s.landmarks, Some(7));
         // A key whose flag has another name: the argument's id is the key.
         let e = flagged(reseq_artifacts::InvalidSetting::new("min_frames", "at least 1", 0));
