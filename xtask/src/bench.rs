@@ -288,6 +288,9 @@ fn export(bin: &Path, art: &Path, npy: &Path) -> Result<()> {
     Ok(())
 }
 
+/// ST-Isomap's window on the synthetic library (frames; the default at 120 fps is 18).
+const SYNTHETIC_TVWIN: usize = 2;
+
 /// One stage process of the synthetic run.
 #[derive(Serialize)]
 struct StageRun {
@@ -299,6 +302,10 @@ struct StageRun {
 struct Synthetic {
     frames: usize,
     copies: usize,
+    /// BVH files the library is given as (one per clip of each copy).
+    files: usize,
+    /// Nearest frames the metric stage keeps per frame (what ST-Isomap's graph needs).
+    neighbours: usize,
     noise: f64,
     landmarks: usize,
     stages: Vec<StageRun>,
@@ -343,20 +350,30 @@ fn synthetic(
         .collect();
     let dir = work.join(format!("synthetic_{frames}"));
     std::fs::create_dir_all(&dir)?;
-    // Each copy its own BVH, so its own clip: the tangent stage restarts its running sums at
-    // a clip start, and a copy carried on from the end of the previous one would sit far
-    // from it in feature space (the sums do not return to 0 over the library).
-    let mut files = Vec::with_capacity(copies);
+    // Each clip of each copy its own BVH, as a library is given to reseq: the tangent stage
+    // restarts its running sums at a clip start, and clips carried on one after another (one
+    // BVH per copy) sit far from each other in feature space, because the sums do not return
+    // to 0 over a clip; k = 10 then left 20,580 of the 200,000 frames in the largest
+    // component.
+    let mut files = Vec::new();
+    let clips = reseq_artifacts::clips::ranges(&library.clip_starts, total);
     for (copy, offset) in offsets.iter().enumerate() {
-        let rows: Vec<Vec<f64>> = (copy * total..frames.min((copy + 1) * total))
-            .map(|f| {
-                library.channel_row(f % total).iter().zip(offset).map(|(v, o)| v + o).collect()
-            })
-            .collect();
-        let text = reseq_mocap::write_bvh_rows(&library.skeleton, library.frame_time, &rows)?;
-        let bvh = dir.join(format!("copy_{copy:02}.bvh"));
-        std::fs::write(&bvh, text)?;
-        files.push(bvh.display().to_string());
+        for (clip, &(a, b)) in clips.iter().enumerate() {
+            let (a, b) = (copy * total + a, frames.min(copy * total + b));
+            if a >= b {
+                break;
+            }
+            let rows: Vec<Vec<f64>> = (a..b)
+                .map(|f| {
+                    let row = library.channel_row(f % total);
+                    row.iter().zip(offset).map(|(v, o)| v + o).collect()
+                })
+                .collect();
+            let text = reseq_mocap::write_bvh_rows(&library.skeleton, library.frame_time, &rows)?;
+            let bvh = dir.join(format!("copy_{copy:02}_clip_{clip:02}.bvh"));
+            std::fs::write(&bvh, text)?;
+            files.push(bvh.display().to_string());
+        }
     }
     let setup_seconds = t0.elapsed().as_secs_f64();
 
@@ -383,6 +400,18 @@ fn synthetic(
         "tangent",
         v(&["tangent", &at("motion.art"), "--global", "exclude", "-o", &at("tangent.art")]),
     )?;
+    // ST-Isomap's time chain joins each clip's frames in order: with 15 near-copies of every
+    // frame, each frame's 10 nearest are its own copies, and plain Isomap's kNN graph falls
+    // apart into those cliques (3,645 of 200,000 frames in the largest component). A short
+    // window keeps the neighbour lists small: (k + 1)(2 tvwin + 1) per frame.
+    let graph_settings = reseq_graph::GraphSettings {
+        method: reseq_artifacts::Method::StIsomap,
+        k: reseq_graph::KChoice::Fixed(K),
+        tvwin: Some(SYNTHETIC_TVWIN),
+        ..Default::default()
+    };
+    let neighbours = graph_settings.neighbours_needed(library.frame_time).to_string();
+    let tvwin = SYNTHETIC_TVWIN.to_string();
     run(
         "metric",
         v(&[
@@ -392,7 +421,7 @@ fn synthetic(
             "--metric",
             "l2",
             "--neighbours",
-            &k,
+            &neighbours,
             "-o",
             &at("neighbours.art"),
         ]),
@@ -403,9 +432,11 @@ fn synthetic(
             "graph",
             &at("neighbours.art"),
             "--method",
-            "isomap",
+            "st-isomap",
             "--k",
             &k,
+            "--tvwin",
+            &tvwin,
             "--keep-largest",
             "-o",
             &at("graph.art"),
@@ -445,6 +476,7 @@ fn synthetic(
     let (_, path, _) = reseq_artifacts::read::<reseq_artifacts::Path>(&dir.join("path.art"))?;
     let seconds = stages.iter().map(|s| s.process.seconds).sum();
     let peak_rss_bytes = stages.iter().filter_map(|s| s.process.peak_rss_bytes).max();
+    let file_count = files.len();
     for f in &files {
         let _ = std::fs::remove_file(f);
     }
@@ -452,6 +484,8 @@ fn synthetic(
     Ok(Synthetic {
         frames,
         copies,
+        files: file_count,
+        neighbours: neighbours.parse()?,
         noise,
         landmarks,
         stages,
@@ -672,12 +706,21 @@ fn render_synthetic(sy: &Synthetic, secs: f64) -> String {
          Generated by `cargo xtask bench` (this part: {secs:.0} s; see bench/README.md). \
          The library repeated {} times (copy 0 exact, each other copy with its own constant \
          offset, uniform in +-{} degrees / length units, on every channel), one BVH (one clip) \
-         per copy; each stage its own process \
-         (`reseq parse`, `tangent`, `metric --neighbours {K}`, `graph --k {K} --keep-largest`, \
+         per clip of each copy ({} files); each stage its own process \
+         (`reseq parse`, `tangent`, `metric --neighbours {}`, `graph --method st-isomap --k {K} \
+         --tvwin {SYNTHETIC_TVWIN} --keep-largest`, \
          `geodesic --landmarks {}`, `mds --dims 4`, `sequence --playback forward`, `write-bvh`), artifacts written \
          to disk between them. Largest component: {} nodes; path: {} frames. Writing the input \
          BVH took {:.1} s (not counted).\n",
-        sy.frames, sy.copies, sy.noise, sy.landmarks, sy.nodes, sy.path_frames, sy.setup_seconds
+        sy.frames,
+        sy.copies,
+        sy.noise,
+        sy.files,
+        sy.neighbours,
+        sy.landmarks,
+        sy.nodes,
+        sy.path_frames,
+        sy.setup_seconds
     );
     let _ = writeln!(w, "| stage | wall s | peak GiB |");
     let _ = writeln!(w, "|---|---:|---:|");
