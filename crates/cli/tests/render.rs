@@ -127,6 +127,10 @@ fn run_folder_renders_compares_plots_and_reports() {
         let src = img.split("src=\"").nth(1).unwrap();
         assert!(src.starts_with("data:image/"), "img source is not a data: URI");
     }
+    // `reseq run` drew its report.html from the payloads it had in memory: the same bytes as
+    // the report of the folder it wrote.
+    let from_run = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(from_run == html, "reseq run's report.html differs from the folder's report");
     let written = reseq_render::write_report_html(&dir).unwrap();
     assert_eq!(std::fs::read_to_string(&written).unwrap(), html);
 

@@ -16,8 +16,8 @@ mod text;
 pub use check::{gif_info, png_size, GifInfo};
 pub use plots::{embedding_plot, residual_variance_plot, Figure, SVG_MAX_ELEMENTS};
 pub use preview::{contact_sheet_png, preview_gif, PreviewOptions, Sequence, SheetOptions};
-pub use report::{report_html, write_report_html, REPORT_FILE};
-pub use run::RunDir;
+pub use report::{report_html, report_html_of, write_report_html, REPORT_FILE};
+pub use run::{RunDir, RunParts};
 
 /// What went wrong while rendering; messages say what and where.
 #[derive(Debug, thiserror::Error)]

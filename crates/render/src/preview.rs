@@ -388,10 +388,22 @@ fn draw_panel(
 /// How many rendered frames a jump stays highlighted.
 const HOLD: usize = 6;
 
+/// GIF frames drawn and coded in parallel at a time (a batch of 640x240 pictures is 5 MB).
+const PREVIEW_BATCH: usize = 32;
+
 /// The animated GIF of `panels` side by side, looping forever.
 ///
 /// Panels play on one clock (each at its own frame time); a shorter one holds its last pose.
 pub fn preview_gif(panels: &[Sequence], opts: &PreviewOptions) -> Result<Vec<u8>, RenderError> {
+    preview_gif_in_batches(panels, opts, PREVIEW_BATCH)
+}
+
+/// [`preview_gif`], drawing and coding `batch` frames at a time.
+fn preview_gif_in_batches(
+    panels: &[Sequence],
+    opts: &PreviewOptions,
+    batch: usize,
+) -> Result<Vec<u8>, RenderError> {
     check_size("panel size", opts.panel_width, opts.panel_height)?;
     if !(opts.max_fps.is_finite() && opts.max_fps > 0.0 && opts.max_fps <= 50.0) {
         return Err(RenderError::Setting(format!(
@@ -443,52 +455,83 @@ pub fn preview_gif(panels: &[Sequence], opts: &PreviewOptions) -> Result<Vec<u8>
         .unwrap_or(1)
         .clamp(1, opts.max_frames);
 
+    // What every GIF frame shows (each panel's entry and labels) and its delay, in order:
+    // the jump highlight carries from frame to frame, so this is one cheap pass.
+    let mut last = vec![None::<usize>; panels.len()];
+    let mut hold = vec![(0usize, String::new()); panels.len()];
+    let mut plan: Vec<(Vec<(usize, Shot)>, u16)> = Vec::with_capacity(count);
+    for r in 0..count {
+        let t = r as f64 * dt;
+        let mut shots = Vec::with_capacity(panels.len());
+        for (p, s) in panels.iter().enumerate() {
+            let len = s.frames.len();
+            let i = ((t / s.motion.frame_time + 1e-9).floor() as usize).min(len - 1);
+            // Jumps that landed since the last drawn frame (skipped frames included).
+            let from = last[p].map_or(0, |l| l + 1);
+            if let Some(j) = (from..=i).rev().find(|&k| s.jumps.get(k) == Some(&true)) {
+                hold[p] = (HOLD, s.jump_label(j));
+            }
+            last[p] = Some(i);
+            let jump = if hold[p].0 > 0 {
+                hold[p].0 -= 1;
+                Some(hold[p].1.clone())
+            } else {
+                None
+            };
+            shots.push((i, Shot { title: &s.title, counter: s.counter(i, true), jump }));
+        }
+        // Delays from rounded absolute times, so rounding never drifts.
+        let cs = |k: usize| (k as f64 * dt * 100.0).round() as i64;
+        let delay = (cs(r + 1) - cs(r)).clamp(2, i64::from(u16::MAX)) as u16;
+        plan.push((shots, delay));
+    }
+
     let palette = palette();
+    // One GIF frame's palette indices: its panels drawn side by side.
+    let picture = |shots: &[(usize, Shot)]| -> Result<Vec<u8>, RenderError> {
+        let mut frame = Pixmap::new(total_w, ph)
+            .ok_or_else(|| RenderError::Setting("cannot make the GIF picture".into()))?;
+        for (p, (s, (i, shot))) in panels.iter().zip(shots).enumerate() {
+            let panel = draw_panel(s.motion, s.frames[*i], &scene, pw, ph, shot)?;
+            frame.draw_pixmap(
+                (p as u32 * pw) as i32,
+                0,
+                panel.as_ref(),
+                &PixmapPaint::default(),
+                Transform::identity(),
+                None,
+            );
+        }
+        Ok(palette.index(&frame))
+    };
+    // Drawing and LZW coding are most of the time and every frame's are independent: they
+    // run in parallel, `batch` frames at a time (so that only a batch of pictures is
+    // held), and the frames are written in order, so the bytes are the same for any number
+    // of threads (a pre-coded frame is written exactly as `write_frame` codes it).
     let mut out = Vec::new();
     {
+        use rayon::prelude::*;
         let mut enc =
             gif::Encoder::new(&mut out, gw, gh, &palette.rgb).map_err(|e| encode_err("GIF", e))?;
         enc.set_repeat(gif::Repeat::Infinite).map_err(|e| encode_err("GIF", e))?;
-        let mut last = vec![None::<usize>; panels.len()];
-        let mut hold = vec![(0usize, String::new()); panels.len()];
         let mut previous: Option<Vec<u8>> = None;
-        for r in 0..count {
-            let t = r as f64 * dt;
-            let mut frame = Pixmap::new(total_w, ph)
-                .ok_or_else(|| RenderError::Setting("cannot make the GIF picture".into()))?;
-            for (p, s) in panels.iter().enumerate() {
-                let len = s.frames.len();
-                let i = ((t / s.motion.frame_time + 1e-9).floor() as usize).min(len - 1);
-                // Jumps that landed since the last drawn frame (skipped frames included).
-                let from = last[p].map_or(0, |l| l + 1);
-                if let Some(j) = (from..=i).rev().find(|&k| s.jumps.get(k) == Some(&true)) {
-                    hold[p] = (HOLD, s.jump_label(j));
-                }
-                last[p] = Some(i);
-                let jump = if hold[p].0 > 0 {
-                    hold[p].0 -= 1;
-                    Some(hold[p].1.clone())
-                } else {
-                    None
-                };
-                let shot = Shot { title: &s.title, counter: s.counter(i, true), jump };
-                let panel = draw_panel(s.motion, s.frames[i], &scene, pw, ph, &shot)?;
-                frame.draw_pixmap(
-                    (p as u32 * pw) as i32,
-                    0,
-                    panel.as_ref(),
-                    &PixmapPaint::default(),
-                    Transform::identity(),
-                    None,
-                );
+        for batch in plan.chunks(batch.max(1)) {
+            let indices: Vec<Vec<u8>> =
+                batch.par_iter().map(|(shots, _)| picture(shots)).collect::<Result<_, _>>()?;
+            let coded: Vec<gif::Frame<'static>> = (0..batch.len())
+                .into_par_iter()
+                .map(|k| {
+                    let before =
+                        if k == 0 { previous.as_deref() } else { Some(&indices[k - 1][..]) };
+                    let mut f = delta_frame(before, &indices[k], gw, gh, batch[k].1);
+                    f.make_lzw_pre_encoded();
+                    f
+                })
+                .collect();
+            for f in &coded {
+                enc.write_lzw_pre_encoded_frame(f).map_err(|e| encode_err("GIF", e))?;
             }
-            // Delays from rounded absolute times, so rounding never drifts.
-            let cs = |k: usize| (k as f64 * dt * 100.0).round() as i64;
-            let delay = (cs(r + 1) - cs(r)).clamp(2, i64::from(u16::MAX)) as u16;
-            let indices = palette.index(&frame);
-            let gif_frame = delta_frame(previous.as_deref(), &indices, gw, gh, delay);
-            previous = Some(indices);
-            enc.write_frame(&gif_frame).map_err(|e| encode_err("GIF", e))?;
+            previous = indices.into_iter().last();
         }
     }
     Ok(out)
@@ -709,6 +752,65 @@ mod tests {
         let info =
             crate::gif_info(&preview_gif(&[Sequence::clip("w", &m)], &capped).unwrap()).unwrap();
         assert_eq!(info.delays, vec![30; 10]);
+    }
+
+    #[test]
+    fn the_preview_is_the_same_bytes_in_any_batches_on_any_threads() {
+        let m = walker(90);
+        let opts = PreviewOptions { panel_width: 160, panel_height: 120, ..Default::default() };
+        let seq = Sequence::path("p", &m, &(0..60).chain(20..50).collect::<Vec<_>>());
+        let panels = [Sequence::clip("walker", &m), seq];
+        let on = |threads: usize, batch: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| preview_gif_in_batches(&panels, &opts, batch).unwrap())
+        };
+        // One frame at a time on one thread is drawing and coding one frame after another.
+        let serial = on(1, 1);
+        assert_eq!(crate::gif_info(&serial).unwrap().delays.len(), 75);
+        for (threads, batch) in [(1, PREVIEW_BATCH), (3, PREVIEW_BATCH), (2, 7), (3, 1000)] {
+            assert!(on(threads, batch) == serial, "{threads} threads, batches of {batch}");
+        }
+        assert!(preview_gif(&panels, &opts).unwrap() == serial);
+        // Every composited frame is the frame drawn, across the batches' boundaries too.
+        let frames = composite(&serial);
+        assert_eq!(frames.len(), 75);
+        let (lo, hi) = bounds(&panels).unwrap();
+        let sc = scene(lo, hi, 160, 120);
+        let shot =
+            Shot { title: "walker", counter: "frame 40/90 \u{b7} src 40".into(), jump: None };
+        let left = palette().index(&draw_panel(&m, 40, &sc, 160, 120, &shot).unwrap());
+        // GIF frame 32 (the first of the second batch) is at 1.28 s: source frame 38.
+        let shot =
+            Shot { title: "walker", counter: "frame 38/90 \u{b7} src 38".into(), jump: None };
+        let left_32 = palette().index(&draw_panel(&m, 38, &sc, 160, 120, &shot).unwrap());
+        let left_of =
+            |f: &[u8]| -> Vec<u8> { f.chunks(320).flat_map(|row| row[..160].to_vec()).collect() };
+        assert!(left_of(&frames[32]) == left_32, "the first frame of a batch");
+        assert!(frames.iter().any(|f| left_of(f) == left), "source frame 40 is shown");
+    }
+
+    #[test]
+    fn a_pre_coded_frame_is_written_as_write_frame_codes_it() {
+        let (w, h) = (40u16, 30u16);
+        let now: Vec<u8> =
+            (0..usize::from(w) * usize::from(h)).map(|i| (i * 7 % 200) as u8).collect();
+        let before: Vec<u8> = now.iter().map(|&v| if v % 3 == 0 { v } else { 9 }).collect();
+        let write = |pre: bool| {
+            let mut out = Vec::new();
+            let mut enc = gif::Encoder::new(&mut out, w, h, &palette().rgb).unwrap();
+            for (prev, cur) in [(None, &before), (Some(&before[..]), &now)] {
+                let mut f = delta_frame(prev, cur, w, h, 4);
+                if pre {
+                    f.make_lzw_pre_encoded();
+                    enc.write_lzw_pre_encoded_frame(&f).unwrap();
+                } else {
+                    enc.write_frame(&f).unwrap();
+                }
+            }
+            drop(enc);
+            out
+        };
+        assert!(write(true) == write(false));
     }
 
     #[test]

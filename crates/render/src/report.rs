@@ -3,7 +3,7 @@
 
 use crate::plots::{embedding_plot, residual_variance_plot};
 use crate::preview::{preview_gif, PreviewOptions};
-use crate::run::RunDir;
+use crate::run::{RunDir, RunParts};
 use crate::RenderError;
 use base64::Engine;
 use serde_json::Value;
@@ -287,8 +287,19 @@ fn verdict_html(checks: &[Value]) -> String {
 ///
 /// Costs one small preview GIF (at most 160 frames of 320x240 per panel) and two plots.
 pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
-    let run = RunDir::load(run_dir)?;
-    let report: Option<Value> = match &run.report_json {
+    report_html_of(&RunDir::load(run_dir)?.parts())
+}
+
+/// The report of a run's payloads and report.json text (what [`report_html`] reads from a
+/// folder): the same bytes as [`report_html`] of a folder holding them.
+pub fn report_html_of(run: &RunParts) -> Result<String, RenderError> {
+    if run.path.total_frames != run.motion.frames {
+        return Err(RenderError::Inconsistent(format!(
+            "path.art indexes {} frames but motion.art has {}",
+            run.path.total_frames, run.motion.frames
+        )));
+    }
+    let report: Option<Value> = match run.report_json {
         Some(text) => Some(
             serde_json::from_str(text)
                 .map_err(|e| RenderError::Inconsistent(format!("report.json is not JSON: {e}")))?,
@@ -374,9 +385,9 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
     );
 
     h.push_str("<h2 id=\"figures\">Figures</h2>\n");
-    match (&run.graph, &run.embedding) {
+    match (run.graph, run.embedding) {
         (Some(g), Some(e)) => {
-            let emb = embedding_plot(g, e, &run.path)?;
+            let emb = embedding_plot(g, e, run.path)?;
             let rv = residual_variance_plot(e)?;
             let _ = writeln!(
                 h,
@@ -399,7 +410,7 @@ pub fn report_html(run_dir: &Path) -> Result<String, RenderError> {
     }
 
     h.push_str("<h2 id=\"numbers\">Numbers</h2>\n");
-    if let Some(e) = &run.embedding {
+    if let Some(e) = run.embedding {
         h.push_str(
             "<h3>Eigenvalues and residual variance</h3>\n<table><tr><th>d</th>\
                     <th>eigenvalue</th><th>R(d)</th></tr>",

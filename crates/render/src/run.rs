@@ -75,9 +75,48 @@ impl RunDir {
         })
     }
 
+    /// The folder's payloads, borrowed (what [`crate::report_html_of`] reads).
+    pub fn parts(&self) -> RunParts<'_> {
+        RunParts {
+            motion: &self.motion,
+            output: self.output.as_ref(),
+            path: &self.path,
+            graph: self.graph.as_ref(),
+            embedding: self.embedding.as_ref(),
+            report_json: self.report_json.as_deref(),
+        }
+    }
+
     /// The source motion, every frame in order.
     pub fn source(&self) -> Sequence<'_> {
-        Sequence::clip("source", &self.motion)
+        self.parts().source()
+    }
+
+    /// The result: output.art if present, else the motion along the path (see
+    /// [`RunParts::result`]).
+    pub fn result(&self) -> Sequence<'_> {
+        self.parts().result()
+    }
+}
+
+/// What a run folder holds, borrowed: from a [`RunDir`], or from a caller that has the
+/// payloads in memory (`reseq run`, which would otherwise read back, hash and check every
+/// artifact it has just written only to draw the report).
+#[derive(Debug, Clone, Copy)]
+pub struct RunParts<'a> {
+    pub motion: &'a Motion,
+    pub output: Option<&'a Motion>,
+    pub path: &'a ReseqPath,
+    pub graph: Option<&'a Graph>,
+    pub embedding: Option<&'a Embedding>,
+    /// The text of report.json.
+    pub report_json: Option<&'a str>,
+}
+
+impl<'a> RunParts<'a> {
+    /// The source motion, every frame in order.
+    pub fn source(&self) -> Sequence<'a> {
+        Sequence::clip("source", self.motion)
     }
 
     /// The result: output.art if present, else the motion along the path.
@@ -85,8 +124,8 @@ impl RunDir {
     /// output.art's frames are its own (0..n), not source frames: when it has one frame per
     /// path step, its labels and jumps come from the path; otherwise nothing says which
     /// source frame a picture shows (no "src" label, no jumps) rather than something wrong.
-    pub fn result(&self) -> Sequence<'_> {
-        match &self.output {
+    pub fn result(&self) -> Sequence<'a> {
+        match self.output {
             Some(out) => {
                 let aligned = out.frames == self.path.frames.len();
                 Sequence {
@@ -101,7 +140,7 @@ impl RunDir {
                     },
                 }
             }
-            None => Sequence::path("result", &self.motion, &self.path.frames),
+            None => Sequence::path("result", self.motion, &self.path.frames),
         }
     }
 }

@@ -217,8 +217,12 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         forward_tvwin,
         times,
     );
-    let scored = chain::score(&bvh, &motion.payload, &path.payload)
-        .and_then(|output| Ok((output, chain::baseline(&motion.payload)?)));
+    // The output's figures and the source's are independent: scored side by side.
+    let (output_quality, source_quality) = rayon::join(
+        || chain::score(&bvh, &motion.payload, &path.payload),
+        || chain::baseline(&motion.payload),
+    );
+    let scored = output_quality.and_then(|output| Ok((output, source_quality?)));
     match scored {
         Ok((output, source)) => {
             let ratio = output.frames as f64 / source.frames as f64;
@@ -229,11 +233,21 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
         // The figures describe the result; a skeleton they cannot score is no reason to fail.
         Err(note) => report.quality_note = Some(note),
     }
-    let json = serde_json::to_string_pretty(&report).context("cannot render report.json")?;
-    write_text(&staging.path("report.json"), &(json + "\n")).with_context(not_written)?;
-    // report.html reads the staged artifacts and report.json, so it comes last.
-    let html =
-        reseq_render::report_html(staging.dir.path()).context("cannot render report.html")?;
+    let json = serde_json::to_string_pretty(&report).context("cannot render report.json")? + "\n";
+    write_text(&staging.path("report.json"), &json).with_context(not_written)?;
+    // report.html shows the artifacts and report.json just written: drawn from the payloads
+    // in memory, the same bytes as `reseq_render::report_html` of the folder, without reading
+    // back, hashing and checking every artifact (28 MB of motion.art on an 11,717-frame
+    // library).
+    let parts = reseq_render::RunParts {
+        motion: &motion.payload,
+        output: output.as_ref().map(|o| &o.payload),
+        path: &path.payload,
+        graph: Some(&graph.payload),
+        embedding: Some(&embedding.payload),
+        report_json: Some(&json),
+    };
+    let html = reseq_render::report_html_of(&parts).context("cannot render report.html")?;
     write_text(&staging.path(reseq_render::REPORT_FILE), &html).with_context(not_written)?;
     staging.commit()?;
     Ok(report)
