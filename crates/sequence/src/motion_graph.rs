@@ -387,32 +387,7 @@ fn candidates(
         let sq: Vec<f32> =
             (0..n).map(|f| centred[f * d3..(f + 1) * d3].iter().map(|x| x * x).sum()).collect();
         let c = Mat::from_fn(n, d3, |f, k| centred[f * d3 + k]);
-        let (sq, tvwin) = (&sq, tvwin);
-        // Per task one block of products, reused block after block (every value is written
-        // before it is read).
-        let per_block: Vec<Vec<Vec<usize>>> = (0..n.div_ceil(SCAN_BLOCK))
-            .into_par_iter()
-            .map_init(
-                || Mat::<f32>::zeros(SCAN_BLOCK.min(n), n),
-                |gram, block| {
-                    let first = block * SCAN_BLOCK;
-                    let len = SCAN_BLOCK.min(n - first);
-                    if gram.nrows() != len {
-                        *gram = Mat::<f32>::zeros(len, n);
-                    }
-                    matmul(
-                        gram.as_mut(),
-                        Accum::Replace,
-                        c.as_ref().subrows(first, len),
-                        c.as_ref().transpose(),
-                        1.0f32,
-                        Par::Seq,
-                    );
-                    scan_block(gram, &sq[first..first + len], sq, first, tvwin)
-                },
-            )
-            .collect();
-        per_block.into_iter().flatten().collect()
+        scan(&c, &sq, tvwin)
     } else {
         (0..g.nodes())
             .into_par_iter()
@@ -444,6 +419,95 @@ fn candidates(
     out.into_iter().map(|s| s.into_iter().collect()).collect()
 }
 
+/// Block rows of the scan whose products are made at once (then every block's rows are
+/// walked over those columns).
+const SCAN_WAVE: usize = 8;
+
+/// The scan's minima of every frame (see [`RowScan`]) from the centred positions `c` (one row
+/// per frame) and their squared norms `sq`.
+///
+/// The products are symmetric bit for bit: each is one dot product of two rows, summed in
+/// the same order whichever of the two is the left operand (a product of two numbers is the
+/// same either way round), so only those of each block of rows with the frames from the
+/// block on are made (half of all), by faer's GEMM; the columns below a block come from the
+/// blocks above it, transposed. Blocks are made a wave of `SCAN_WAVE` at a time, in parallel;
+/// then each block's rows walk on over the wave's columns, in parallel over blocks and in
+/// column order within each, so the result is the same for any number of threads.
+fn scan(c: &Mat<f32>, sq: &[f32], tvwin: usize) -> Vec<Vec<usize>> {
+    use rayon::prelude::*;
+    let n = sq.len();
+    let blocks = n.div_ceil(SCAN_BLOCK);
+    let span = |b: usize| (b * SCAN_BLOCK, SCAN_BLOCK.min(n - b * SCAN_BLOCK));
+    let mut scans: Vec<RowScan> = (0..blocks)
+        .map(|b| {
+            let (first, len) = span(b);
+            RowScan::new(&sq[first..first + len], first, n, tvwin)
+        })
+        .collect();
+    let mut out: Vec<Vec<Vec<usize>>> = vec![Vec::new(); blocks];
+    for wave in (0..blocks).step_by(SCAN_WAVE) {
+        let wave_end = (wave + SCAN_WAVE).min(blocks);
+        // Per block of the wave the products of its rows with frames first..n (column-major:
+        // column j - first holds frame j's products with the block's rows).
+        let upper: Vec<Mat<f32>> = (wave..wave_end)
+            .into_par_iter()
+            .map(|b| {
+                let (first, len) = span(b);
+                let mut gram = Mat::<f32>::zeros(len, n - first);
+                matmul(
+                    gram.as_mut(),
+                    Accum::Replace,
+                    c.as_ref().subrows(first, len),
+                    c.as_ref().subrows(first, n - first).transpose(),
+                    1.0f32,
+                    Par::Seq,
+                );
+                gram
+            })
+            .collect();
+        let done: Vec<Option<Vec<Vec<usize>>>> = scans
+            .par_iter_mut()
+            .enumerate()
+            .skip(wave)
+            .map(|(b, scan)| {
+                let (first, len) = span(b);
+                // The wave's blocks above this one: their rows are this block's columns, the
+                // products of each transposed into `tile` (column jj at jj * len).
+                let mut tile = vec![0.0f32; SCAN_BLOCK * len];
+                for k in wave..wave_end.min(b) {
+                    let (k_first, k_len) = span(k);
+                    let g = &upper[k - wave];
+                    for r in 0..len {
+                        let products = &g.col_as_slice(first - k_first + r)[..k_len];
+                        for (jj, &p) in products.iter().enumerate() {
+                            tile[jj * len + r] = p;
+                        }
+                    }
+                    for jj in 0..k_len {
+                        let j = k_first + jj;
+                        scan.column(j, sq[j], &tile[jj * len..(jj + 1) * len]);
+                    }
+                }
+                if b >= wave_end {
+                    return None;
+                }
+                // This block's own products: every column from its first frame on.
+                let g = &upper[b - wave];
+                for (j, &sq_j) in sq.iter().enumerate().skip(first) {
+                    scan.column(j, sq_j, g.col_as_slice(j - first));
+                }
+                Some(std::mem::replace(scan, RowScan::new(&[], 0, 0, 0)).finish())
+            })
+            .collect();
+        for (b, d) in done.into_iter().enumerate() {
+            if let Some(d) = d {
+                out[wave + b] = d;
+            }
+        }
+    }
+    out.into_iter().flatten().collect()
+}
+
 /// `f32::total_cmp`'s order as integers (what `total_cmp` compares), so that many values
 /// can be compared with a bound at once.
 fn total_key(x: f32) -> i32 {
@@ -454,10 +518,8 @@ fn total_key(x: f32) -> i32 {
 /// For each row `r` of a block of the scan (frame `first + r`, its products with every frame
 /// in `gram`'s row `r`), the frames `j` (`|j - i| > tvwin`) where the distance
 /// `|x_i|^2 + |x_j|^2 - 2 x_i.x_j` has a local minimum over `j`, the `SCAN_CANDIDATES`
-/// smallest (ties: the lower frame). The products are column-major, so the rows are walked
-/// together, one column after another: per row the two previous distances and the best
-/// minima so far; a column's distances are first compared with each row's worst kept minimum
-/// all at once, and only the few below it looked at further.
+/// smallest (ties: the lower frame): [`RowScan`] over every column of `gram`.
+#[cfg(test)]
 fn scan_block(
     gram: &Mat<f32>,
     sq_rows: &[f32],
@@ -465,47 +527,102 @@ fn scan_block(
     first: usize,
     tvwin: usize,
 ) -> Vec<Vec<usize>> {
-    let (len, n) = (sq_rows.len(), sq.len());
-    let mut best: Vec<Vec<(f32, usize)>> = vec![Vec::with_capacity(SCAN_CANDIDATES + 1); len];
-    // Per row the key of the worst kept minimum once the list is full (else above any key).
-    let mut worst = vec![i32::MAX; len];
-    // Per row the distances at j - 2 and j - 1, and at j.
-    let (mut before, mut prev, mut cur) = (vec![0.0f32; len], vec![0.0f32; len], vec![0.0f32; len]);
-    // Frame `j - 1` is decided once the distances at `j` are known; at `j == n` there are none.
-    for j in 0..=n {
-        if let Some(&sq_j) = sq.get(j) {
-            for ((o, &g), &sq_r) in cur.iter_mut().zip(gram.col_as_slice(j)).zip(sq_rows) {
-                *o = sq_r + sq_j - 2.0 * g;
-            }
+    let mut scan = RowScan::new(sq_rows, first, sq.len(), tvwin);
+    for (j, &sq_j) in sq.iter().enumerate() {
+        scan.column(j, sq_j, gram.col_as_slice(j));
+    }
+    scan.finish()
+}
+
+/// The scan of a block of rows (frames `first..first + len`) over the columns `j = 0..n` in
+/// order: per row the two previous distances and the best minima so far. The products come
+/// one column at a time, each column's for every row of the block (from the block's own
+/// products or, for a column below the block, from that column's block's products, the same
+/// bits: see [`candidates`]); a column's distances are first compared with each row's worst
+/// kept minimum all at once, and only the few below it looked at further.
+struct RowScan<'a> {
+    sq_rows: &'a [f32],
+    first: usize,
+    n: usize,
+    tvwin: usize,
+    /// The next column expected.
+    next: usize,
+    best: Vec<Vec<(f32, usize)>>,
+    /// Per row the key of the worst kept minimum once the list is full (else above any key).
+    worst: Vec<i32>,
+    /// Per row the distances at j - 2 and j - 1, and at j.
+    before: Vec<f32>,
+    prev: Vec<f32>,
+    cur: Vec<f32>,
+}
+
+impl<'a> RowScan<'a> {
+    fn new(sq_rows: &'a [f32], first: usize, n: usize, tvwin: usize) -> Self {
+        let len = sq_rows.len();
+        RowScan {
+            sq_rows,
+            first,
+            n,
+            tvwin,
+            next: 0,
+            best: vec![Vec::with_capacity(SCAN_CANDIDATES + 1); len],
+            worst: vec![i32::MAX; len],
+            before: vec![0.0; len],
+            prev: vec![0.0; len],
+            cur: vec![0.0; len],
+        }
+    }
+
+    /// Column `j` (the next one): `sq_j = |x_j|^2` and the products `x_i.x_j` of the rows.
+    fn column(&mut self, j: usize, sq_j: f32, gram: &[f32]) {
+        debug_assert_eq!(j, self.next);
+        for ((o, &g), &sq_r) in self.cur.iter_mut().zip(gram).zip(self.sq_rows) {
+            *o = sq_r + sq_j - 2.0 * g;
         }
         if j > 0 {
-            let f = j - 1;
-            let any = prev.iter().zip(&worst).fold(false, |any, (&v, &w)| any | (total_key(v) < w));
-            if any {
-                for r in 0..len {
-                    let v = prev[r];
-                    if total_key(v) >= worst[r] || f.abs_diff(first + r) <= tvwin {
-                        continue;
-                    }
-                    let local = (f == 0 || v <= before[r]) && (f + 1 == n || v <= cur[r]);
-                    if !local {
-                        continue;
-                    }
-                    let list = &mut best[r];
-                    // After every kept entry of the same distance: those have lower frames.
-                    let at = list.partition_point(|x| x.0.total_cmp(&v).is_le());
-                    list.insert(at, (v, f));
-                    list.truncate(SCAN_CANDIDATES);
-                    if list.len() == SCAN_CANDIDATES {
-                        worst[r] = total_key(list[SCAN_CANDIDATES - 1].0);
-                    }
-                }
+            self.decide(j - 1, true);
+        }
+        std::mem::swap(&mut self.before, &mut self.prev);
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        self.next = j + 1;
+    }
+
+    /// Frame `f` is decided once the distances after it are known (`after`: they are, in
+    /// `cur`; else `f` is the last frame).
+    fn decide(&mut self, f: usize, after: bool) {
+        let (prev, worst) = (&self.prev, &self.worst);
+        let any = prev.iter().zip(worst).fold(false, |any, (&v, &w)| any | (total_key(v) < w));
+        if !any {
+            return;
+        }
+        for r in 0..self.sq_rows.len() {
+            let v = self.prev[r];
+            if total_key(v) >= self.worst[r] || f.abs_diff(self.first + r) <= self.tvwin {
+                continue;
+            }
+            let local = (f == 0 || v <= self.before[r]) && (!after || v <= self.cur[r]);
+            if !local {
+                continue;
+            }
+            let list = &mut self.best[r];
+            // After every kept entry of the same distance: those have lower frames.
+            let at = list.partition_point(|x| x.0.total_cmp(&v).is_le());
+            list.insert(at, (v, f));
+            list.truncate(SCAN_CANDIDATES);
+            if list.len() == SCAN_CANDIDATES {
+                self.worst[r] = total_key(list[SCAN_CANDIDATES - 1].0);
             }
         }
-        std::mem::swap(&mut before, &mut prev);
-        std::mem::swap(&mut prev, &mut cur);
     }
-    best.into_iter().map(|list| list.into_iter().map(|(_, j)| j).collect()).collect()
+
+    /// The rows' minima, once every column has come.
+    fn finish(mut self) -> Vec<Vec<usize>> {
+        debug_assert_eq!(self.next, self.n);
+        if self.n > 0 {
+            self.decide(self.n - 1, false);
+        }
+        self.best.into_iter().map(|list| list.into_iter().map(|(_, j)| j).collect()).collect()
+    }
 }
 
 /// The transitions of the clip (step 3 of the module docs), sorted by (from, to).
@@ -928,7 +1045,10 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let scan = if motion.frames <= SCAN_LIMIT {
         // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
         // block of Gram products, and (at most) one row's local minima.
-        n * (3 * 3 * points * 4 + 4) + threads * (SCAN_BLOCK as u128 * n * 4 + n * 16)
+        // Positions, centred copy and the matrix of them (f32), |x|^2; a wave of row blocks'
+        // products with the frames after them, and per frame its scan's state (three
+        // distances, the worst key and a list of minima).
+        n * (3 * 3 * points * 4 + 4) + SCAN_WAVE as u128 * SCAN_BLOCK as u128 * n * 4 + n * 128
     } else {
         threads * n * 16
     };

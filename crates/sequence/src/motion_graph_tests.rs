@@ -427,3 +427,37 @@ fn the_plan_is_the_same_on_one_thread_and_two() {
     };
     assert_eq!(on(1), on(2));
 }
+
+#[test]
+fn the_half_scan_is_the_whole_scan_bit_for_bit_on_any_threads() {
+    // 1300 frames: 21 row blocks in three waves, the last block short; coordinates on a
+    // coarse grid, so that many distances tie.
+    let (n, d3, tvwin) = (1300, 12, 5);
+    let c = Mat::from_fn(n, d3, |f, k| {
+        ((jitter(7, f / 3, k) * 8.0).floor() - 4.0) as f32 * 0.25 + (f % 97) as f32 * 1e-3
+    });
+    let sq: Vec<f32> =
+        (0..n).map(|f| (0..d3).map(|k| c[(f, k)] * c[(f, k)]).sum::<f32>()).collect();
+    // The whole scan as it was: per block of rows its products with every frame.
+    let whole: Vec<Vec<usize>> = (0..n.div_ceil(SCAN_BLOCK))
+        .flat_map(|b| {
+            let (first, len) = (b * SCAN_BLOCK, SCAN_BLOCK.min(n - b * SCAN_BLOCK));
+            let mut gram = Mat::<f32>::zeros(len, n);
+            matmul(
+                gram.as_mut(),
+                Accum::Replace,
+                c.as_ref().subrows(first, len),
+                c.as_ref().transpose(),
+                1.0f32,
+                Par::Seq,
+            );
+            scan_block(&gram, &sq[first..first + len], &sq, first, tvwin)
+        })
+        .collect();
+    assert_eq!(whole.len(), n);
+    assert!(whole.iter().all(|m| m.len() == SCAN_CANDIDATES));
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        assert!(pool.install(|| scan(&c, &sq, tvwin)) == whole, "{threads} threads");
+    }
+}
