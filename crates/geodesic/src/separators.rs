@@ -4,10 +4,10 @@
 //!
 //! The graph is cut into Voronoi cells around max-min centres; a node with a neighbour in a
 //! cell of higher index is a hub, so every edge between two cells has a hub at one end and
-//! the hubs separate the cells. Each hub gets a full Dijkstra row (in `f64`). Every other
-//! node `s` runs a Dijkstra that does not expand hubs: it settles its cell and stops at the
-//! hubs `h` around it, with `a_h` the shortest distance to `h` over paths whose inner nodes
-//! are not hubs. Then, for every `t`,
+//! the hubs separate the cells. Each hub gets a full `f64` row. Every other node `s` runs a
+//! Dijkstra that does not expand hubs: it settles its cell and stops at the hubs `h` around
+//! it, with `a_h` the shortest distance to `h` over paths whose inner nodes are not hubs.
+//! Then, for every `t`,
 //!
 //! `d(s, t) = min(a_t, min_h a_h + d(h, t))`,
 //!
@@ -15,11 +15,15 @@
 //! `a_t`) or has a first hub `h`, before which it is hub-free (at least `a_h`) and after which
 //! it is a path from `h` (at least `d(h, t)`); and every term is the length of a real path.
 //! A hub `h` is dropped when another one, `h'`, has `a_h' + d(h', h) <= a_h`: by the triangle
-//! inequality `h'` then gives every `t` as short a path. On the 11,717-node library graph of
-//! issue 12, 59 cells make 4% of the nodes hubs (471), a non-hub explores 325 nodes and keeps
-//! 15 of the 23 hubs it reaches, so its row costs 15 vectorised passes of `min(x, a + y)`
-//! instead of a Dijkstra over the whole graph; and only over the targets after it, the pair's
-//! lower node computing each pair.
+//! inequality `h'` then gives every `t` as short a path.
+//!
+//! Two levels: the hubs of cells [`COARSENING`] times larger get a Dijkstra over the whole
+//! graph; the hubs of the fine cells get their full rows the same way as any other node,
+//! from the coarse hubs' rows. On the 11,717-node library graph of issue 12: 37 coarse and
+//! 471 fine hubs (59 fine cells of 200 nodes); a non-hub explores 325 nodes and keeps 15 of
+//! the 23 hubs it reaches, so its row costs 15 vectorised passes of `min(x, a + y)` instead
+//! of a Dijkstra over the whole graph, and only over the targets after it, the pair's lower
+//! node computing each pair. The two levels took 0.88 of one level's time there.
 //!
 //! The sums are real `f64` path sums, but added in another order than Dijkstra's own
 //! left-to-right sum along the path (`a_h` from `s`, then `d(h, t)` from `h`), so an entry
@@ -47,14 +51,21 @@ impl Partition {
     pub const DEFAULT: Partition = Partition { nodes_per_cell: 200, max_hub_share: 8 };
 }
 
+/// The coarse cells are this many times the fine ones: only the coarse cells' hubs get a
+/// Dijkstra over the whole graph, the fine cells' hubs borrow from them as any other node does.
+const COARSENING: usize = 8;
+
 /// Targets per block of the row assembly: the block of the row being built stays in L1
 /// while every kept hub's row streams past it.
 const ASSEMBLY_BLOCK: usize = 2048;
 
-/// The graph's hubs: `hubs[i]` is a node, `slot[node]` its index in `hubs` or `ABSENT`.
+/// The graph's hubs: `hubs[i]` is a node, `slot[node]` its index in `hubs` or `ABSENT`. The
+/// first `coarse` are the hubs of the coarse cells (full Dijkstra rows), the others those of
+/// the fine cells only (rows borrowed from the coarse hubs').
 pub(super) struct Hubs {
     pub hubs: Vec<u32>,
     pub slot: Vec<u32>,
+    pub coarse: usize,
 }
 
 /// The Voronoi cells of `cells` max-min centres (the first the node farthest from node 0,
@@ -92,43 +103,61 @@ fn voronoi(g: &Csr, row0: &[f64], cells: usize, queue: &mut Queue) -> Vec<u32> {
     cell
 }
 
-/// The hubs of the cells around the max-min centres, or `None` when there would be too many
-/// to pay off (see [`Partition::max_hub_share`]).
-pub(super) fn hubs(g: &Csr, row0: &[f64], queue: &mut Queue, p: Partition) -> Option<Hubs> {
-    let n = g.nodes();
-    let cells = n.div_ceil(p.nodes_per_cell.max(1));
+/// Whether each node is a hub of `cells` Voronoi cells: it has a neighbour in a higher cell,
+/// so every edge between two cells has a hub at one end. None for fewer than two cells.
+fn separator(g: &Csr, row0: &[f64], cells: usize, queue: &mut Queue) -> Option<Vec<bool>> {
     if cells < 2 {
         return None;
     }
     let cell = voronoi(g, row0, cells, queue);
+    let hub = (0..g.nodes())
+        .map(|a| {
+            let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
+            g.targets[lo..hi].iter().any(|&b| cell[b as usize] > cell[a])
+        })
+        .collect();
+    Some(hub)
+}
+
+/// The hubs of the fine and coarse cells, or `None` when there would be too many to pay off
+/// (see [`Partition::max_hub_share`]).
+pub(super) fn hubs(g: &Csr, row0: &[f64], queue: &mut Queue, p: Partition) -> Option<Hubs> {
+    let n = g.nodes();
+    let per_cell = p.nodes_per_cell.max(1);
+    let fine = separator(g, row0, n.div_ceil(per_cell), queue)?;
+    // Without two coarse cells, every hub is a coarse one.
+    let coarse = separator(g, row0, n.div_ceil(per_cell.saturating_mul(COARSENING)), queue)
+        .unwrap_or_else(|| fine.clone());
     let mut slot = vec![ABSENT; n];
     let mut hubs = Vec::new();
+    for (a, _) in coarse.iter().enumerate().filter(|(_, &c)| c) {
+        slot[a] = hubs.len() as u32;
+        hubs.push(a as u32);
+    }
+    let coarse_count = hubs.len();
     for a in 0..n {
-        let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
-        if g.targets[lo..hi].iter().any(|&b| cell[b as usize] > cell[a]) {
+        if fine[a] && slot[a] == ABSENT {
             slot[a] = hubs.len() as u32;
             hubs.push(a as u32);
         }
     }
-    (hubs.len() * p.max_hub_share <= n).then_some(Hubs { hubs, slot })
+    (hubs.len() * p.max_hub_share <= n).then_some(Hubs { hubs, slot, coarse: coarse_count })
 }
 
-/// A non-hub's scratch: its local distances, the hubs it reached, and the kept ones.
-pub(super) struct Scratch {
-    pub queue: Queue,
+/// One node's search: its local distances, the nodes touched, the hubs reached and kept.
+struct Search {
+    queue: Queue,
     local: Vec<f64>,
-    row: Vec<f64>,
     touched: Vec<u32>,
     reached: Vec<(f64, u32)>,
     kept: Vec<(f64, usize)>,
 }
 
-impl Scratch {
-    pub fn new(n: usize) -> Scratch {
-        Scratch {
+impl Search {
+    fn new(n: usize) -> Search {
+        Search {
             queue: Queue::new(n),
             local: vec![f64::INFINITY; n],
-            row: vec![0.0; n],
             touched: Vec::new(),
             reached: Vec::new(),
             kept: Vec::new(),
@@ -136,18 +165,42 @@ impl Scratch {
     }
 }
 
-/// The full `f64` rows of the hubs, `hubs.len() x n`, one Dijkstra each, in parallel.
+/// A non-hub's scratch: its search and its `f64` row.
+pub(super) struct Scratch {
+    search: Search,
+    row: Vec<f64>,
+}
+
+impl Scratch {
+    pub fn new(n: usize) -> Scratch {
+        Scratch { search: Search::new(n), row: vec![0.0; n] }
+    }
+}
+
+/// The full `f64` rows of the hubs, `hubs.len() x n`: a Dijkstra over the whole graph from
+/// each coarse hub, then each fine hub's borrowed from those (all targets: other rows borrow
+/// from it), in parallel.
 pub(super) fn hub_rows(g: &Csr, hubs: &Hubs) -> Vec<f64> {
     let n = g.nodes();
     let mut rows = vec![f64::INFINITY; hubs.hubs.len() * n];
-    rows.par_chunks_mut(n)
+    let (coarse, fine) = rows.split_at_mut(hubs.coarse * n);
+    coarse
+        .par_chunks_mut(n)
         .zip(&hubs.hubs)
         .for_each_init(|| Queue::new(n), |queue, (row, &h)| dijkstra(g, h as usize, row, queue));
+    let coarse: &[f64] = coarse;
+    fine.par_chunks_mut(n).zip(&hubs.hubs[hubs.coarse..]).for_each_init(
+        || Search::new(n),
+        |search, (row, &h)| {
+            borrow(g, &hubs.slot, hubs.coarse as u32, coarse, h as usize, 0, row, search);
+        },
+    );
     rows
 }
 
-/// Row `src` (not a hub) into `out` as `f32`: the local Dijkstra that stops at hubs, then
-/// the minimum over the kept hubs' rows.
+/// Row `src` (not a hub) into `out` as `f32`, from `src` on (the entries before it come from
+/// the rows of the targets, each pair's lower node computing it, through the
+/// symmetrisation's `min`; they are left infinite).
 pub(super) fn row(
     g: &Csr,
     hubs: &Hubs,
@@ -156,8 +209,31 @@ pub(super) fn row(
     out: &mut [f32],
     s: &mut Scratch,
 ) {
+    let limit = hubs.hubs.len() as u32;
+    borrow(g, &hubs.slot, limit, rows, src, src, &mut s.row, &mut s.search);
+    out[..src].fill(f32::INFINITY);
+    for (o, &v) in out[src..].iter_mut().zip(&s.row[src..]) {
+        *o = v as f32;
+    }
+}
+
+/// `row[from..]` of the distances from `src`: a Dijkstra that does not expand the hubs with
+/// a slot below `limit` (whose rows `rows` holds, slot by slot), then the minimum over the
+/// undominated hubs it reached of `a_h + rows[h]` (the module's note).
+#[allow(clippy::too_many_arguments)]
+fn borrow(
+    g: &Csr,
+    slot: &[u32],
+    limit: u32,
+    rows: &[f64],
+    src: usize,
+    from: usize,
+    row: &mut [f64],
+    s: &mut Search,
+) {
     let n = g.nodes();
-    let Scratch { queue, local, row, touched, reached, kept } = s;
+    let Search { queue, local, touched, reached, kept } = s;
+    let stops = |a: usize| slot[a] < limit;
     queue.heap.clear();
     local[src] = 0.0;
     queue.push_or_decrease(src as u32, entry(0.0, src as u32));
@@ -165,7 +241,7 @@ pub(super) fn row(
     touched.push(src as u32);
     while let Some(key) = queue.pop() {
         let a = key as u32 as usize;
-        if hubs.slot[a] != ABSENT {
+        if stops(a) {
             continue;
         }
         let d = local[a];
@@ -184,37 +260,26 @@ pub(super) fn row(
     // The hubs reached, nearest first (the final distances: a hub can be popped, improved
     // within its queue bucket, and popped again).
     reached.clear();
-    reached.extend(
-        touched
-            .iter()
-            .filter(|&&t| hubs.slot[t as usize] != ABSENT)
-            .map(|&t| (local[t as usize], t)),
-    );
+    reached.extend(touched.iter().filter(|&&t| stops(t as usize)).map(|&t| (local[t as usize], t)));
     reached.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     kept.clear();
     for &(a, h) in reached.iter() {
         let dominated = kept.iter().any(|&(b, k)| b + rows[k * n + h as usize] <= a);
         if !dominated {
-            kept.push((a, hubs.slot[h as usize] as usize));
+            kept.push((a, slot[h as usize] as usize));
         }
     }
-    // Only the targets from `src` on: the entries before it come from the rows of the
-    // targets (each pair's lower node computes it), through the symmetrisation's `min`.
-    row[src..].copy_from_slice(&local[src..]);
-    for block in (src..n).step_by(ASSEMBLY_BLOCK) {
+    row[from..].copy_from_slice(&local[from..]);
+    for block in (from..n).step_by(ASSEMBLY_BLOCK) {
         let end = (block + ASSEMBLY_BLOCK).min(n);
         let best = &mut row[block..end];
         for &(a, k) in kept.iter() {
-            let from = &rows[k * n + block..k * n + end];
-            for (b, &d) in best.iter_mut().zip(from) {
+            let hub = &rows[k * n + block..k * n + end];
+            for (b, &d) in best.iter_mut().zip(hub) {
                 let v = a + d;
                 *b = if v < *b { v } else { *b };
             }
         }
-    }
-    out[..src].fill(f32::INFINITY);
-    for (o, &v) in out[src..].iter_mut().zip(&row[src..]) {
-        *o = v as f32;
     }
     for &t in touched.iter() {
         local[t as usize] = f64::INFINITY;
