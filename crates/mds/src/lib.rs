@@ -528,6 +528,8 @@ struct Operator<'a> {
     n: usize,
     apply: Product<'a>,
     tolerance: f64,
+    /// Block columns beyond the wanted pairs ([`OVERSAMPLING`] for a dense `B`).
+    oversampling: usize,
 }
 
 impl<'a> Operator<'a> {
@@ -537,6 +539,7 @@ impl<'a> Operator<'a> {
             n: b.nrows(),
             apply: Box::new(move |x| mul_symmetric(b, x)),
             tolerance: TOLERANCE,
+            oversampling: OVERSAMPLING,
         }
     }
 }
@@ -545,7 +548,7 @@ impl<'a> Operator<'a> {
 fn krylov_op(op: &Operator<'_>, m: usize) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
     let n = op.n;
     let m = m.min(n);
-    let p = (m + OVERSAMPLING).min(n);
+    let p = (m + op.oversampling).min(n);
     let max_cols = KRYLOV_MAX_COLUMNS.min(n);
     let mut basis: Vec<Mat<f64>> = Vec::new();
     let mut products: Vec<Mat<f64>> = Vec::new();
@@ -667,7 +670,7 @@ fn subspace_op(
 ) -> Result<(Vec<f64>, Mat<f64>), MdsError> {
     let n = op.n;
     let m = m.min(n);
-    let p = (m + OVERSAMPLING).min(n);
+    let p = (m + op.oversampling).min(n);
     let start = match start {
         Some(x) if x.nrows() == n && x.ncols() == p => x,
         _ => start_block(n, p),
