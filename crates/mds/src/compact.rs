@@ -30,7 +30,10 @@ use faer::traits::pulp::{f64x4, x86::V3};
 /// `COMPACT_TOLERANCE * l_1` of one of `B`'s (the residual bounds the error of a Ritz value).
 pub const COMPACT_TOLERANCE: f64 = 1e-6;
 
-/// Block columns beyond the wanted pairs for block Lanczos on this route.
+/// Block columns beyond the wanted pairs for block Lanczos on this route. At 11,717 nodes
+/// (a 17-clip library) blocks of 20, 30, 40 columns all converged after 4 products and 60
+/// after 3; a product costs about a fixed pass over `G` plus 4% per column, so 20 is the
+/// cheapest.
 const COMPACT_OVERSAMPLING: usize = OVERSAMPLING;
 
 /// Rows of `S` per parallel task of `S X`: fixed, so the bits do not depend on the threads.
@@ -581,5 +584,90 @@ impl DimensionSums for V3 {
             pair_step(ya, c, k, x, q, &mut sums, t);
         }
         sums
+    }
+}
+
+#[cfg(test)]
+mod kernel_tests {
+    use super::*;
+
+    /// A fixed pseudo-random sequence in [-1, 1).
+    fn values(seed: u64, len: usize) -> Vec<f64> {
+        let mut s = seed;
+        (0..len)
+            .map(|_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect()
+    }
+
+    /// The AVX2 lanes and the scalar lanes give the same bits (what makes the result
+    /// independent of the CPU's instruction set), on blocks of every remainder mod LANES.
+    #[test]
+    fn vector_and_scalar_pair_sums_agree_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(v3) = V3::try_new() {
+            for len in [0, 1, 3, 7, 8, 9, 15, 16, 17, 100, 255, PAIR_BLOCK] {
+                let col = values(1 + len as u64, len);
+                let dx = values(2 + len as u64, len);
+                let sq0: Vec<f64> = values(3 + len as u64, len).iter().map(|v| v * v).collect();
+                let (mut sq_s, mut sq_v) = (sq0.clone(), sq0);
+                let a = Scalar.sums(0.25, &col, 0.5, &dx, &mut sq_s);
+                let b = v3.sums(0.25, &col, 0.5, &dx, &mut sq_v);
+                let bits = |s: &[[f64; LANES]; 3]| -> Vec<u64> {
+                    s.iter().flatten().map(|v| v.to_bits()).collect()
+                };
+                assert_eq!(bits(&a), bits(&b), "sums, len {len}");
+                let sq_bits = |s: &[f64]| -> Vec<u64> { s.iter().map(|v| v.to_bits()).collect() };
+                assert_eq!(sq_bits(&sq_s), sq_bits(&sq_v), "squares, len {len}");
+            }
+        }
+    }
+
+    /// The scan reports what the sequential check would: the lowest row with a bad value
+    /// (its first bad column) or a nonzero diagonal, then the first mismatch in tile order,
+    /// across task boundaries (n spans several TILE-row tasks).
+    #[test]
+    fn scan_reports_the_first_problem_in_row_order() {
+        let n = 3 * TILE + 20;
+        let base: Vec<f32> = (0..n * n).map(|i| ((i / n) as f32 - (i % n) as f32).abs()).collect();
+        let at = |a: usize, b: usize| a * n + b;
+        let err = |edits: &[(usize, usize, f32)]| {
+            let mut v = base.clone();
+            for &(a, b, x) in edits {
+                v[at(a, b)] = x;
+            }
+            scan(&v, n).err().map(|e| e.to_string())
+        };
+        assert!(scan(&base, n).is_ok());
+        let bad =
+            |a: usize, b: usize, value: f64| Some(MdsError::BadValue { a, b, value }.to_string());
+        // A bad value in a later task beats a mismatch in an earlier one, and a symmetric
+        // bad value (-1 on both sides) is found in its first row.
+        assert_eq!(err(&[(1, 2, 7.0), (150, 3, -1.0)]), bad(150, 3, -1.0));
+        assert_eq!(err(&[(150, 3, -1.0), (3, 150, -1.0)]), bad(3, 150, -1.0));
+        assert_eq!(err(&[(130, 140, f32::INFINITY)]), bad(130, 140, f64::INFINITY));
+        assert_eq!(
+            err(&[(130, 140, f32::NAN), (130, 7, f32::NEG_INFINITY)]),
+            bad(130, 7, f64::NEG_INFINITY)
+        );
+        // A nonzero diagonal in row 2 beats a bad value in row 100.
+        assert_eq!(
+            err(&[(2, 2, 1.0), (100, 4, -3.0)]),
+            Some(MdsError::NonzeroDiagonal { a: 2, value: 1.0 }.to_string())
+        );
+        // -0.0 is a valid distance (it equals 0.0, as in the f64 route).
+        assert!(err(&[(5, 9, -0.0), (9, 5, -0.0)]).is_none());
+        // Mismatches: the first in tile order, even in a later tile of the same row block.
+        let mismatch = |a: usize, b: usize, ab: f64, ba: f64| {
+            Some(MdsError::NotSymmetric { a, b, ab, ba }.to_string())
+        };
+        assert_eq!(
+            err(&[(65, 130, 1.0), (70, 71, 0.5)]),
+            mismatch(70, 71, 0.5, 1.0),
+            "tile (64, 64) comes before tile (64, 128)"
+        );
+        assert_eq!(err(&[(200, 10, 1.0)]), mismatch(10, 200, 190.0, 1.0));
     }
 }
