@@ -17,13 +17,14 @@
 //! the residual variance reads `G` itself, in one pass over the pairs.
 //!
 //! The element-wise kernels run inside [`simd`], so that the compiler vectorises them for
-//! the widest instruction set the CPU has. The arithmetic is written out (no fused
-//! multiply-add, fixed lanes, fixed order), so the vector width does not change the bits.
+//! the widest instruction set the CPU has. The arithmetic is written out (fixed lanes,
+//! fixed order, fused multiply-adds where they are written), so the vector width does not
+//! change the bits of the checks and of the residual variance.
 
 use super::*;
 use faer::traits::pulp::Arch;
 #[cfg(target_arch = "x86_64")]
-use faer::traits::pulp::{f64x4, x86::V3};
+use faer::traits::pulp::{cast, f64x4, x86::V3};
 
 /// Ritz pairs are accepted when `||B u - l u|| <= COMPACT_TOLERANCE * l_1` (the `f64` route
 /// uses `1e-10`, which `f32` products cannot resolve). An eigenvalue is then within
@@ -343,6 +344,10 @@ const LANES: usize = 8;
 /// Pairs per block of the residual-variance pass: a row's pairs are taken a block at a
 /// time, each dimension in turn over the whole block (its distances and shifts in cache).
 const PAIR_BLOCK: usize = 256;
+/// Rows per task of the residual-variance pass. They share each block of coordinates, which
+/// is then read from cache `ROW_GROUP` times rather than once per row from further out (the
+/// coordinates, 10 x n f64, are 0.9 MB at 11,717 nodes).
+const ROW_GROUP: usize = 8;
 /// Sums per row of the residual-variance pass: `x, x^2`, then `y_d, y_d^2, x y_d` per `d`.
 const WIDTH: usize = 2 + 3 * MAX_DIMS;
 
@@ -353,19 +358,13 @@ const WIDTH: usize = 2 + 3 * MAX_DIMS;
 /// cancellation when `K` is near the mean. `K` is the mean of `G` for the geodesics and, for
 /// each `d`, the mean of the embedding distances over a fixed sample of 64 rows.
 ///
-/// The embedding distances are square roots of `f64` sums of squares rounded to `f32`
-/// (within 2^-24 of the distance, relative): `G` itself is `f32`, so this is the precision
-/// of the geodesics they are correlated with, and an `f32` square root is several times
-/// cheaper (ten per pair, most of the pass). The coordinates are first scaled by a power of
-/// two (exact, and `R` is invariant under it) so that the squared distances lie in `[0, 1]`,
-/// far from `f32`'s overflow.
+/// The embedding distances are `f64` (roots of `f32`-rounded squares took 8% less time in
+/// this pass, not enough to give up exact distances).
 fn residual_variance_f32(g: &[f32], mean: f64, y: &[f64], m: usize) -> Vec<f64> {
     let n = y.len() / m;
     let count = (n * n) as f64;
-    let scale = distance_scale(y, m);
     // Coordinates column major, so the pairs of a row are contiguous per dimension.
-    let cols: Vec<Vec<f64>> =
-        (0..m).map(|d| (0..n).map(|a| y[a * m + d] * scale).collect()).collect();
+    let cols: Vec<Vec<f64>> = (0..m).map(|d| (0..n).map(|a| y[a * m + d]).collect()).collect();
     let dist = |a: usize, b: usize, d: usize| -> f64 {
         (0..=d).map(|e| (cols[e][a] - cols[e][b]).powi(2)).sum::<f64>().sqrt()
     };
@@ -377,11 +376,14 @@ fn residual_variance_f32(g: &[f32], mean: f64, y: &[f64], m: usize) -> Vec<f64> 
         *k = total / (sample.len() * n) as f64;
     }
 
-    let rows: Vec<[f64; WIDTH]> =
-        (0..n).into_par_iter().map(|a| simd(PairSums { g, cols: &cols, a, kx, ky: &ky })).collect();
+    let groups: Vec<Vec<[f64; WIDTH]>> = (0..n.div_ceil(ROW_GROUP))
+        .into_par_iter()
+        .map(|t| simd(PairSums { g, cols: &cols, a0: t * ROW_GROUP, kx, ky: &ky }))
+        .collect();
+    let rows = groups.iter().flatten();
     // Off-diagonal pairs count twice; the n diagonal entries (x = y = 0) once each.
     let mut sums = [0.0f64; WIDTH];
-    for r in &rows {
+    for r in rows {
         for (s, v) in sums.iter_mut().zip(r) {
             *s += 2.0 * v;
         }
@@ -411,38 +413,25 @@ fn residual_variance_f32(g: &[f32], mean: f64, y: &[f64], m: usize) -> Vec<f64> 
         .collect()
 }
 
-/// A power of two `c` with `|c (y_a - y_b)|^2 <= 1` for every pair of the `m`-column rows of
-/// `y` (1 if they are all zero or not finite).
-fn distance_scale(y: &[f64], m: usize) -> f64 {
-    let max = y.chunks_exact(m).map(|r| r.iter().map(|v| v * v).sum::<f64>()).fold(0.0, f64::max);
-    if !(max > 0.0 && max.is_finite()) {
-        return 1.0;
-    }
-    // |y_a - y_b|^2 <= 2 (|y_a|^2 + |y_b|^2) <= 4 max, and c^2 = 2^-2e <= 1 / (4 max) when
-    // 2e > log2(4 max); |e| stays below 540, so 2^-e is a normal f64.
-    let e = (4.0 * max).log2().ceil() as i32 / 2 + 1;
-    2f64.powi(-e)
-}
-
 /// Row `a`'s sums over `b > a` of `(x, x^2, y_d, y_d^2, x y_d)`, shifted by `kx` and `ky`.
 struct PairSums<'a> {
     g: &'a [f32],
     cols: &'a [Vec<f64>],
-    a: usize,
+    a0: usize,
     kx: f64,
     ky: &'a [f64; MAX_DIMS],
 }
 
 impl Kernel for PairSums<'_> {
-    type Output = [f64; WIDTH];
+    type Output = Vec<[f64; WIDTH]>;
     #[inline(always)]
-    fn run(self) -> [f64; WIDTH] {
+    fn run(self) -> Vec<[f64; WIDTH]> {
         #[cfg(target_arch = "x86_64")]
         if let Some(v3) = V3::try_new() {
             return v3.vectorize(PairSumsV3(v3, self));
         }
-        let PairSums { g, cols, a, kx, ky } = self;
-        pair_sums(Scalar, g, cols, a, kx, ky)
+        let PairSums { g, cols, a0, kx, ky } = self;
+        pair_sums(Scalar, g, cols, a0, kx, ky)
     }
 }
 
@@ -453,11 +442,11 @@ struct PairSumsV3<'a>(V3, PairSums<'a>);
 
 #[cfg(target_arch = "x86_64")]
 impl faer::traits::pulp::NullaryFnOnce for PairSumsV3<'_> {
-    type Output = [f64; WIDTH];
+    type Output = Vec<[f64; WIDTH]>;
     #[inline(always)]
-    fn call(self) -> [f64; WIDTH] {
-        let PairSumsV3(v3, PairSums { g, cols, a, kx, ky }) = self;
-        pair_sums(v3, g, cols, a, kx, ky)
+    fn call(self) -> Vec<[f64; WIDTH]> {
+        let PairSumsV3(v3, PairSums { g, cols, a0, kx, ky }) = self;
+        pair_sums(v3, g, cols, a0, kx, ky)
     }
 }
 
@@ -466,40 +455,54 @@ fn pair_sums<D: DimensionSums>(
     dim: D,
     g: &[f32],
     cols: &[Vec<f64>],
-    a: usize,
+    a0: usize,
     kx: f64,
     ky: &[f64; MAX_DIMS],
-) -> [f64; WIDTH] {
+) -> Vec<[f64; WIDTH]> {
     let n = cols[0].len();
-    let row = &g[a * n..(a + 1) * n];
-    let mut lane = [[0.0f64; LANES]; WIDTH];
+    let rows = ROW_GROUP.min(n - a0);
+    let mut lanes = vec![[[0.0f64; LANES]; WIDTH]; rows];
     let mut dx = [0.0f64; PAIR_BLOCK];
     let mut sq = [0.0f64; PAIR_BLOCK];
-    for b0 in (a + 1..n).step_by(PAIR_BLOCK) {
-        let len = PAIR_BLOCK.min(n - b0);
-        let [l0, l1, rest @ ..] = &mut lane;
-        let (mut s, mut ss) = ([0.0f64; LANES], [0.0f64; LANES]);
-        for (i, (d, &v)) in dx[..len].iter_mut().zip(&row[b0..b0 + len]).enumerate() {
-            *d = v as f64 - kx;
-            s[i % LANES] += *d;
-            ss[i % LANES] += *d * *d;
-        }
-        add_lanes(l0, &s);
-        add_lanes(l1, &ss);
-        sq[..len].fill(0.0);
-        for ((col, &k), sums) in cols.iter().zip(ky).zip(rest.chunks_exact_mut(3)) {
-            let [ly, lyy, lxy] = sums else { continue };
-            let sums = dim.sums(col[a], &col[b0..b0 + len], k, &dx[..len], &mut sq[..len]);
-            add_lanes(ly, &sums[0]);
-            add_lanes(lyy, &sums[1]);
-            add_lanes(lxy, &sums[2]);
+    for b0 in (a0 + 1..n).step_by(PAIR_BLOCK) {
+        let end = (b0 + PAIR_BLOCK).min(n);
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            let a = a0 + i;
+            let start = b0.max(a + 1);
+            if start >= end {
+                continue;
+            }
+            let len = end - start;
+            let row = &g[a * n + start..a * n + end];
+            let [l0, l1, rest @ ..] = lane;
+            let (mut s, mut ss) = ([0.0f64; LANES], [0.0f64; LANES]);
+            for (i, (d, &v)) in dx[..len].iter_mut().zip(row).enumerate() {
+                *d = v as f64 - kx;
+                s[i % LANES] += *d;
+                ss[i % LANES] += *d * *d;
+            }
+            add_lanes(l0, &s);
+            add_lanes(l1, &ss);
+            sq[..len].fill(0.0);
+            for ((col, &k), sums) in cols.iter().zip(ky).zip(rest.chunks_exact_mut(3)) {
+                let [ly, lyy, lxy] = sums else { continue };
+                let sums = dim.sums(col[a], &col[start..end], k, &dx[..len], &mut sq[..len]);
+                add_lanes(ly, &sums[0]);
+                add_lanes(lyy, &sums[1]);
+                add_lanes(lxy, &sums[2]);
+            }
         }
     }
-    let mut acc = [0.0f64; WIDTH];
-    for (s, l) in acc.iter_mut().zip(&lane) {
-        *s = l.iter().sum();
-    }
-    acc
+    lanes
+        .iter()
+        .map(|lane| {
+            let mut acc = [0.0f64; WIDTH];
+            for (s, l) in acc.iter_mut().zip(lane) {
+                *s = l.iter().sum();
+            }
+            acc
+        })
+        .collect()
 }
 
 #[inline(always)]
@@ -512,8 +515,10 @@ fn add_lanes(to: &mut [f64; LANES], from: &[f64; LANES]) {
 /// One dimension's step over a block of pairs `(a, b)`: `sq` (the squared distances in the
 /// dimensions before) gains `(y_a - y_b)^2`, and the sums of `dy = |y_a - y_b| - k`, `dy^2`
 /// and `dx dy` come back by lane (pair `i` of the block in lane `i mod LANES`). Both
-/// implementations do the same operations on each lane in the same order (no fused
-/// multiply-add), so they give the same bits.
+/// implementations do the same operations on each lane in the same order, with the same
+/// fused multiply-adds (the vector ones take the adds off the adder ports, 17% of the pass;
+/// `f64::mul_add` is the hardware instruction wherever the CPU has one, and a correctly
+/// rounded software fused multiply-add on the oldest x86 CPUs), so they give the same bits.
 trait DimensionSums: Copy {
     fn sums(self, ya: f64, col: &[f64], k: f64, dx: &[f64], sq: &mut [f64]) -> [[f64; LANES]; 3];
 }
@@ -522,11 +527,11 @@ trait DimensionSums: Copy {
 #[inline(always)]
 fn pair_step(ya: f64, c: f64, k: f64, x: f64, q: &mut f64, sums: &mut [[f64; LANES]; 3], t: usize) {
     let diff = ya - c;
-    *q += diff * diff;
-    let dy = ((*q as f32).sqrt() as f64) - k;
+    *q = diff.mul_add(diff, *q);
+    let dy = q.sqrt() - k;
     sums[0][t] += dy;
-    sums[1][t] += dy * dy;
-    sums[2][t] += x * dy;
+    sums[1][t] = dy.mul_add(dy, sums[1][t]);
+    sums[2][t] = x.mul_add(dy, sums[2][t]);
 }
 
 #[derive(Clone, Copy)]
@@ -550,7 +555,6 @@ impl DimensionSums for V3 {
     #[inline(always)]
     fn sums(self, ya: f64, col: &[f64], k: f64, dx: &[f64], sq: &mut [f64]) -> [[f64; LANES]; 3] {
         let v = self;
-        let load = |a: &[f64]| f64x4(a[0], a[1], a[2], a[3]);
         let (yv, kv) = (v.splat_f64x4(ya), v.splat_f64x4(k));
         let zero = v.splat_f64x4(0.0);
         let (mut s, mut ss, mut sx) = ([zero; 2], [zero; 2], [zero; 2]);
@@ -558,19 +562,20 @@ impl DimensionSums for V3 {
         let (dxs, dx_tail) = dx.as_chunks::<LANES>();
         let (sqs, sq_tail) = sq.as_chunks_mut::<LANES>();
         for ((c, x), q) in cols.iter().zip(dxs).zip(sqs) {
-            // Lanes 0..4, then 4..8.
-            let halves = c.chunks_exact(4).zip(x.chunks_exact(4)).zip(q.chunks_exact_mut(4));
+            // Lanes 0..4, then 4..8 (whole-array casts, so that the loads and stores are
+            // vector moves rather than lane inserts).
+            let halves = c.as_chunks::<4>().0.iter().zip(x.as_chunks::<4>().0);
+            let halves = halves.zip(q.as_chunks_mut::<4>().0);
             let sums = s.iter_mut().zip(ss.iter_mut()).zip(sx.iter_mut());
             for (((c, x), q), ((s, ss), sx)) in halves.zip(sums) {
-                let diff = v.sub_f64x4(yv, load(c));
-                let qv = v.add_f64x4(load(q), v.mul_f64x4(diff, diff));
-                let f64x4(q0, q1, q2, q3) = qv;
-                q.copy_from_slice(&[q0, q1, q2, q3]);
-                let y = v.convert_f32x4_to_f64x4(v.sqrt_f32x4(v.convert_f64x4_to_f32x4(qv)));
+                let diff = v.sub_f64x4(yv, cast(*c));
+                let qv = v.mul_add_f64x4(diff, diff, cast(*q));
+                *q = cast(qv);
+                let y = v.sqrt_f64x4(qv);
                 let dy = v.sub_f64x4(y, kv);
                 *s = v.add_f64x4(*s, dy);
-                *ss = v.add_f64x4(*ss, v.mul_f64x4(dy, dy));
-                *sx = v.add_f64x4(*sx, v.mul_f64x4(load(x), dy));
+                *ss = v.mul_add_f64x4(dy, dy, *ss);
+                *sx = v.mul_add_f64x4(cast(*x), dy, *sx);
             }
         }
         let acc = [s, ss, sx];
