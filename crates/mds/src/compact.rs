@@ -38,7 +38,9 @@ pub const COMPACT_TOLERANCE: f64 = 1e-6;
 const COMPACT_OVERSAMPLING: usize = OVERSAMPLING;
 
 /// Rows of `S` per parallel task of `S X`: fixed, so the bits do not depend on the threads.
-const ROW_BLOCK: usize = 256;
+/// A `ROW_BLOCK x DEPTH` tile is 256 KB, so faer's packed copy of it stays in L2 (tiles of
+/// 256 rows took 10% longer per product; 64 rows, or a depth of 256, gained nothing more).
+const ROW_BLOCK: usize = 128;
 /// Columns of `S` per `f32` partial product, whose results are added in `f64`.
 const DEPTH: usize = 512;
 /// Rows per task of [`scan`], and the side of its symmetry tiles (the `f64` route's, so that
