@@ -508,3 +508,34 @@ fn run_above_5000_nodes_writes_n_by_n_artifacts_only_when_asked() {
         assert!((x - y).abs() <= 1e-4, "R({}): {x} vs {y}", d + 1);
     }
 }
+
+/// The clips of a library are read in command-line order and parsed in parallel: the error
+/// reported is the first in command-line order, whether it comes from parsing or reading.
+#[test]
+fn a_library_reports_its_first_bad_clip_in_command_line_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (walk, bad) = (fixture("walk.bvh"), fixture("bad/inf_value.bvh"));
+    let missing = dir.path().join("missing.bvh").display().to_string();
+    let run = |clips: &[&str]| {
+        let mut args = vec!["run"];
+        args.extend_from_slice(clips);
+        args.extend(["--start", "0", "--end", "10", "-o", s(&out)]);
+        reseq(&args)
+    };
+    // A clip that does not parse before one that cannot be read: the parse error.
+    let o = run(&[&walk, &bad, &missing]);
+    assert_bad_input(&o, &out, &["inf_value.bvh"]);
+    assert!(!text(&o).contains("missing.bvh"), "{}", text(&o));
+    // One that cannot be read before one that does not parse: the read error.
+    let o = run(&[&walk, &missing, &bad]);
+    assert!(text(&o).contains("missing.bvh"), "{}", text(&o));
+    assert!(!text(&o).contains("inf_value.bvh"), "{}", text(&o));
+    assert!(!out.exists());
+    // Several good clips in parallel make one library, in order.
+    let o = run(&[&walk, &walk, &walk]);
+    assert_ok(&o);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["lead_in_dropped"].as_array().map(Vec::len), Some(3), "{report}");
+}

@@ -76,52 +76,68 @@ pub(crate) fn stage_parse(
     let mut header = reseq_mocap::header(&read);
     let motion = match source {
         Source::Files(paths) => {
-            let mut motions = Vec::with_capacity(paths.len());
+            // Read every file in command-line order (headers, digests, the .asf pairing),
+            // then parse them in parallel; the first error in command-line order is the one
+            // reported, whether it came from reading or from parsing, as if one after another.
+            let mut jobs: Vec<Result<ParseJob>> = Vec::with_capacity(paths.len());
             // An `.amc` takes its skeleton from the nearest `.asf` before it on the command
             // line, so `05.asf 05_01.amc 05_14.amc` is a two-clip library.
-            let mut skeleton: Option<(String, Vec<u8>)> = None;
+            let mut skeleton: Option<(String, std::sync::Arc<Vec<u8>>)> = None;
             crate::stdin::check_once(paths)?;
             for (i, p) in paths.iter().enumerate() {
                 use crate::stdin::Kind;
                 // `-` is standard input, read through the same bounded reader; its kind comes
                 // from --format or its content, a file's from its extension.
-                let (bytes, kind, name) = if crate::stdin::is_stdin(p) {
-                    let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
-                    let kind = crate::stdin::kind(&bytes, format, skeleton.is_some())?;
-                    (bytes, kind, crate::stdin::NAME.to_owned())
-                } else {
-                    let kind = match extension(p).as_str() {
-                        "asf" => Kind::Asf,
-                        "amc" => Kind::Amc,
-                        _ => Kind::Bvh,
-                    };
-                    let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
-                    (bytes, kind, p.display().to_string())
+                let read_one = || -> Result<(Vec<u8>, Kind, String)> {
+                    if crate::stdin::is_stdin(p) {
+                        let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
+                        let kind = crate::stdin::kind(&bytes, format, skeleton.is_some())?;
+                        Ok((bytes, kind, crate::stdin::NAME.to_owned()))
+                    } else {
+                        let kind = match extension(p).as_str() {
+                            "asf" => Kind::Asf,
+                            "amc" => Kind::Amc,
+                            _ => Kind::Bvh,
+                        };
+                        let bytes = crate::safe_io::read_input(p, read.limits.max_file_bytes)?;
+                        Ok((bytes, kind, p.display().to_string()))
+                    }
+                };
+                let (bytes, kind, name) = match read_one() {
+                    Ok(read) => read,
+                    Err(e) => {
+                        jobs.push(Err(e));
+                        break;
+                    }
                 };
                 header = header
                     .setting(&format!("source.{i}"), &name)
                     .setting(&format!("source.{i}.blake3"), blake3_hex(&bytes));
                 match kind {
-                    Kind::Asf => skeleton = Some((name, bytes)),
+                    Kind::Asf => skeleton = Some((name, std::sync::Arc::new(bytes))),
                     Kind::Amc => {
                         let Some((asf, asf_bytes)) = &skeleton else {
-                            bail!(
+                            jobs.push(Err(anyhow!(
                                 "{name}: an .amc motion needs its .asf skeleton before it on the \
                                  command line (for example `16.asf 16_15.amc`)"
-                            );
+                            )));
+                            break;
                         };
-                        motions.push(
-                            reseq_mocap::parse_asf_amc(asf_bytes, asf, &bytes, &name, &read)
-                                .map_err(mocap_error)?,
-                        );
+                        let asf = (asf.clone(), asf_bytes.clone());
+                        jobs.push(Ok(ParseJob { bytes, name, asf: Some(asf) }));
                     }
-                    Kind::Bvh => motions
-                        .push(reseq_mocap::parse_bvh(&bytes, &name, &read).map_err(mocap_error)?),
+                    Kind::Bvh => jobs.push(Ok(ParseJob { bytes, name, asf: None })),
                 }
             }
+            let parsed: Vec<Result<Motion>> = {
+                use rayon::prelude::*;
+                jobs.into_par_iter().map(|job| job.and_then(|j| j.parse(&read))).collect()
+            };
+            let motions = parsed.into_iter().collect::<Result<Vec<Motion>>>()?;
             if let (Some((asf, _)), true) = (&skeleton, motions.is_empty()) {
                 bail!("{asf}: an .asf skeleton needs at least one .amc motion after it");
             }
+            let mut motions = motions;
             if motions.len() == 1 {
                 motions.pop().ok_or_else(|| anyhow!("no clip given"))?
             } else {
@@ -134,6 +150,25 @@ pub(crate) fn stage_parse(
         }
     };
     Loaded::new(header, motion)
+}
+
+/// One clip to parse: its bytes and name, and for an `.amc` its `.asf` (name, bytes).
+struct ParseJob {
+    bytes: Vec<u8>,
+    name: String,
+    asf: Option<(String, std::sync::Arc<Vec<u8>>)>,
+}
+
+impl ParseJob {
+    fn parse(self, read: &reseq_mocap::ReadOptions) -> Result<Motion> {
+        let parsed = match &self.asf {
+            Some((asf, asf_bytes)) => {
+                reseq_mocap::parse_asf_amc(asf_bytes, asf, &self.bytes, &self.name, read)
+            }
+            None => reseq_mocap::parse_bvh(&self.bytes, &self.name, read),
+        };
+        parsed.map_err(mocap_error)
+    }
 }
 
 /// The lower-case extension of a path ("" when it has none).
