@@ -373,7 +373,19 @@ pub fn report_html_of(run: &RunParts) -> Result<String, RenderError> {
     h.push('\n');
 
     h.push_str("<h2 id=\"preview\">Preview</h2>\n");
-    let gif = preview_gif(&[run.source(), run.result()], &REPORT_PREVIEW)?;
+    // The preview and the two plots do not depend on each other: drawn side by side (the
+    // embedding plot of a large library, every graph edge a line, costs as much as the GIF).
+    // Errors are taken in the page's order, the preview's first.
+    let (gif, plots) = rayon::join(
+        || preview_gif(&[run.source(), run.result()], &REPORT_PREVIEW),
+        || {
+            run.graph.zip(run.embedding).map(|(g, e)| {
+                let emb = embedding_plot(g, e, run.path)?;
+                Ok::<_, RenderError>((emb, residual_variance_plot(e)?))
+            })
+        },
+    );
+    let gif = gif?;
     let _ = writeln!(
         h,
         "<figure><img alt=\"stick-figure preview: source and result side by side\" src=\"{}\">\
@@ -385,10 +397,8 @@ pub fn report_html_of(run: &RunParts) -> Result<String, RenderError> {
     );
 
     h.push_str("<h2 id=\"figures\">Figures</h2>\n");
-    match (run.graph, run.embedding) {
-        (Some(g), Some(e)) => {
-            let emb = embedding_plot(g, e, run.path)?;
-            let rv = residual_variance_plot(e)?;
+    match (plots.transpose()?, run.embedding) {
+        (Some((emb, rv)), Some(e)) => {
             let _ = writeln!(
                 h,
                 "<figure><img alt=\"the embedding with the neighbourhood graph and the path\" \
