@@ -605,19 +605,40 @@ impl Queue {
 /// `dist[v]` is at most that path's sum: `dist[v]` is the least `f64` path sum, the same
 /// bits as an exact-order Dijkstra (the reference kept in the tests and the bench).
 fn dijkstra(g: &Csr, src: usize, dist: &mut [f64], queue: &mut Queue) {
+    search(g, src, dist, queue, |_| true, |_, _| {});
+}
+
+/// The one Dijkstra loop of the crate: from `src` over `dist`, whose values are upper bounds
+/// (a node is entered only when brought strictly nearer: infinity for a plain search, the
+/// distance to the nearest centre so far for a Voronoi cell), expanding only the nodes
+/// `expands` accepts, and telling `improved(b, before)` of each improvement. What
+/// [`dijkstra`] says of the bits holds for each variant.
+fn search(
+    g: &Csr,
+    src: usize,
+    dist: &mut [f64],
+    queue: &mut Queue,
+    expands: impl Fn(usize) -> bool,
+    mut improved: impl FnMut(u32, f64),
+) {
     // Every popped node is reset to ABSENT, so `pos` is all ABSENT again after a run.
     queue.heap.clear();
     dist[src] = 0.0;
     queue.push_or_decrease(src as u32, entry(0.0, src as u32));
     while let Some(key) = queue.pop() {
         let a = key as u32 as usize;
+        if !expands(a) {
+            continue;
+        }
         let d = dist[a];
         let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
         for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
             // Strict improvement only; a zero-weight edge reaches b at the same distance.
             let nd = d + w;
-            if nd < dist[b as usize] {
+            let before = dist[b as usize];
+            if nd < before {
                 dist[b as usize] = nd;
+                improved(b, before);
                 queue.push_or_decrease(b, entry(nd, b));
             }
         }

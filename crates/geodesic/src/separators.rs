@@ -30,7 +30,7 @@
 //! can differ from [`super::all_pairs`]'s by a few units in the last place of the `f64`
 //! (about 1e-15 relative) before it is rounded to `f32`.
 
-use super::{dijkstra, entry, Csr, Queue, ABSENT};
+use super::{dijkstra, search, Csr, Queue, ABSENT};
 use rayon::prelude::*;
 
 /// How the graph is cut: nodes per Voronoi cell, and the most hubs worth having.
@@ -78,23 +78,8 @@ fn voronoi(g: &Csr, row0: &[f64], cells: usize, queue: &mut Queue) -> Vec<u32> {
     let mut cell = vec![0u32; n];
     let mut centre = super::farthest(row0);
     for c in 0..cells.min(n) as u32 {
-        queue.heap.clear();
-        nearest[centre] = 0.0;
         cell[centre] = c;
-        queue.push_or_decrease(centre as u32, entry(0.0, centre as u32));
-        while let Some(key) = queue.pop() {
-            let a = key as u32 as usize;
-            let d = nearest[a];
-            let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
-            for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
-                let nd = d + w;
-                if nd < nearest[b as usize] {
-                    nearest[b as usize] = nd;
-                    cell[b as usize] = c;
-                    queue.push_or_decrease(b, entry(nd, b));
-                }
-            }
-        }
+        search(g, centre, &mut nearest, queue, |_| true, |b, _| cell[b as usize] = c);
         centre = super::farthest(&nearest);
         if nearest[centre] == 0.0 {
             break;
@@ -234,29 +219,20 @@ fn borrow(
     let n = g.nodes();
     let Search { queue, local, touched, reached, kept } = s;
     let stops = |a: usize| slot[a] < limit;
-    queue.heap.clear();
-    local[src] = 0.0;
-    queue.push_or_decrease(src as u32, entry(0.0, src as u32));
     touched.clear();
     touched.push(src as u32);
-    while let Some(key) = queue.pop() {
-        let a = key as u32 as usize;
-        if stops(a) {
-            continue;
-        }
-        let d = local[a];
-        let (lo, hi) = (g.offsets[a], g.offsets[a + 1]);
-        for (&b, &w) in g.targets[lo..hi].iter().zip(&g.weights[lo..hi]) {
-            let nd = d + w;
-            if nd < local[b as usize] {
-                if local[b as usize] == f64::INFINITY {
-                    touched.push(b);
-                }
-                local[b as usize] = nd;
-                queue.push_or_decrease(b, entry(nd, b));
+    search(
+        g,
+        src,
+        local,
+        queue,
+        |a| !stops(a),
+        |b, before| {
+            if before == f64::INFINITY {
+                touched.push(b);
             }
-        }
-    }
+        },
+    );
     // The hubs reached, nearest first (the final distances: a hub can be popped, improved
     // within its queue bucket, and popped again).
     reached.clear();
