@@ -447,6 +447,56 @@ pub fn write<P: Payload>(
     digest.ok_or_else(|| err(&name, Problem::Encode("nothing was written".into())))
 }
 
+/// Writes an artifact into a folder that nobody reads until it is published whole (a run's
+/// staging folder): straight into `path`, which must not exist yet, streamed, and not synced.
+/// The writer of the folder calls [`sync_staged`] on it before publishing it; until then a
+/// crash may leave the file short, which is harmless only because the folder is not yet
+/// anyone's output. Returns the digest.
+pub fn write_staged<P: Payload>(
+    path: &FsPath,
+    header: &Header,
+    payload: &P,
+) -> Result<Digest, ArtifactError> {
+    let name = path.display().to_string();
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|e| err(&name, Problem::Write(e)))?;
+    let (digest, mut w) = stream(header, payload, std::io::BufWriter::with_capacity(1 << 20, file))
+        .map_err(|p| err(&name, p))?;
+    w.flush().map_err(|e| err(&name, Problem::Write(e)))?;
+    Ok(digest)
+}
+
+/// [`write_staged`] for bytes.
+pub fn write_staged_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactError> {
+    let name = path.display().to_string();
+    let write = || -> std::io::Result<()> {
+        let mut file = std::fs::OpenOptions::new().write(true).create_new(true).open(path)?;
+        file.write_all(bytes)
+    };
+    write().map_err(|e| err(&name, Problem::Write(e)))
+}
+
+/// Makes the files `names` of the staging folder `dir` (written by [`write_staged`]) and the
+/// folder's own entries durable: every file fsynced, then the folder. What a publishing
+/// rename needs first, so that a crash after it never shows a short file.
+pub fn sync_staged(dir: &FsPath, names: &[&str]) -> Result<(), ArtifactError> {
+    for name in names {
+        let path = dir.join(name);
+        let shown = path.display().to_string();
+        // Opened for writing: some systems refuse to sync a file opened read-only.
+        let sync = || std::fs::OpenOptions::new().write(true).open(&path)?.sync_all();
+        sync().map_err(|e| err(&shown, Problem::Write(e)))?;
+    }
+    // As in `write_atomic_with`: a folder that cannot be opened is not fatal on every OS.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `path` so that `path` holds either its previous contents or all of
 /// `bytes`, never a part: a temporary file in the same folder, fsync, rename, fsync folder.
 pub fn write_atomic_bytes(path: &FsPath, bytes: &[u8]) -> Result<(), ArtifactError> {
@@ -529,6 +579,30 @@ mod tests {
         }
         let wrong = Header::new(ArtifactKind::Motion, "test", "0");
         assert!(matches!(digest(&wrong, &t), Err(Problem::KindMismatch { .. })));
+    }
+
+    /// A staged write is the same bytes and digest as the atomic one; it never replaces a
+    /// file (a staging folder is new: a name already there is a bug, not a file to
+    /// overwrite); and the sync names a file that is not there.
+    #[test]
+    fn staged_writes_are_the_atomic_bytes_and_never_replace() {
+        let (h, mut t) = sample();
+        t.frames = 40_000;
+        t.values = (0..t.frames * 3).map(|v| v as f64 * 0.5).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let (atomic, staged) = (dir.path().join("a.art"), dir.path().join("s.art"));
+        let d = write(&atomic, &h, &t).unwrap();
+        assert_eq!(write_staged(&staged, &h, &t).unwrap(), d);
+        assert_eq!(std::fs::read(&staged).unwrap(), std::fs::read(&atomic).unwrap());
+        let again = write_staged(&staged, &h, &t).unwrap_err().to_string();
+        assert!(again.contains("s.art") && again.contains("cannot write"), "{again}");
+        write_staged_bytes(&dir.path().join("b.txt"), b"text\n").unwrap();
+        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"text\n");
+        assert!(write_staged_bytes(&dir.path().join("b.txt"), b"other").is_err());
+        assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"text\n");
+        sync_staged(dir.path(), &["s.art", "b.txt"]).unwrap();
+        let missing = sync_staged(dir.path(), &["s.art", "gone.art"]).unwrap_err().to_string();
+        assert!(missing.contains("gone.art"), "{missing}");
     }
 
     /// A full disk reads as the operating system's sentence, not bincode's debug form

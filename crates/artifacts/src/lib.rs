@@ -25,9 +25,9 @@ pub mod tvwin;
 mod up;
 
 pub use envelope::{
-    decode, digest, encode, kind_of, read, read_any_header, read_bytes, read_header, write,
-    write_atomic_bytes, ArtifactError, Digest, Header, InputRef, Problem, FORMAT_VERSION, MAGIC,
-    MAX_ARTIFACT_BYTES, TEMP_PREFIX,
+    decode, digest, encode, kind_of, read, read_any_header, read_bytes, read_header, sync_staged,
+    write, write_atomic_bytes, write_staged, write_staged_bytes, ArtifactError, Digest, Header,
+    InputRef, Problem, FORMAT_VERSION, MAGIC, MAX_ARTIFACT_BYTES, TEMP_PREFIX,
 };
 pub use payloads::{
     Channel, Distances, Embedding, Geodesics, Graph, Joint, Motion, Neighbours, Path, Skeleton,

@@ -182,3 +182,23 @@ pub fn write_artifact<P: reseq_artifacts::Payload>(
         .map_err(|e| crate::OutputError(e.to_string()))?;
     Ok(())
 }
+
+/// Writes an artifact into a run's staging folder (see `reseq_artifacts::write_staged`):
+/// the folder is reseq's own and new, so no checks and no temporary file; it is synced as a
+/// whole before it is published.
+pub fn write_staged_artifact<P: reseq_artifacts::Payload>(
+    path: &Path,
+    header: &reseq_artifacts::Header,
+    payload: &P,
+) -> Result<()> {
+    crate::cleanup::writing(|| reseq_artifacts::write_staged(path, header, payload))
+        .map_err(|e| crate::OutputError(e.to_string()))?;
+    Ok(())
+}
+
+/// [`write_staged_artifact`] for bytes.
+pub fn write_staged_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::cleanup::writing(|| reseq_artifacts::write_staged_bytes(path, bytes))
+        .map_err(|e| crate::OutputError(e.to_string()))?;
+    Ok(())
+}

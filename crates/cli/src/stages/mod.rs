@@ -58,6 +58,11 @@ impl<P: Payload> Loaded<P> {
     pub(crate) fn write(&self, path: &Path) -> Result<()> {
         crate::safe_io::write_artifact(path, &self.header, &self.payload)
     }
+
+    /// Writes into a run's staging folder (synced as a whole before it is published).
+    pub(crate) fn write_staged(&self, path: &Path) -> Result<()> {
+        crate::safe_io::write_staged_artifact(path, &self.header, &self.payload)
+    }
 }
 
 /// Where the BVH text of a clip comes from.
@@ -221,6 +226,13 @@ impl PoseDistances {
         match self {
             PoseDistances::All(d) => d.write(path),
             PoseDistances::Nearest(d) => d.write(path),
+        }
+    }
+
+    pub(crate) fn write_staged(&self, path: &Path) -> Result<()> {
+        match self {
+            PoseDistances::All(d) => d.write_staged(path),
+            PoseDistances::Nearest(d) => d.write_staged(path),
         }
     }
 

@@ -181,74 +181,105 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     } = chain::run(source, settings)?;
 
     let t0 = Instant::now();
-    // A failed write names the folder the user asked for, not only the staged file; the
+    // The artifacts are independent files: written side by side, unsynced, into the staging
+    // folder, which nobody reads before the commit. A failed write names the folder the user
+    // asked for, not only the staged file (the first failure in this list's order); the
     // staging folder is removed on the way out, so nothing of the run is left.
-    let staged = || -> Result<()> {
-        motion.write(&staging.path("motion.art"))?;
-        tangent.write(&staging.path("tangent.art"))?;
-        // The compact route writes no n x n file (its geodesics are gone already).
-        if geodesics.is_some() || !matches!(distances, PoseDistances::All(_)) {
-            distances.write(&staging.path(distances.file_name()))?;
-        }
-        graph.write(&staging.path("graph.art"))?;
-        if let Some(geodesics) = &geodesics {
-            geodesics.write(&staging.path("geodesics.art"))?;
-        }
-        embedding.write(&staging.path("embedding.art"))?;
-        path.write(&staging.path("path.art"))?;
-        if let Some(out) = &output {
-            out.write(&staging.path(crate::report::POSTPROCESS_FILE))?;
-        }
-        write_text(&staging.path("resequenced.bvh"), &bvh)?;
-        Ok(())
-    };
-    let not_written = || format!("{}: the run was not written", a.out.display());
-    staged().with_context(not_written)?;
-    times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
-
-    let forward_tvwin = (settings.sequence.playback != reseq_sequence::Playback::Paper)
-        .then(|| reseq_sequence::forward_tvwin(&graph.payload));
-    let mut report = Report::new(
-        settings,
-        &motion.payload,
-        &graph.payload,
-        &embedding.payload,
-        &path.payload,
-        forward_tvwin,
-        times,
-    );
-    // The output's figures and the source's are independent: scored side by side.
-    let (output_quality, source_quality) = rayon::join(
-        || chain::score(&bvh, &motion.payload, &path.payload),
-        || chain::baseline(&motion.payload),
-    );
-    let scored = output_quality.and_then(|output| Ok((output, source_quality?)));
-    match scored {
-        Ok((output, source)) => {
-            let ratio = output.frames as f64 / source.frames as f64;
-            report.verdict = Some(reseq_quality::verdict(&output, &source, ratio));
-            report.quality = Some(output);
-            report.source_quality = Some(source);
-        }
-        // The figures describe the result; a skeleton they cannot score is no reason to fail.
-        Err(note) => report.quality_note = Some(note),
+    type Write<'a> = Box<dyn Fn(&Path) -> Result<()> + Send + Sync + 'a>;
+    let mut writes: Vec<(&str, Write)> = vec![
+        ("motion.art", Box::new(|p| motion.write_staged(p))),
+        ("tangent.art", Box::new(|p| tangent.write_staged(p))),
+    ];
+    // The compact route writes no n x n file (its geodesics are gone already).
+    if geodesics.is_some() || !matches!(distances, PoseDistances::All(_)) {
+        writes.push((distances.file_name(), Box::new(|p| distances.write_staged(p))));
     }
-    let json = serde_json::to_string_pretty(&report).context("cannot render report.json")? + "\n";
-    write_text(&staging.path("report.json"), &json).with_context(not_written)?;
-    // report.html shows the artifacts and report.json just written: drawn from the payloads
-    // in memory, the same bytes as `reseq_render::report_html` of the folder, without reading
-    // back, hashing and checking every artifact (28 MB of motion.art on an 11,717-frame
-    // library).
-    let parts = reseq_render::RunParts {
-        motion: &motion.payload,
-        output: output.as_ref().map(|o| &o.payload),
-        path: &path.payload,
-        graph: Some(&graph.payload),
-        embedding: Some(&embedding.payload),
-        report_json: Some(&json),
-    };
-    let html = reseq_render::report_html_of(&parts).context("cannot render report.html")?;
-    write_text(&staging.path(reseq_render::REPORT_FILE), &html).with_context(not_written)?;
+    writes.push(("graph.art", Box::new(|p| graph.write_staged(p))));
+    if let Some(geodesics) = &geodesics {
+        writes.push(("geodesics.art", Box::new(|p| geodesics.write_staged(p))));
+    }
+    writes.push(("embedding.art", Box::new(|p| embedding.write_staged(p))));
+    writes.push(("path.art", Box::new(|p| path.write_staged(p))));
+    if let Some(out) = &output {
+        writes.push((crate::report::POSTPROCESS_FILE, Box::new(|p| out.write_staged(p))));
+    }
+    writes.push((
+        "resequenced.bvh",
+        Box::new(|p| crate::safe_io::write_staged_file(p, bvh.as_bytes())),
+    ));
+    let not_written = || format!("{}: the run was not written", a.out.display());
+    use rayon::prelude::*;
+    let written: Vec<Result<()>> =
+        writes.par_iter().map(|(name, write)| write(&staging.path(name))).collect();
+    written.into_iter().collect::<Result<()>>().with_context(not_written)?;
+    times.push(StageTime { stage: "write-artifacts", seconds: t0.elapsed().as_secs_f64() });
+    let artifacts: Vec<&str> = writes.iter().map(|w| w.0).collect();
+
+    // The artifacts reach the disk (fsync) while the figures and the page are made: the
+    // wait is for the device, not the processor. Both are done before the commit.
+    let report = std::thread::scope(|scope| -> Result<Report> {
+        let syncing = scope.spawn(|| reseq_artifacts::sync_staged(staging.dir.path(), &artifacts));
+        let made = (|| -> Result<Report> {
+            let forward_tvwin = (settings.sequence.playback != reseq_sequence::Playback::Paper)
+                .then(|| reseq_sequence::forward_tvwin(&graph.payload));
+            let mut report = Report::new(
+                settings,
+                &motion.payload,
+                &graph.payload,
+                &embedding.payload,
+                &path.payload,
+                forward_tvwin,
+                times,
+            );
+            // The output's figures and the source's are independent: scored side by side.
+            let (output_quality, source_quality) = rayon::join(
+                || chain::score(&bvh, &motion.payload, &path.payload),
+                || chain::baseline(&motion.payload),
+            );
+            let scored = output_quality.and_then(|output| Ok((output, source_quality?)));
+            match scored {
+                Ok((output, source)) => {
+                    let ratio = output.frames as f64 / source.frames as f64;
+                    report.verdict = Some(reseq_quality::verdict(&output, &source, ratio));
+                    report.quality = Some(output);
+                    report.source_quality = Some(source);
+                }
+                // The figures describe the result; a skeleton they cannot score is no reason
+                // to fail.
+                Err(note) => report.quality_note = Some(note),
+            }
+            let json =
+                serde_json::to_string_pretty(&report).context("cannot render report.json")? + "\n";
+            crate::safe_io::write_staged_file(&staging.path("report.json"), json.as_bytes())
+                .with_context(not_written)?;
+            // report.html shows the artifacts and report.json just written: drawn from the
+            // payloads in memory, the same bytes as `reseq_render::report_html` of the
+            // folder, without reading back, hashing and checking every artifact (28 MB of
+            // motion.art on an 11,717-frame library).
+            let parts = reseq_render::RunParts {
+                motion: &motion.payload,
+                output: output.as_ref().map(|o| &o.payload),
+                path: &path.payload,
+                graph: Some(&graph.payload),
+                embedding: Some(&embedding.payload),
+                report_json: Some(&json),
+            };
+            let html = reseq_render::report_html_of(&parts).context("cannot render report.html")?;
+            crate::safe_io::write_staged_file(
+                &staging.path(reseq_render::REPORT_FILE),
+                html.as_bytes(),
+            )
+            .with_context(not_written)?;
+            Ok(report)
+        })();
+        let synced = syncing.join().map_err(|_| anyhow!("the artifacts' sync panicked"))?;
+        synced.map_err(|e| crate::OutputError(e.to_string())).with_context(not_written)?;
+        made
+    })?;
+    let pages = ["report.json", reseq_render::REPORT_FILE];
+    reseq_artifacts::sync_staged(staging.dir.path(), &pages)
+        .map_err(|e| crate::OutputError(e.to_string()))
+        .with_context(not_written)?;
     staging.commit()?;
     Ok(report)
 }
