@@ -184,7 +184,9 @@ struct Scene {
     scale: f64,
     ox: f64,
     oy: f64,
-    grid: Vec<([f64; 3], [f64; 3])>,
+    /// A panel before any pose is drawn: white, with the floor grid. The same for every
+    /// picture, so drawn once and copied (a copy is the same pixels as drawing it again).
+    background: Pixmap,
     /// Bone width in pixels.
     bone: f32,
 }
@@ -240,7 +242,7 @@ fn nice(x: f64) -> f64 {
     }
 }
 
-fn scene(lo: [f64; 3], hi: [f64; 3], w: u32, h: u32) -> Scene {
+fn scene(lo: [f64; 3], hi: [f64; 3], w: u32, h: u32) -> Result<Scene, RenderError> {
     let floor = lo[1];
     let height = (hi[1] - lo[1]).max(1e-9);
     let pad = 0.15 * height;
@@ -281,7 +283,15 @@ fn scene(lo: [f64; 3], hi: [f64; 3], w: u32, h: u32) -> Scene {
     let ox = MARGIN + (aw - (u1 - u0) * scale) / 2.0 - u0 * scale;
     let oy = HEADER + (ah - (v1 - v0) * scale) / 2.0 + v1 * scale;
     let bone = (height * scale * 0.015).clamp(1.5, 4.0) as f32;
-    Scene { scale, ox, oy, grid, bone }
+    let mut background = Pixmap::new(w, h)
+        .ok_or_else(|| RenderError::Setting(format!("cannot make a {w}x{h} picture")))?;
+    background.fill(Color::from_rgba8(WHITE[0], WHITE[1], WHITE[2], 255));
+    let mut scene = Scene { scale, ox, oy, background, bone };
+    for (a, b) in grid {
+        let (a, b) = (scene.px(a), scene.px(b));
+        line(&mut scene.background, a, b, GRID, 1.0);
+    }
+    Ok(scene)
 }
 
 const WHITE: [u8; 3] = [255, 255, 255];
@@ -335,20 +345,9 @@ struct Shot<'s> {
     jump: Option<String>,
 }
 
-fn draw_panel(
-    motion: &Motion,
-    frame: usize,
-    scene: &Scene,
-    w: u32,
-    h: u32,
-    shot: &Shot,
-) -> Result<Pixmap, RenderError> {
-    let mut pm = Pixmap::new(w, h)
-        .ok_or_else(|| RenderError::Setting(format!("cannot make a {w}x{h} picture")))?;
-    pm.fill(Color::from_rgba8(WHITE[0], WHITE[1], WHITE[2], 255));
-    for &(a, b) in &scene.grid {
-        line(&mut pm, scene.px(a), scene.px(b), GRID, 1.0);
-    }
+fn draw_panel(motion: &Motion, frame: usize, scene: &Scene, shot: &Shot) -> Pixmap {
+    let mut pm = scene.background.clone();
+    let (w, h) = (pm.width(), pm.height());
     let pose = kinematics::motion_pose(motion, frame);
     let joints = &motion.skeleton.joints;
     let highlight = shot.jump.is_some();
@@ -382,7 +381,7 @@ fn draw_panel(
     ] {
         line(&mut pm, a, b, GRID, 1.0);
     }
-    Ok(pm)
+    pm
 }
 
 /// How many rendered frames a jump stays highlighted.
@@ -433,7 +432,7 @@ fn preview_gif_in_batches(
         _ => return Err(RenderError::Setting(format!("a {total_w}x{ph} GIF is too large"))),
     };
     let (lo, hi) = bounds(panels)?;
-    let scene = scene(lo, hi, pw, ph);
+    let scene = scene(lo, hi, pw, ph)?;
 
     // One clock: the longest panel's duration, sampled every `dt` seconds (the frame time
     // or 1 / max_fps, longer when the frame cap needs it).
@@ -491,16 +490,16 @@ fn preview_gif_in_batches(
     let picture = |shots: &[(usize, Shot)]| -> Result<Vec<u8>, RenderError> {
         let mut frame = Pixmap::new(total_w, ph)
             .ok_or_else(|| RenderError::Setting("cannot make the GIF picture".into()))?;
+        // Every panel is opaque (a white background drawn over), so placing it is copying
+        // its rows: the pixels source-over blending would give, without the blending.
+        let (row, panel_row) = (4 * total_w as usize, 4 * pw as usize);
         for (p, (s, (i, shot))) in panels.iter().zip(shots).enumerate() {
-            let panel = draw_panel(s.motion, s.frames[*i], &scene, pw, ph, shot)?;
-            frame.draw_pixmap(
-                (p as u32 * pw) as i32,
-                0,
-                panel.as_ref(),
-                &PixmapPaint::default(),
-                Transform::identity(),
-                None,
-            );
+            let panel = draw_panel(s.motion, s.frames[*i], &scene, shot);
+            let rows =
+                frame.data_mut().chunks_exact_mut(row).zip(panel.data().chunks_exact(panel_row));
+            for (to, from) in rows {
+                to[p * panel_row..(p + 1) * panel_row].copy_from_slice(from);
+            }
         }
         Ok(palette.index(&frame))
     };
@@ -554,7 +553,7 @@ pub fn contact_sheet_png(panels: &[Sequence], opts: &SheetOptions) -> Result<Vec
     }
     let (lo, hi) = bounds(panels)?;
     let (cw, ch) = (opts.cell_width, opts.cell_height);
-    let scene = scene(lo, hi, cw, ch);
+    let scene = scene(lo, hi, cw, ch)?;
     let title_h = 34u32;
     let columns = opts.columns.min(opts.count) as u32;
     let rows = opts.count.div_ceil(opts.columns) as u32;
@@ -576,7 +575,7 @@ pub fn contact_sheet_png(panels: &[Sequence], opts: &SheetOptions) -> Result<Vec
                 counter: s.counter(i, false),
                 jump: s.jumps[i].then(|| s.jump_label(i)),
             };
-            let cell = draw_panel(s.motion, s.frames[i], &scene, cw, ch, &shot)?;
+            let cell = draw_panel(s.motion, s.frames[i], &scene, &shot);
             let (col, row) = ((c % opts.columns) as u32, (c / opts.columns) as u32);
             sheet.draw_pixmap(
                 (col * cw) as i32,
@@ -775,14 +774,14 @@ mod tests {
         let frames = composite(&serial);
         assert_eq!(frames.len(), 75);
         let (lo, hi) = bounds(&panels).unwrap();
-        let sc = scene(lo, hi, 160, 120);
+        let sc = scene(lo, hi, 160, 120).unwrap();
         let shot =
             Shot { title: "walker", counter: "frame 40/90 \u{b7} src 40".into(), jump: None };
-        let left = palette().index(&draw_panel(&m, 40, &sc, 160, 120, &shot).unwrap());
+        let left = palette().index(&draw_panel(&m, 40, &sc, &shot));
         // GIF frame 32 (the first of the second batch) is at 1.28 s: source frame 38.
         let shot =
             Shot { title: "walker", counter: "frame 38/90 \u{b7} src 38".into(), jump: None };
-        let left_32 = palette().index(&draw_panel(&m, 38, &sc, 160, 120, &shot).unwrap());
+        let left_32 = palette().index(&draw_panel(&m, 38, &sc, &shot));
         let left_of =
             |f: &[u8]| -> Vec<u8> { f.chunks(320).flat_map(|row| row[..160].to_vec()).collect() };
         assert!(left_of(&frames[32]) == left_32, "the first frame of a batch");
@@ -825,9 +824,9 @@ mod tests {
         assert!(frames.windows(2).all(|w| w[0] != w[1]));
         // Each composited frame is exactly the picture drawn for it.
         let (lo, hi) = bounds(std::slice::from_ref(&seq)).unwrap();
-        let sc = scene(lo, hi, 120, 100);
+        let sc = scene(lo, hi, 120, 100).unwrap();
         let shot = Shot { title: "p", counter: "frame 0/12 \u{b7} src 0".into(), jump: None };
-        let first = draw_panel(&m, 0, &sc, 120, 100, &shot).unwrap();
+        let first = draw_panel(&m, 0, &sc, &shot);
         assert_eq!(frames[0], palette().index(&first));
     }
 
@@ -863,10 +862,10 @@ mod tests {
         let panels = std::slice::from_ref(&seq);
         let sheet = Pixmap::decode_png(&contact_sheet_png(panels, &opts).unwrap()).unwrap();
         let (lo, hi) = bounds(panels).unwrap();
-        let sc = scene(lo, hi, 100, 100);
+        let sc = scene(lo, hi, 100, 100).unwrap();
         let cell = |counter: &str, jump: &str| {
             let shot = Shot { title: "", counter: counter.into(), jump: Some(jump.into()) };
-            draw_panel(&m, 3, &sc, 100, 100, &shot).unwrap()
+            draw_panel(&m, 3, &sc, &shot)
         };
         // The second cell of the sheet, at x 100..200 under the 34 px title.
         let drawn: Vec<u8> = (34..134)
