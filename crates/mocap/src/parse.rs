@@ -787,12 +787,17 @@ fn number_error(
     index: usize,
     tok: &str,
 ) -> Result<f64, MocapError> {
-    let file = file.to_owned();
-    let token = clip(tok);
+    // The names are copied only on the way to an error: a clip has millions of numbers.
     r.map_err(|e| match e {
-        NumError::Invalid => MocapError::InvalidNumber { file, line, index, token },
-        NumError::NonFinite => MocapError::NonFinite { file, line, index, token },
-        NumError::Comma => MocapError::CommaDecimal { file, line, index, token },
+        NumError::Invalid => {
+            MocapError::InvalidNumber { file: file.to_owned(), line, index, token: clip(tok) }
+        }
+        NumError::NonFinite => {
+            MocapError::NonFinite { file: file.to_owned(), line, index, token: clip(tok) }
+        }
+        NumError::Comma => {
+            MocapError::CommaDecimal { file: file.to_owned(), line, index, token: clip(tok) }
+        }
     })
 }
 
