@@ -126,8 +126,11 @@ fn features(motion: &Motion) -> Features {
     let motion: &Motion = &view;
     let n = motion.frames;
     let h = if motion.height > 0.0 { motion.height } else { 1.0 };
+    use rayon::prelude::*;
     // Joints and End Sites: a leaf's End Site is what shows its rotation (a hand, a foot).
+    // Every frame's pose and row are its own: made in parallel, the same values.
     let poses: Vec<Vec<[f64; 3]>> = (0..n)
+        .into_par_iter()
         .map(|f| {
             let p = motion_pose(motion, f);
             p.joints.into_iter().chain(p.end_sites.into_iter().flatten()).collect()
@@ -137,7 +140,7 @@ fn features(motion: &Motion) -> Features {
     let dim = 6 * joints;
     let mut values = vec![0.0; n * dim];
     let h_frames = ((VELOCITY_SPAN / motion.frame_time).round() as usize).max(1);
-    for f in 0..n {
+    values.par_chunks_mut(dim.max(1)).enumerate().for_each(|(f, row)| {
         let yaw = quat::yaw(motion.rotation(f, 0));
         let unturn = quat::from_axis_angle([0.0, 1.0, 0.0], -yaw);
         let root = motion.root_positions[f];
@@ -150,7 +153,6 @@ fn features(motion: &Motion) -> Features {
         // A central difference over +-h frames (one-sided at a clip's ends): a one-frame
         // difference of 120 Hz capture is mostly marker jitter.
         let (a, b) = ((f.saturating_sub(h_frames)).max(start), (f + h_frames).min(end - 1));
-        let row = &mut values[f * dim..(f + 1) * dim];
         for k in 0..joints {
             let p = local(poses[f][k]);
             let v0 = local(poses[a][k]);
@@ -162,7 +164,7 @@ fn features(motion: &Motion) -> Features {
                 row[6 * k + 3 + c] = (v1[c] - v0[c]) * scale;
             }
         }
-    }
+    });
     Features { dim, values }
 }
 
