@@ -325,9 +325,9 @@ pub fn nearest(
             let rows = (0..n)
                 .into_par_iter()
                 .map(|i| {
-                    let mut top = TopK::new(k, 0.0);
+                    let mut top = TopK::new(k, 0.0, |v| v);
                     for j in (0..n).filter(|&j| j != i) {
-                        top.offer(lee.pair(i, j, nu_w), j as u32);
+                        top.offer(lee.pair(i, j, nu_w), j as u32, |_, v| v);
                     }
                     // Values are exact: the kept set needs no re-ranking.
                     top.finish(|_, v| v)
@@ -399,37 +399,47 @@ fn check_inputs(
 /// The `k` smallest `(value, index)` keys offered, kept with a slack: every key within
 /// `slack` of the current k-th smallest value stays, so that a re-ranking by exact values
 /// (which differ from the offered ones by at most half the slack) cannot miss one.
+///
+/// The result does not depend on the order of the offers: a key is dropped (or refused) only
+/// when k keys already offered are exactly nearer (their values are at least `slack` below
+/// its own, or their exact values rank before its own); each index must be offered once.
 struct TopK {
     k: usize,
     slack: f64,
     keys: Vec<(f64, u32)>,
     /// Nothing above this can be among the kept keys (infinite until k keys were seen).
     bound: f64,
-    /// Prune when this many keys are held; doubled when a prune keeps more than half of it
-    /// (many keys inside the slack), so pruning stays linear in the keys offered.
-    cap: usize,
+    /// An exact value as an offered one (the screen's L2 is squared; see [`TopK::prune`]).
+    offered_of: fn(f64) -> f64,
 }
 
 impl TopK {
-    fn new(k: usize, slack: f64) -> TopK {
-        let cap = 4 * k + 64;
-        TopK { k, slack, keys: Vec::with_capacity(cap), bound: f64::INFINITY, cap }
+    fn new(k: usize, slack: f64, offered_of: fn(f64) -> f64) -> TopK {
+        let keys = Vec::with_capacity(Self::cap(k));
+        TopK { k, slack, keys, bound: f64::INFINITY, offered_of }
     }
 
-    fn offer(&mut self, value: f64, index: u32) {
+    /// Keys held at most, whatever the data (near-duplicate frames included).
+    fn cap(k: usize) -> usize {
+        2 * k + 16
+    }
+
+    /// `exact(index, value)` is the exact value of a key (see [`TopK::prune`]).
+    fn offer(&mut self, value: f64, index: u32, exact: impl Fn(u32, f64) -> f64) {
         if value <= self.bound {
             self.keys.push((value, index));
-            if self.keys.len() >= self.cap {
-                self.prune();
-                if 2 * self.keys.len() > self.cap {
-                    self.cap *= 2;
-                }
+            if self.keys.len() >= Self::cap(self.k) {
+                self.prune(exact);
             }
         }
     }
 
-    /// Drops every key above the k-th smallest value plus the slack.
-    fn prune(&mut self) {
+    /// Drops every key above the k-th smallest value plus the slack. When more than half of
+    /// the cap stays (many keys inside the slack: near-duplicate frames), the kept keys are
+    /// ranked now, by `(exact value, index)` as [`TopK::finish`] ranks them, and only the
+    /// first k kept, so that a row never holds more than the cap. They stay as offered values
+    /// (`offered_of` the exact one, far inside the slack), so the rules above still hold.
+    fn prune(&mut self, exact: impl Fn(u32, f64) -> f64) {
         if self.keys.len() < self.k {
             return;
         }
@@ -437,12 +447,24 @@ impl TopK {
         self.bound = kth.0 + self.slack;
         let bound = self.bound;
         self.keys.retain(|e| e.0 <= bound);
+        if 2 * self.keys.len() > Self::cap(self.k) {
+            for key in &mut self.keys {
+                key.0 = exact(key.1, key.0);
+            }
+            self.keys.select_nth_unstable_by(self.k - 1, key_cmp);
+            self.keys.truncate(self.k);
+            for key in &mut self.keys {
+                key.0 = (self.offered_of)(key.0);
+            }
+            let kth = self.keys.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
+            self.bound = self.bound.min(kth + self.slack);
+        }
     }
 
     /// Re-ranks the kept keys by `exact(index, offered value)` and returns the first k,
     /// sorted by `(exact value, index)`.
     fn finish(mut self, exact: impl Fn(u32, f64) -> f64) -> Vec<(f64, u32)> {
-        self.prune();
+        self.prune(&exact);
         let mut out: Vec<(f64, u32)> = self.keys.iter().map(|&(v, j)| (exact(j, v), j)).collect();
         out.sort_unstable_by(key_cmp);
         out.truncate(self.k);
@@ -525,7 +547,7 @@ impl Centred {
                 let first = block * ROW_BLOCK;
                 let len = ROW_BLOCK.min(n - first);
                 let mut tops: Vec<TopK> = (first..first + len)
-                    .map(|i| TopK::new(k, 2.0 * gamma * (self.sq[i] + sq_max)))
+                    .map(|i| TopK::new(k, 2.0 * gamma * (self.sq[i] + sq_max), |d| d * d))
                     .collect();
                 let mut gram = Mat::<f32>::zeros(len, COL_TILE.min(n));
                 let rows_sq = &sq[first..first + len];
@@ -572,7 +594,8 @@ impl Centred {
                         for &r in &hits {
                             let value = rows_sq[r] + sq_j - 2.0 * f64::from(products[r]);
                             if value <= bounds[r] && first + r != j {
-                                tops[r].offer(value, j as u32);
+                                let exact = |j: u32, _| self.exact(first + r, j as usize);
+                                tops[r].offer(value, j as u32, exact);
                                 bounds[r] = tops[r].bound;
                             }
                         }
@@ -639,11 +662,11 @@ pub fn peak_bytes(n: usize, dim: usize, k: Option<usize>, threads: usize) -> u12
         Some(k) => {
             let k = k.min(n.saturating_sub(1)) as u128;
             // A kept key is 16 bytes, a listed neighbour 12; a row keeps about k keys (2k
-            // counted, for the slack), a block of 64 rows holds up to 4k + 64 while it runs.
+            // counted, for the slack), a block of 64 rows up to TopK's cap each while it runs.
             let lists = n as u128 * k * (2 * 16 + 12);
             let tile = COL_TILE.min(n);
             let per_thread = matrix_bytes(ROW_BLOCK, tile)
-                + ROW_BLOCK as u128 * (4 * k + 64) * 16
+                + ROW_BLOCK as u128 * TopK::cap(k as usize) as u128 * 16
                 + gemm_scratch_bytes(ROW_BLOCK, tile, dim);
             lists + rows + threads * per_thread
         }

@@ -780,6 +780,34 @@ fn nearest_does_not_depend_on_the_thread_count() {
     assert_eq!(bits(&a), bits(&b));
 }
 
+#[test]
+fn top_k_does_not_depend_on_the_order_of_offers_and_stays_within_its_cap() {
+    // 3000 keys whose exact values (distances from 3, 0.5 apart: ties) are offered squared with an
+    // error up to half the slack, as the L2 screen offers them; most lie inside the slack of
+    // the 20th, so the keys are settled exactly many times. Any order gives the exact order.
+    let (k, slack) = (20, 0.9);
+    let exact: Vec<f64> =
+        noise(3, 3000).iter().map(|x| 3.0 + ((x + 1.0) * 8.0).round() / 2.0).collect();
+    let err = noise(4, 3000);
+    let offered: Vec<f64> = exact.iter().zip(&err).map(|(e, x)| e * e + 0.5 * slack * x).collect();
+    let mut want: Vec<(f64, u32)> = exact.iter().copied().zip(0..).collect();
+    want.sort_by(key_cmp);
+    want.truncate(k);
+    let orders: [Vec<usize>; 3] = [
+        (0..3000).collect(),
+        (0..3000).rev().collect(),
+        (0..3000).map(|x| (x * 1231) % 3000).collect(),
+    ];
+    for order in &orders {
+        let mut top = TopK::new(k, slack, |d| d * d);
+        for &j in order {
+            top.offer(offered[j], j as u32, |j, _| exact[j as usize]);
+            assert!(top.keys.capacity() <= TopK::cap(k), "a row holds {}", top.keys.capacity());
+        }
+        assert_eq!(top.finish(|j, _| exact[j as usize]), want);
+    }
+}
+
 /// The words of each error a user can meet (issue 13: every message read by a test).
 #[test]
 fn each_error_reads_as_it_should() {
