@@ -419,7 +419,8 @@ impl TopK {
         TopK { k, slack, keys, bound: f64::INFINITY, offered_of }
     }
 
-    /// Keys held at most, whatever the data (near-duplicate frames included).
+    /// Keys held at most: every row of a library is held at once (see `Centred::nearest`),
+    /// so a row's share is kept near `2k` whatever the data.
     fn cap(k: usize) -> usize {
         2 * k + 16
     }
@@ -522,8 +523,24 @@ impl Centred {
     }
 
     /// The k nearest of every row: a single-precision GEMM screen over fixed 64-row blocks
-    /// and 2048-column tiles (deterministic: no reduction depends on the threads), then an
-    /// exact double-precision re-ranking of the candidates the screen keeps.
+    /// and 2048-column tiles, then an exact double-precision re-ranking of the candidates the
+    /// screen keeps.
+    ///
+    /// Each pair's product is made once, by the block of its lower frame (the upper triangle
+    /// block-wise: half of the n x n products), and offered to both frames' rows with the
+    /// same value. Blocks go in waves of [`WAVE`]: per column tile, the wave's products are
+    /// made in parallel, then each block whose rows receive offers takes them (its own
+    /// products, and the transposed products of the wave's blocks above it, which have its
+    /// rows as columns), so no two tasks touch the same row. The waves, tiles and the order
+    /// of every row's offers are fixed, so nothing depends on the threads; and the re-ranking
+    /// makes the result independent of that order anyway (see [`TopK`]).
+    ///
+    /// The waves go from the last block up, so that a row's first offers are its own
+    /// products from its own tile on, then those of the blocks above, nearest first: a
+    /// frame's nearest are mostly its neighbours in time, so its bound tightens early and
+    /// few later values pass the screen. (From the first block down, a row would first meet
+    /// the library's first frames and offer many more keys: 1.3x this screen's time on
+    /// issue 12's library, k = 64.)
     ///
     /// f32 halves the GEMM's time (twice the lanes per instruction); the screen's error grows
     /// to about `dim * 2^-24 * (|a|^2 + |b|^2)`, which only widens the slack: a few more
@@ -538,74 +555,206 @@ impl Centred {
         // Rounding the rows to f32 moves |a - b|^2 by at most about 4 u (|a|^2 + |b|^2), the
         // f32 products by 2 dim u |a| |b|, and the direct f64 sum is far tighter: gamma
         // bounds the screen's error over (|a|^2 + |b|^2), u = 2^-24; twice it covers both
-        // sides of the re-ranking (see TopK).
+        // sides of the re-ranking (see TopK). The bound is symmetric in the two frames, so a
+        // value offered to the column's row is within that row's slack too.
         let gamma = 4.0 * (dim as f64 + 8.0) * f64::from(f32::EPSILON);
-        let blocks: Vec<usize> = (0..n.div_ceil(ROW_BLOCK)).collect();
-        blocks
-            .par_iter()
-            .flat_map_iter(|&block| {
-                let first = block * ROW_BLOCK;
-                let len = ROW_BLOCK.min(n - first);
-                let mut tops: Vec<TopK> = (first..first + len)
-                    .map(|i| TopK::new(k, 2.0 * gamma * (self.sq[i] + sq_max), |d| d * d))
-                    .collect();
-                let mut gram = Mat::<f32>::zeros(len, COL_TILE.min(n));
-                let rows_sq = &sq[first..first + len];
-                let mut bounds: Vec<f64> = tops.iter().map(|t| t.bound).collect();
-                let mut hits: Vec<usize> = Vec::with_capacity(len);
-                // Tiles from the block's own onwards, then wrapping round: a frame's nearest
-                // are mostly its neighbours in time, so the bounds tighten in the first tile
-                // and later tiles offer few keys (the order cannot change the result).
-                let tiles = n.div_ceil(COL_TILE);
-                let own = first / COL_TILE;
-                for col in (0..tiles).map(|t| ((own + t) % tiles) * COL_TILE) {
-                    let cols = COL_TILE.min(n - col);
-                    matmul(
-                        gram.as_mut().subcols_mut(0, cols),
-                        Accum::Replace,
-                        c.as_ref().subrows(first, len),
-                        c.as_ref().subrows(col, cols).transpose(),
-                        1.0f32,
-                        Par::Seq,
-                    );
-                    for t in 0..cols {
-                        let j = col + t;
-                        let sq_j = sq[j];
-                        let products = gram.col_as_slice(t);
-                        // Values and the bound test in lanes of 8 without a branch (fixed-size
-                        // chunks, so they vectorise); almost every lane fails, and only a lane
-                        // that passes is offered.
-                        let lanes = products
-                            .chunks_exact(8)
-                            .zip(rows_sq.chunks_exact(8))
-                            .zip(bounds.chunks_exact(8))
-                            .enumerate();
-                        hits.clear();
-                        for (c, ((g, si), b)) in lanes {
-                            let mut any = false;
-                            for l in 0..8 {
-                                any |= si[l] + sq_j - 2.0 * f64::from(g[l]) <= b[l];
-                            }
-                            if any {
-                                hits.extend(c * 8..c * 8 + 8);
-                            }
-                        }
-                        hits.extend(len - len % 8..len);
-                        for &r in &hits {
-                            let value = rows_sq[r] + sq_j - 2.0 * f64::from(products[r]);
-                            if value <= bounds[r] && first + r != j {
-                                let exact = |j: u32, _| self.exact(first + r, j as usize);
-                                tops[r].offer(value, j as u32, exact);
-                                bounds[r] = tops[r].bound;
-                            }
+        let blocks = n.div_ceil(ROW_BLOCK);
+        let span = |b: usize| (b * ROW_BLOCK, ROW_BLOCK.min(n - b * ROW_BLOCK));
+        // Every row's keys are held to the end (each row receives offers from the first
+        // block, in the last wave); TopK's cap keeps that O(n k).
+        let mut screens: Vec<BlockScreen> = (0..blocks)
+            .map(|b| {
+                let (first, len) = span(b);
+                let slack = |i: usize| 2.0 * gamma * (self.sq[i] + sq_max);
+                let top = |i: usize| TopK::new(k, slack(i), |d| d * d);
+                BlockScreen::new(first, (first..first + len).map(top))
+            })
+            .collect();
+        let exact = |i: usize, j: u32| self.exact(i, j as usize);
+        // The steps: per wave (from the last), its tiles from the wave's first frame on.
+        // Columns are 64-aligned, so a tile holds whole blocks, and the wave's blocks all
+        // lie in its first tile.
+        let steps: Vec<(usize, usize)> = (0..blocks)
+            .step_by(WAVE)
+            .rev()
+            .flat_map(|wave| (wave * ROW_BLOCK..n).step_by(COL_TILE).map(move |col| (wave, col)))
+            .collect();
+        let wave_end = |wave: usize| (wave + WAVE).min(blocks);
+        let tile_end = |col: usize| (col + COL_TILE).min(n);
+        // The products of each of the wave's blocks with the tile's columns.
+        let products = |grams: &mut [Mat<f32>], (wave, col): (usize, usize)| {
+            grams.par_iter_mut().zip(wave..wave_end(wave)).for_each(|(gram, b)| {
+                let (first, len) = span(b);
+                // Columns before the block's first frame are the lower triangle: the blocks
+                // above make those products.
+                let from = first.max(col);
+                let cols = tile_end(col) - from;
+                matmul(
+                    gram.as_mut().submatrix_mut(0, from - col, len, cols),
+                    Accum::Replace,
+                    c.as_ref().subrows(first, len),
+                    c.as_ref().subrows(from, cols).transpose(),
+                    1.0f32,
+                    Par::Seq,
+                );
+            });
+        };
+        // Each block whose rows receive the products' offers takes them: the wave's blocks
+        // their own, the blocks whose rows are the tile's columns (from the wave's first
+        // block on: the pairs with the blocks above it are theirs, in later waves) the
+        // transposed products of the wave's blocks above them.
+        let offers = |screens: &mut [BlockScreen], grams: &[Mat<f32>], (wave, col)| {
+            let wave_end = wave_end(wave);
+            let tile = col / ROW_BLOCK..tile_end(col).div_ceil(ROW_BLOCK);
+            let (own, below) = screens[wave..tile.end].split_at_mut(wave_end - wave);
+            let below_first = tile.start.max(wave_end);
+            let below = &mut below[below_first - wave_end..];
+            own.par_iter_mut()
+                .zip(wave..wave_end)
+                .chain(below.par_iter_mut().zip(below_first..tile.end))
+                .for_each(|(screen, d)| {
+                    if d < wave_end {
+                        screen.own(&grams[d - wave], col..tile_end(col), &sq, exact);
+                    }
+                    if tile.contains(&d) {
+                        for b in (wave..d.min(wave_end)).rev() {
+                            screen.transposed(&grams[b - wave], span(b), col, &sq, exact);
                         }
                     }
+                });
+        };
+        // A step's offers are taken while the next step's products are made, so that the
+        // threads mix the GEMM with the screen rather than wait for each other between the
+        // two (on two threads, issue 12's library: 0.258 s against 0.273 s).
+        let gram = || Mat::<f32>::zeros(ROW_BLOCK.min(n), COL_TILE.min(n));
+        let mut cur: Vec<Mat<f32>> = (0..WAVE.min(blocks)).map(|_| gram()).collect();
+        let mut next: Vec<Mat<f32>> = (0..WAVE.min(blocks)).map(|_| gram()).collect();
+        products(&mut cur, steps[0]);
+        for (s, &(wave, col)) in steps.iter().enumerate() {
+            rayon::join(
+                || {
+                    if let Some(&(w, c)) = steps.get(s + 1) {
+                        products(&mut next[..wave_end(w) - w], (w, c));
+                    }
+                },
+                || offers(&mut screens, &cur[..wave_end(wave) - wave], (wave, col)),
+            );
+            std::mem::swap(&mut cur, &mut next);
+        }
+        screens.par_iter_mut().flat_map_iter(|s| s.finish(exact)).collect()
+    }
+}
+
+/// Row blocks per wave of [`Centred::nearest`]: fixed, so the offers do not depend on the
+/// threads; 8 blocks of products with a tile (4 MiB in f32, twice: the step's and the next's)
+/// keep two to eight threads busy.
+const WAVE: usize = 8;
+
+/// The rows of one block of the screen (frames `first..`), with their bounds copied out for
+/// the branch-free test.
+struct BlockScreen {
+    first: usize,
+    tops: Vec<TopK>,
+    bounds: Vec<f64>,
+    hits: Vec<usize>,
+}
+
+impl BlockScreen {
+    fn new(first: usize, tops: impl Iterator<Item = TopK>) -> BlockScreen {
+        let tops: Vec<TopK> = tops.collect();
+        let bounds = tops.iter().map(|t| t.bound).collect();
+        BlockScreen { first, bounds, hits: Vec::with_capacity(tops.len()), tops }
+    }
+
+    fn offer(&mut self, r: usize, value: f64, j: usize, exact: impl Fn(usize, u32) -> f64) {
+        let i = self.first + r;
+        self.tops[r].offer(value, j as u32, |j, _| exact(i, j));
+        self.bounds[r] = self.tops[r].bound;
+    }
+
+    /// This block's own products with the tile `cols` (`gram`'s column `t` is frame
+    /// `cols.start + t`), from the block's first frame on.
+    fn own(
+        &mut self,
+        gram: &Mat<f32>,
+        cols: std::ops::Range<usize>,
+        sq: &[f64],
+        exact: impl Fn(usize, u32) -> f64,
+    ) {
+        let (first, len) = (self.first, self.tops.len());
+        let rows_sq = &sq[first..first + len];
+        let skip = first.saturating_sub(cols.start);
+        for (t, &sq_j) in sq[cols.clone()].iter().enumerate().skip(skip) {
+            let j = cols.start + t;
+            let products = &gram.col_as_slice(t)[..len];
+            // Values and the bound test in lanes of 8 without a branch (fixed-size chunks, so
+            // they vectorise); almost every lane fails, and only a lane that passes is offered.
+            let lanes = products
+                .chunks_exact(8)
+                .zip(rows_sq.chunks_exact(8))
+                .zip(self.bounds.chunks_exact(8))
+                .enumerate();
+            self.hits.clear();
+            for (c, ((g, si), b)) in lanes {
+                let mut any = false;
+                for l in 0..8 {
+                    any |= si[l] + sq_j - 2.0 * f64::from(g[l]) <= b[l];
                 }
-                tops.into_iter()
-                    .enumerate()
-                    .map(move |(r, top)| top.finish(|j, _| self.exact(first + r, j as usize)))
-                    .collect::<Vec<_>>()
-            })
+                if any {
+                    self.hits.extend(c * 8..c * 8 + 8);
+                }
+            }
+            self.hits.extend(len - len % 8..len);
+            for h in 0..self.hits.len() {
+                let r = self.hits[h];
+                let value = rows_sq[r] + sq_j - 2.0 * f64::from(products[r]);
+                if value <= self.bounds[r] && first + r != j {
+                    self.offer(r, value, j, &exact);
+                }
+            }
+        }
+    }
+
+    /// The products of the block `(from, len)` above this one with the tile at column `col`,
+    /// transposed: `gram`'s column for this block's frame `j` holds `j`'s products with the
+    /// rows `from..from + len`, offered to `j`'s row with the value the row side computes.
+    fn transposed(
+        &mut self,
+        gram: &Mat<f32>,
+        (from, len): (usize, usize),
+        col: usize,
+        sq: &[f64],
+        exact: impl Fn(usize, u32) -> f64,
+    ) {
+        let rows_sq = &sq[from..from + len];
+        for r in 0..self.tops.len() {
+            let j = self.first + r;
+            let sq_j = sq[j];
+            let products = &gram.col_as_slice(j - col)[..len];
+            let bound = self.bounds[r];
+            let any = products
+                .iter()
+                .zip(rows_sq)
+                .fold(false, |any, (&g, &si)| any | (si + sq_j - 2.0 * f64::from(g) <= bound));
+            if !any {
+                continue;
+            }
+            for (i, (&g, &si)) in products.iter().zip(rows_sq).enumerate() {
+                let value = si + sq_j - 2.0 * f64::from(g);
+                if value <= self.bounds[r] {
+                    self.offer(r, value, from + i, &exact);
+                }
+            }
+        }
+    }
+
+    /// The block's rows, re-ranked exactly; its keys are freed.
+    fn finish(&mut self, exact: impl Fn(usize, u32) -> f64) -> Vec<Vec<(f64, u32)>> {
+        let first = self.first;
+        std::mem::take(&mut self.tops)
+            .into_iter()
+            .enumerate()
+            .map(|(r, top)| top.finish(|j, _| exact(first + r, j)))
             .collect()
     }
 }
@@ -647,9 +796,10 @@ fn lane_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
 /// An upper bound of the bytes the metric stage allocates for `n` frames of `dim` values on
 /// `threads` worker threads: the whole matrix (`k` = None) or each frame's `k` nearest, the
 /// centred rows and their matrix copy (at least 48 values a frame, which also covers the Lee
-/// metric's per-frame rotations), and per thread the block of products, the screen's top-k
-/// keys and the matrix product's scratch. The CLI checks it against `--max-memory` before the
-/// stage starts.
+/// metric's per-frame rotations), and per thread the block of products and the matrix
+/// product's scratch; for the nearest, every row's screened keys (all are held at once, see
+/// `Centred::nearest`) and a wave's products with a column tile instead of the block's. The
+/// CLI checks it against `--max-memory` before the stage starts.
 pub fn peak_bytes(n: usize, dim: usize, k: Option<usize>, threads: usize) -> u128 {
     use reseq_artifacts::memory::{gemm_scratch_bytes, matrix_bytes};
     let threads = threads.max(1) as u128;
@@ -660,15 +810,20 @@ pub fn peak_bytes(n: usize, dim: usize, k: Option<usize>, threads: usize) -> u12
             matrix_bytes(n, n) + rows + threads * per_thread
         }
         Some(k) => {
-            let k = k.min(n.saturating_sub(1)) as u128;
-            // A kept key is 16 bytes, a listed neighbour 12; a row keeps about k keys (2k
-            // counted, for the slack), a block of 64 rows up to TopK's cap each while it runs.
-            let lists = n as u128 * k * (2 * 16 + 12);
+            let k = k.min(n.saturating_sub(1));
+            // Every row's keys are held at once (16 bytes a key, at most TopK's cap), with its
+            // TopK, bound, norms, hit index and list, twice as the lists are collected (136
+            // bytes); then its listed neighbours (12 bytes each) while the lists are copied
+            // out.
+            let cap = TopK::cap(k) as u128;
+            let lists = n as u128 * (cap * 16 + 136 + k as u128 * 12);
+            // Two waves' f32 products with a tile (a step's and the next's), shared by the
+            // threads; per thread a block's re-ranked keys beside the ones they come from.
             let tile = COL_TILE.min(n);
-            let per_thread = matrix_bytes(ROW_BLOCK, tile)
-                + ROW_BLOCK as u128 * TopK::cap(k as usize) as u128 * 16
-                + gemm_scratch_bytes(ROW_BLOCK, tile, dim);
-            lists + rows + threads * per_thread
+            let grams = 2 * WAVE as u128 * ROW_BLOCK as u128 * tile as u128 * 4;
+            let per_thread =
+                gemm_scratch_bytes(ROW_BLOCK, tile, dim) + ROW_BLOCK as u128 * cap * 16;
+            lists + rows + grams + threads * per_thread
         }
     }
 }

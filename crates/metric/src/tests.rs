@@ -780,6 +780,50 @@ fn nearest_does_not_depend_on_the_thread_count() {
     assert_eq!(bits(&a), bits(&b));
 }
 
+/// A library of `n` frames in 6 dimensions on a coarse grid, with ties and duplicates
+/// everywhere: two frames in three are one of 37 poses (about 40 copies each), the others
+/// random grid points, so many rows' nearest are exact duplicates at distance 0 (ranked by
+/// index) and many distances tie.
+fn grid_library(n: usize, seed: u64) -> (Motion, Tangent) {
+    let dim = 6;
+    let poses = noise(seed, 37 * dim);
+    let free = noise(seed + 1, n * dim);
+    let values: Vec<f64> = (0..n)
+        .flat_map(|f| {
+            let v: Vec<f64> = if f % 3 == 0 {
+                free[f * dim..(f + 1) * dim].to_vec()
+            } else {
+                let p = (f * 7919) % 37;
+                poses[p * dim..(p + 1) * dim].to_vec()
+            };
+            v.into_iter().map(|x| (4.0 * x).round() + 100.0)
+        })
+        .collect();
+    l2_case(n, values, GlobalDof::Exclude)
+}
+
+#[test]
+fn l2_nearest_offers_each_pair_to_both_rows_across_waves_and_tiles() {
+    // 2300 frames: 36 row blocks (the last of 60 rows), five waves, two column tiles; each
+    // pair's product is made by one block and offered to both of its rows. k = 50 is more
+    // than a pose's copies, so rows also rank the ties beyond them; k = 30 fills a row with
+    // duplicates inside the slack, which TopK settles exactly as it goes.
+    let n = 2300;
+    let (mo, t) = grid_library(n, 31);
+    let c = Centred::new(&t.values, n, t.dim);
+    let run = |threads: usize, k: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| nearest(&mo, &t, &MetricSettings::new(Metric::L2), k).unwrap())
+    };
+    for k in [1, 30, 50] {
+        let want = brute_rows(n, k, |i, j| c.exact(i, j));
+        let one = run(1, k);
+        assert_same_rows(&rows_of(&one), &want, 0.0);
+        let two = run(2, k);
+        assert_eq!(one, two, "k {k}: 1 and 2 threads");
+    }
+}
+
 #[test]
 fn top_k_does_not_depend_on_the_order_of_offers_and_stays_within_its_cap() {
     // 3000 keys whose exact values (distances from 3, 0.5 apart: ties) are offered squared with an
