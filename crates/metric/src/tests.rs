@@ -780,6 +780,78 @@ fn nearest_does_not_depend_on_the_thread_count() {
     assert_eq!(bits(&a), bits(&b));
 }
 
+/// A library of `n` frames in 6 dimensions on a coarse grid, with ties and duplicates
+/// everywhere: two frames in three are one of 37 poses (about 40 copies each), the others
+/// random grid points, so many rows' nearest are exact duplicates at distance 0 (ranked by
+/// index) and many distances tie.
+fn grid_library(n: usize, seed: u64) -> (Motion, Tangent) {
+    let dim = 6;
+    let poses = noise(seed, 37 * dim);
+    let free = noise(seed + 1, n * dim);
+    let values: Vec<f64> = (0..n)
+        .flat_map(|f| {
+            let v: Vec<f64> = if f % 3 == 0 {
+                free[f * dim..(f + 1) * dim].to_vec()
+            } else {
+                let p = (f * 7919) % 37;
+                poses[p * dim..(p + 1) * dim].to_vec()
+            };
+            v.into_iter().map(|x| (4.0 * x).round() + 100.0)
+        })
+        .collect();
+    l2_case(n, values, GlobalDof::Exclude)
+}
+
+#[test]
+fn l2_nearest_offers_each_pair_to_both_rows_across_waves_and_tiles() {
+    // 2300 frames: 36 row blocks (the last of 60 rows), five waves, two column tiles; each
+    // pair's product is made by one block and offered to both of its rows. k = 50 is more
+    // than a pose's copies, so rows also rank the ties beyond them; k = 30 fills a row with
+    // duplicates inside the slack, which TopK settles exactly as it goes.
+    let n = 2300;
+    let (mo, t) = grid_library(n, 31);
+    let c = Centred::new(&t.values, n, t.dim);
+    let run = |threads: usize, k: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| nearest(&mo, &t, &MetricSettings::new(Metric::L2), k).unwrap())
+    };
+    for k in [1, 30, 50] {
+        let want = brute_rows(n, k, |i, j| c.exact(i, j));
+        let one = run(1, k);
+        assert_same_rows(&rows_of(&one), &want, 0.0);
+        let two = run(2, k);
+        assert_eq!(one, two, "k {k}: 1 and 2 threads");
+    }
+}
+
+#[test]
+fn top_k_does_not_depend_on_the_order_of_offers_and_stays_within_its_cap() {
+    // 3000 keys whose exact values (distances from 3, 0.5 apart: ties) are offered squared with an
+    // error up to half the slack, as the L2 screen offers them; most lie inside the slack of
+    // the 20th, so the keys are settled exactly many times. Any order gives the exact order.
+    let (k, slack) = (20, 0.9);
+    let exact: Vec<f64> =
+        noise(3, 3000).iter().map(|x| 3.0 + ((x + 1.0) * 8.0).round() / 2.0).collect();
+    let err = noise(4, 3000);
+    let offered: Vec<f64> = exact.iter().zip(&err).map(|(e, x)| e * e + 0.5 * slack * x).collect();
+    let mut want: Vec<(f64, u32)> = exact.iter().copied().zip(0..).collect();
+    want.sort_by(key_cmp);
+    want.truncate(k);
+    let orders: [Vec<usize>; 3] = [
+        (0..3000).collect(),
+        (0..3000).rev().collect(),
+        (0..3000).map(|x| (x * 1231) % 3000).collect(),
+    ];
+    for order in &orders {
+        let mut top = TopK::new(k, slack, |d| d * d);
+        for &j in order {
+            top.offer(offered[j], j as u32, |j, _| exact[j as usize]);
+            assert!(top.keys.capacity() <= TopK::cap(k), "a row holds {}", top.keys.capacity());
+        }
+        assert_eq!(top.finish(|j, _| exact[j as usize]), want);
+    }
+}
+
 /// The words of each error a user can meet (issue 13: every message read by a test).
 #[test]
 fn each_error_reads_as_it_should() {
