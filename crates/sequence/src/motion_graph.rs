@@ -36,6 +36,8 @@
 
 use crate::{SequenceError, SequenceSettings};
 use faer::linalg::matmul::matmul;
+#[cfg(target_arch = "x86_64")]
+use faer::traits::pulp::{cast, x86::V3};
 use faer::{Accum, Mat, Par};
 use reseq_artifacts::kinematics::motion_pose;
 use reseq_artifacts::{clips, quat};
@@ -90,14 +92,67 @@ impl Features {
         &self.values[f * self.dim..(f + 1) * self.dim]
     }
 
-    /// The pose-and-velocity distances of four frame pairs `(a[k], b[k])`. Each is one
-    /// sequential sum over the features, in feature order (so every value is the same bits as
-    /// summing that pair alone); the four sums are independent chains, so the processor
-    /// overlaps them instead of waiting on one addition after another.
-    fn distances(&self, a: [usize; 4], b: [usize; 4]) -> [f64; 4] {
-        let dim = self.dim;
-        let [a0, a1, a2, a3] = a.map(|f| &self.row(f)[..dim]);
-        let [b0, b1, b2, b3] = b.map(|f| &self.row(f)[..dim]);
+    /// The pose-and-velocity distances of the frame pairs `pairs` into `out`. Each is one
+    /// sequential sum over the features, in feature order, so every value is the same bits
+    /// as summing that pair alone, whichever path computes it. That chain of additions is
+    /// what bounds the time (each waits on the one before), so the pairs go through
+    /// together, up to [`PASS`] at a time: their chains are independent and overlap.
+    fn distances(&self, pairs: &[(usize, usize)], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(v3) = V3::try_new() {
+            return v3.vectorize(DistancesV3 { v3, features: self, pairs, out });
+        }
+        self.distances_with(&Scalar, pairs, out);
+    }
+
+    /// [`Features::distances`] through one implementation of the passes.
+    #[inline(always)]
+    fn distances_with<P: Pass>(&self, pass: &P, pairs: &[(usize, usize)], out: &mut [f64]) {
+        for (p, o) in pairs.chunks(PASS).zip(out.chunks_mut(PASS)) {
+            // Groups of four, the last padded with copies of the last pair (not kept).
+            let rows = |g: usize| -> Rows<'_> {
+                let pair = |k: usize| p[(4 * g + k).min(p.len() - 1)];
+                (
+                    std::array::from_fn(|k| self.row(pair(k).0)),
+                    std::array::from_fn(|k| self.row(pair(k).1)),
+                )
+            };
+            let sums = if p.len() <= 4 {
+                [pass.one(rows(0)), [0.0; 4]]
+            } else {
+                pass.two(rows(0), rows(1))
+            };
+            for (o, v) in o.iter_mut().zip(sums.as_flattened()) {
+                *o = *v;
+            }
+        }
+    }
+}
+
+/// Frame pairs per pass of [`Features::distances`]: two groups of four, the chains of a
+/// group in one vector. Two groups keep the adder about busy while each chain waits on its
+/// previous addition; four (on the 2-core Zen 2 measured) were no faster, their 32 rows
+/// not fitting in the registers.
+const PASS: usize = 8;
+
+/// One group of four frame pairs: the rows of their first frames and of their second.
+type Rows<'a> = ([&'a [f64]; 4], [&'a [f64]; 4]);
+
+/// Per group of four frame pairs, the sums over the features of `(a - b)^2` (rows all `dim`
+/// long), each in feature order.
+trait Pass {
+    fn one(&self, g: Rows) -> [f64; 4];
+    fn two(&self, g0: Rows, g1: Rows) -> [[f64; 4]; 2];
+}
+
+/// Four scalar chains per group, interleaved feature by feature.
+struct Scalar;
+
+impl Pass for Scalar {
+    #[inline(always)]
+    fn one(&self, (a, b): Rows) -> [f64; 4] {
+        let [a0, a1, a2, a3] = a;
+        let [b0, b1, b2, b3] = b;
         let mut acc = [0.0; 4];
         // Zipped so that no index is checked inside the loop.
         let rows =
@@ -109,6 +164,113 @@ impl Features {
             }
         }
         acc
+    }
+
+    #[inline(always)]
+    fn two(&self, g0: Rows, g1: Rows) -> [[f64; 4]; 2] {
+        [self.one(g0), self.one(g1)]
+    }
+}
+
+/// A group's eight rows four features at a time (zipped, so that no index is checked inside
+/// the loop), and the features after the last multiple of four.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn quads<'a>((a, b): Rows<'a>) -> impl Iterator<Item = [&'a [f64; 4]; 8]> + 'a {
+    let [a0, a1, a2, a3, b0, b1, b2, b3] =
+        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]].map(|r| r.as_chunks::<4>().0);
+    let side = |r0: &'a [[f64; 4]], r1: &'a [[f64; 4]], r2: &'a [[f64; 4]], r3| {
+        r0.iter().zip(r1).zip(r2.iter().zip(r3))
+    };
+    side(a0, a1, a2, a3)
+        .zip(side(b0, b1, b2, b3))
+        .map(|(((x0, x1), (x2, x3)), ((y0, y1), (y2, y3)))| [x0, x1, x2, x3, y0, y1, y2, y3])
+}
+
+/// AVX2: four consecutive features of each of the group's eight rows, their squared
+/// differences transposed so that lane `k` holds pair `k`'s four terms, added one after
+/// another (feature order, no fused multiply-add); then the features after the last
+/// multiple of four, one at a time. Each lane is the scalar chain of its pair.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn quad(v: V3, acc: std::arch::x86_64::__m256d, q: [&[f64; 4]; 8]) -> std::arch::x86_64::__m256d {
+    let v = v.avx;
+    let sq: [std::arch::x86_64::__m256d; 4] = std::array::from_fn(|k| {
+        let d = v._mm256_sub_pd(cast(*q[k]), cast(*q[4 + k]));
+        v._mm256_mul_pd(d, d)
+    });
+    let lo01 = v._mm256_unpacklo_pd(sq[0], sq[1]);
+    let hi01 = v._mm256_unpackhi_pd(sq[0], sq[1]);
+    let lo23 = v._mm256_unpacklo_pd(sq[2], sq[3]);
+    let hi23 = v._mm256_unpackhi_pd(sq[2], sq[3]);
+    // Feature 4q + m of the four pairs, m = 0..4.
+    let terms = [
+        v._mm256_permute2f128_pd::<0x20>(lo01, lo23),
+        v._mm256_permute2f128_pd::<0x20>(hi01, hi23),
+        v._mm256_permute2f128_pd::<0x31>(lo01, lo23),
+        v._mm256_permute2f128_pd::<0x31>(hi01, hi23),
+    ];
+    let mut acc = acc;
+    for t in terms {
+        acc = v._mm256_add_pd(acc, t);
+    }
+    acc
+}
+
+/// The features after the last multiple of four of one group, one at a time.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn tail(v: V3, acc: std::arch::x86_64::__m256d, (a, b): Rows) -> [f64; 4] {
+    let mut acc = acc;
+    for f in a[0].len() / 4 * 4..a[0].len() {
+        let t: [f64; 4] = std::array::from_fn(|k| {
+            let d = a[k][f] - b[k][f];
+            d * d
+        });
+        acc = v.avx._mm256_add_pd(acc, cast(t));
+    }
+    cast(acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Pass for V3 {
+    #[inline(always)]
+    fn one(&self, g: Rows) -> [f64; 4] {
+        let mut acc = cast([0.0f64; 4]);
+        for q in quads(g) {
+            acc = quad(*self, acc, q);
+        }
+        tail(*self, acc, g)
+    }
+
+    #[inline(always)]
+    fn two(&self, g0: Rows, g1: Rows) -> [[f64; 4]; 2] {
+        let (mut acc0, mut acc1) = (cast([0.0f64; 4]), cast([0.0f64; 4]));
+        for (q0, q1) in quads(g0).zip(quads(g1)) {
+            acc0 = quad(*self, acc0, q0);
+            acc1 = quad(*self, acc1, q1);
+        }
+        [tail(*self, acc0, g0), tail(*self, acc1, g1)]
+    }
+}
+
+/// [`Features::distances`] compiled for AVX2 (a struct: a closure's body would not be
+/// inlined into the function compiled for AVX2).
+#[cfg(target_arch = "x86_64")]
+struct DistancesV3<'a> {
+    v3: V3,
+    features: &'a Features,
+    pairs: &'a [(usize, usize)],
+    out: &'a mut [f64],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl faer::traits::pulp::NullaryFnOnce for DistancesV3<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn call(self) {
+        let DistancesV3 { v3, features, pairs, out } = self;
+        features.distances_with(&v3, pairs, out);
     }
 }
 
@@ -248,10 +410,10 @@ impl Windows<'_> {
 
     /// `D_w(i, j)`, or, as soon as the pairs summed so far already make it at least `bound`,
     /// that partial mean (then also at least `bound`: the terms are not negative, and
-    /// rounding is monotone, so the full sum is no smaller). The pairs are summed in window
-    /// order, four at a time (see [`Features::distances`]), so the value is the same bits as
-    /// one pair after another; pose distances in `cache` are taken from it, and those
-    /// computed are put in it.
+    /// rounding is monotone, so the full sum is no smaller). The pairs are summed one after
+    /// another in window order, the bound checked every four, whichever of them come from
+    /// `cache`: the value is the same bits with or without it. Pose distances in `cache` are
+    /// taken from it, and those computed are put in it (with those that filled idle lanes).
     fn distance_or_above(
         &self,
         i: usize,
@@ -278,39 +440,68 @@ impl Windows<'_> {
             (c.lo, row)
         });
         let mut sum = 0.0;
-        let mut m = 0;
-        while m < count {
-            let group = [m, (m + 1).min(count - 1), (m + 2).min(count - 1), (m + 3).min(count - 1)];
-            let taken = (count - m).min(4);
-            let mut d = [f64::NAN; 4];
+        // Up to a pass of pairs at a time: those not in the cache computed together, then
+        // summed in window order.
+        for start in (0..count).step_by(PASS) {
+            let end = (start + PASS).min(count);
+            let mut d = [f64::NAN; PASS];
             if let Some((lo, row)) = diagonal.as_mut() {
-                for k in 0..taken {
-                    let x = at(group[k]).0;
+                for (m, v) in (start..end).zip(&mut d) {
+                    let x = at(m).0;
                     if x >= *lo && x - *lo < row.len() {
-                        d[k] = row[x - *lo];
+                        *v = row[x - *lo];
                     }
                 }
             }
-            if d[..taken].iter().any(|v| v.is_nan()) {
-                // Some not known yet: the group's four at once (a group of fewer padded with
-                // copies of its last pair, not summed).
-                let p = group.map(at);
-                d = f.distances(p.map(|x| x.0), p.map(|x| x.1));
-                if let Some((lo, row)) = diagonal.as_mut() {
-                    for k in 0..taken {
-                        let x = at(group[k]).0;
+            let mut missing = [(0, 0); PASS];
+            let mut slot = [0; PASS];
+            let mut k = 0;
+            for (m, v) in (start..end).zip(&d) {
+                if v.is_nan() {
+                    missing[k] = at(m);
+                    slot[k] = m - start;
+                    k += 1;
+                }
+            }
+            let window = k;
+            if let Some((lo, row)) = diagonal.as_ref().filter(|_| k > 0) {
+                // The lanes a group would leave idle take the pairs after the window's last on
+                // its diagonal, which the next frames' windows along it need: at no cost, the
+                // time being the chains' length, not their number.
+                let (last, delta) = (at(count - 1).0, b as isize - a as isize);
+                for x in (last + 1..=last + 3).filter(|&x| x >= *lo) {
+                    let y = (x as isize + delta) as usize;
+                    if k % 4 == 0 || x.max(y) >= self.total || x - *lo >= row.len() {
+                        break;
+                    }
+                    if row[x - *lo].is_nan() {
+                        missing[k] = (x, y);
+                        k += 1;
+                    }
+                }
+            }
+            if k > 0 {
+                let mut computed = [0.0; PASS];
+                f.distances(&missing[..k], &mut computed[..k]);
+                for (n, (&(x, _), &v)) in missing[..k].iter().zip(&computed).enumerate() {
+                    if n < window {
+                        d[slot[n]] = v;
+                    }
+                    if let Some((lo, row)) = diagonal.as_mut() {
                         if x >= *lo && x - *lo < row.len() {
-                            row[x - *lo] = d[k];
+                            row[x - *lo] = v;
                         }
                     }
                 }
             }
-            for v in &d[..taken] {
-                sum += v;
-            }
-            m += taken;
-            if m < count && sum / count as f64 >= bound {
-                break;
+            for (group, m) in d[..end - start].chunks(4).zip((start..).step_by(4)) {
+                for v in group {
+                    sum += v;
+                }
+                let m = m + group.len();
+                if m < count && sum / count as f64 >= bound {
+                    return sum / count as f64;
+                }
             }
         }
         sum / count as f64

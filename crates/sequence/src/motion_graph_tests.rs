@@ -461,3 +461,65 @@ fn the_half_scan_is_the_whole_scan_bit_for_bit_on_any_threads() {
         assert!(pool.install(|| scan(&c, &sq, tvwin)) == whole, "{threads} threads");
     }
 }
+
+/// Every pose distance, on the AVX2 path and on the fallback, is the plain sequential sum
+/// over the features in feature order, bit for bit: features of many magnitudes (so that
+/// another order of the additions gives other bits, checked), dims that are not multiples
+/// of four, groups of one to four pairs, several passes, a pair repeated.
+#[test]
+fn pose_distances_are_the_sequential_sums_bit_for_bit() {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state =
+            state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        state >> 11
+    };
+    let frames = 37;
+    let mut reordered = 0;
+    for dim in [1, 2, 3, 4, 5, 6, 7, 9, 13, 66, 342] {
+        let values = (0..frames * dim)
+            .map(|_| {
+                let (x, scale) = (next(), next() % 24);
+                (x as f64 / (1u64 << 53) as f64 - 0.5) * f64::powi(2.0, scale as i32 - 12)
+            })
+            .collect();
+        let feats = Features { dim, values };
+        let sequential = |a: usize, b: usize| {
+            let mut acc = 0.0;
+            for (x, y) in feats.row(a).iter().zip(feats.row(b)) {
+                acc += (x - y) * (x - y);
+            }
+            acc
+        };
+        for len in [1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 16, 17, 30] {
+            let mut pairs: Vec<(usize, usize)> = (0..len)
+                .map(|_| ((next() % frames as u64) as usize, (next() % frames as u64) as usize))
+                .collect();
+            if len > 2 {
+                pairs[len - 1] = pairs[0];
+            }
+            let want: Vec<u64> = pairs.iter().map(|&(a, b)| sequential(a, b).to_bits()).collect();
+            let bits = |out: &[f64]| -> Vec<u64> { out.iter().map(|v| v.to_bits()).collect() };
+            let mut out = vec![f64::NAN; len];
+            feats.distances_with(&Scalar, &pairs, &mut out);
+            assert_eq!(bits(&out), want, "fallback, dim {dim}, {len} pairs");
+            #[cfg(target_arch = "x86_64")]
+            if let Some(v3) = V3::try_new() {
+                let mut out = vec![f64::NAN; len];
+                feats.distances_with(&v3, &pairs, &mut out);
+                assert_eq!(bits(&out), want, "AVX2, dim {dim}, {len} pairs");
+            }
+            let mut out = vec![f64::NAN; len];
+            feats.distances(&pairs, &mut out);
+            assert_eq!(bits(&out), want, "dispatched, dim {dim}, {len} pairs");
+            for &(a, b) in &pairs {
+                let mut acc = 0.0;
+                for (x, y) in feats.row(a).iter().zip(feats.row(b)).rev() {
+                    acc += (x - y) * (x - y);
+                }
+                reordered += usize::from(acc.to_bits() != sequential(a, b).to_bits());
+            }
+        }
+    }
+    assert!(reordered > 100, "the features do not tell one order of the sum from another");
+}
