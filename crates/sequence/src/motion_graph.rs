@@ -350,8 +350,41 @@ const CACHE_DIAGONALS: usize = 4096;
 struct PairCache {
     lo: usize,
     len: usize,
-    diagonals: std::collections::HashMap<isize, Vec<f64>>,
+    diagonals: FxHashMap<isize, Vec<f64>>,
 }
+
+/// FxHash (rustc's hasher: a rotate, a xor and a multiply per word) for the search's maps of
+/// frames and diagonals, which are hashed once or more per window distance: the standard
+/// SipHash guards against keys chosen by an adversary, and these are frame numbers. Nothing
+/// is iterated in hash order, so the hasher does not change any result.
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+impl std::hash::Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+
+    fn write_isize(&mut self, x: isize) {
+        self.write_u64(x as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type FxHashMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<FxHasher>>;
 
 impl PairCache {
     /// A cache for the windows of frames `first..first + frames` and of their neighbours.
@@ -368,6 +401,9 @@ impl PairCache {
     }
 }
 
+/// A clip's frames, `[start, end)`.
+type Clip = (usize, usize);
+
 /// Window distances of frame pairs.
 struct Windows<'a> {
     features: &'a Features,
@@ -378,28 +414,25 @@ struct Windows<'a> {
 }
 
 impl Windows<'_> {
-    /// The window's frame pairs inside both clips: `(i + t, j + t)` for the sampled `t`
-    /// (every `stride` from `-half` to `half`) where both frames are inside their clips, as
-    /// the first pair and how many follow it `stride` apart (the clips' bounds cut the
-    /// window to one contiguous run of samples), and the number of samples in a whole window.
-    fn pairs(&self, i: usize, j: usize) -> (usize, usize, usize, usize) {
-        let (si, ei) = (clip_start(self.clip_starts, i), clip_end(self.clip_starts, self.total, i));
-        let (sj, ej) = (clip_start(self.clip_starts, j), clip_end(self.clip_starts, self.total, j));
-        let (mut first, mut count, mut slots) = ((0, 0), 0usize, 0usize);
-        let half = self.half as isize;
-        let mut t = -half;
-        while t <= half {
-            let (a, b) = (i as isize + t, j as isize + t);
-            if a >= si as isize && a < ei as isize && b >= sj as isize && b < ej as isize {
-                if count == 0 {
-                    first = (a as usize, b as usize);
-                }
-                count += 1;
-            }
-            slots += 1;
-            t += self.stride as isize;
+    /// The window's frame pairs inside both clips (`ci` is `i`'s clip, `[start, end)`, `cj`
+    /// is `j`'s): `(i + t, j + t)` for the sampled `t` (every `stride` from `-half` to
+    /// `half`) where both frames are inside their clips, as the first pair and how many
+    /// follow it `stride` apart (the clips' bounds cut the window to one contiguous run of
+    /// samples), and the number of samples in a whole window.
+    fn pairs(&self, i: usize, ci: Clip, j: usize, cj: Clip) -> (usize, usize, usize, usize) {
+        let (half, stride) = (self.half as isize, self.stride as isize);
+        let (i, j) = (i as isize, j as isize);
+        let slots = 2 * half / stride + 1;
+        // The offsets inside both clips, and the samples `-half + k stride` among them.
+        let lo = (-half).max(ci.0 as isize - i).max(cj.0 as isize - j);
+        let hi = half.min(ci.1 as isize - 1 - i).min(cj.1 as isize - 1 - j);
+        let first = (lo + half + stride - 1).div_euclid(stride);
+        let count = if hi < lo { 0 } else { (hi + half).div_euclid(stride) + 1 - first };
+        if count <= 0 {
+            return (0, 0, 0, slots as usize);
         }
-        (first.0, first.1, count, slots)
+        let t = first * stride - half;
+        ((i + t) as usize, (j + t) as usize, count as usize, slots as usize)
     }
 
     /// `D_w(i, j)`: the mean feature distance over the window's frame pairs inside both clips
@@ -421,7 +454,22 @@ impl Windows<'_> {
         bound: f64,
         cache: Option<&mut PairCache>,
     ) -> f64 {
-        let (a, b, count, slots) = self.pairs(i, j);
+        let clip = |f: usize| clips::bounds(self.clip_starts, self.total, f);
+        self.distance_in(i, clip(i), j, clip(j), bound, cache)
+    }
+
+    /// [`Windows::distance_or_above`] with the clips of `i` and `j` given (`[start, end)`),
+    /// so that the search looks each up once rather than per window.
+    fn distance_in(
+        &self,
+        i: usize,
+        ci: Clip,
+        j: usize,
+        cj: Clip,
+        bound: f64,
+        cache: Option<&mut PairCache>,
+    ) -> f64 {
+        let (a, b, count, slots) = self.pairs(i, ci, j, cj);
         // At least half the window inside both clips: a window cut to a frame or two near a
         // clip's end says nothing about how the motion goes on.
         if 2 * count <= slots {
@@ -836,32 +884,34 @@ fn transitions(
         .collect();
     let step = median(steps).max(1e-12);
     let limit = cap * cap * step;
-    let in_clip = |a: usize, b: usize| {
-        clip_start(&motion.clip_starts, a) == clip_start(&motion.clip_starts, b)
-    };
-
     use rayon::prelude::*;
     // Per frame i, its transitions (sorted by partner). Frames in chunks, each chunk's one
     // after another with one cache of pose distances; the values do not depend on what the
     // cache holds, so the result is the same for any number of threads.
     let frame = |i: usize, partners: &[usize], cache: &mut PairCache| -> Vec<Transition> {
+        let clip = |f: usize| clips::bounds(&motion.clip_starts, n, f);
+        let inside = |f: usize, (start, end): Clip| f >= start && f < end;
+        let ci = clip(i);
         // D_w(i, .) once per partner: the slides of nearby candidates cross the same
         // frames (about half the evaluations on the 11,717-frame library were repeats),
         // and the shifted pairs below are mostly frames a slide has crossed.
-        let mut seen: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
-        let mut d_i = |j: usize, cache: &mut PairCache| {
-            *seen.entry(j).or_insert_with(|| w.distance_or_above(i, j, f64::INFINITY, Some(cache)))
+        let mut seen: FxHashMap<usize, f64> = FxHashMap::default();
+        let mut d_i = |j: usize, cj: Clip, cache: &mut PairCache| {
+            *seen
+                .entry(j)
+                .or_insert_with(|| w.distance_in(i, ci, j, cj, f64::INFINITY, Some(cache)))
         };
         let mut found: BTreeSet<usize> = BTreeSet::new();
         for &j0 in partners {
             // Slide j to the local minimum of D_w(i, .) inside its clip.
+            let cj = clip(j0);
             let mut j = j0;
-            let mut dj = d_i(j, cache);
+            let mut dj = d_i(j, cj, cache);
             loop {
                 let mut moved = false;
                 for cand in [j.wrapping_sub(1), j + 1] {
-                    if cand < n && in_clip(cand, j) && cand.abs_diff(i) > tvwin {
-                        let dc = d_i(cand, cache);
+                    if inside(cand, cj) && cand.abs_diff(i) > tvwin {
+                        let dc = d_i(cand, cj, cache);
                         if dc < dj {
                             j = cand;
                             dj = dc;
@@ -881,8 +931,8 @@ fn transitions(
             // each sum stops once it does.
             let local_min_i = [i.wrapping_sub(1), i + 1]
                 .iter()
-                .filter(|&&c| c < n && in_clip(c, i))
-                .all(|&c| w.distance_or_above(c, j, dj, Some(&mut *cache)) >= dj);
+                .filter(|&&c| inside(c, ci))
+                .all(|&c| w.distance_in(c, ci, j, cj, dj, Some(&mut *cache)) >= dj);
             if local_min_i {
                 found.insert(j);
             }
@@ -892,27 +942,30 @@ fn transitions(
         // these some lengths could only be met with many short segments; a shifted
         // landing skips or repeats a few hundredths of a second, is costed by its own
         // window distance, and is taken only when the length needs it.
-        let shifted: BTreeSet<usize> = found
+        // With each its clip (that of the minimum it was shifted from).
+        let shifted: BTreeSet<(usize, Clip)> = found
             .iter()
             .flat_map(|&j| {
+                let cj = clip(j);
                 (-(STRETCH as isize)..=STRETCH as isize)
                     .filter_map(move |d| j.checked_add_signed(d))
-                    .filter(move |&j2| j2 < n && in_clip(j2, j))
+                    .filter(move |&j2| inside(j2, cj))
+                    .map(move |j2| (j2, cj))
             })
             .collect();
         shifted
             .into_iter()
-            .filter_map(|j| {
+            .filter_map(|(j, cj)| {
                 let minimum = found.contains(&j);
                 let to = j + 1;
                 // The landing stays inside j's clip.
-                if to >= clip_end(&motion.clip_starts, n, j) {
+                if to >= cj.1 {
                     return None;
                 }
                 if i.abs_diff(j) <= tvwin || (to < i && to + tvwin >= i) || to == i + 1 {
                     return None;
                 }
-                let ratio = (d_i(j, cache) / step).sqrt();
+                let ratio = (d_i(j, cj, cache) / step).sqrt();
                 if !(ratio.is_finite() && (minimum || ratio * ratio * step <= limit)) {
                     return None;
                 }

@@ -523,3 +523,39 @@ fn pose_distances_are_the_sequential_sums_bit_for_bit() {
     }
     assert!(reordered > 100, "the features do not tell one order of the sum from another");
 }
+
+/// The window's pairs from the clips' bounds are those of walking the window's samples one
+/// by one and keeping the ones inside both clips: every pair of frames of three clips
+/// (one of a single frame), for half-widths and strides that divide and that do not.
+#[test]
+fn window_pairs_are_the_samples_inside_both_clips() {
+    let (clip_starts, total) = (vec![0, 17, 18, 40], 61);
+    let feats = Features { dim: 1, values: vec![0.0; total] };
+    let clip = |f: usize| clips::bounds(&clip_starts, total, f);
+    for (half, stride) in [(1, 1), (3, 1), (4, 2), (12, 2), (5, 3), (6, 4), (2, 5)] {
+        let w = Windows { features: &feats, clip_starts: &clip_starts, total, half, stride };
+        for i in 0..total {
+            for j in 0..total {
+                let ((si, ei), (sj, ej)) = (clip(i), clip(j));
+                let (mut first, mut count, mut slots) = ((0, 0), 0, 0);
+                for t in (-(half as isize)..=half as isize).step_by(stride) {
+                    let (a, b) = (i as isize + t, j as isize + t);
+                    if (si as isize..ei as isize).contains(&a)
+                        && (sj as isize..ej as isize).contains(&b)
+                    {
+                        if count == 0 {
+                            first = (a as usize, b as usize);
+                        }
+                        count += 1;
+                    }
+                    slots += 1;
+                }
+                assert_eq!(
+                    w.pairs(i, clip(i), j, clip(j)),
+                    (first.0, first.1, count, slots),
+                    "({i}, {j}), half {half}, stride {stride}"
+                );
+            }
+        }
+    }
+}
