@@ -355,38 +355,11 @@ struct PairCache {
     diagonals: FxHashMap<isize, Vec<f64>>,
 }
 
-/// FxHash (rustc's hasher: a rotate, a xor and a multiply per word) for the search's maps of
-/// frames and diagonals, which are hashed once or more per window distance: the standard
-/// SipHash guards against keys chosen by an adversary, and these are frame numbers. Nothing
-/// is iterated in hash order, so the hasher does not change any result.
-#[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
-
-impl std::hash::Hasher for FxHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-
-    fn write_usize(&mut self, x: usize) {
-        self.write_u64(x as u64);
-    }
-
-    fn write_isize(&mut self, x: isize) {
-        self.write_u64(x as u64);
-    }
-
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-type FxHashMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<FxHasher>>;
+// The search's maps of frames and diagonals are hashed once or more per window distance:
+// FxHash rather than the standard SipHash, which guards against keys chosen by an adversary
+// (these are frame numbers). Nothing is iterated in hash order, so the hasher does not
+// change any result.
+use rustc_hash::FxHashMap;
 
 impl PairCache {
     /// A cache for the windows of frames `first..first + frames` and of their neighbours.
