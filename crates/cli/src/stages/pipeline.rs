@@ -272,7 +272,8 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
             .with_context(not_written)?;
             Ok(report)
         })();
-        let synced = syncing.join().map_err(|_| anyhow!("the artifacts' sync panicked"))?;
+        // A panic there is a bug, not an input's fault: it goes on as the panic it was.
+        let synced = syncing.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         synced.map_err(|e| crate::OutputError(e.to_string())).with_context(not_written)?;
         made
     })?;
