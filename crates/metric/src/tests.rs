@@ -936,3 +936,96 @@ fn joint_maps_parse_from_their_text_and_say_what_is_wrong() {
         assert_eq!(e, format!("{form}{why}"), "{bad:?}");
     }
 }
+
+// ---------- peak_bytes ----------
+//
+// `peak_bytes` against the memory `nearest` really touches: the peak resident set (Linux's
+// VmHWM, reset through /proc/self/clear_refs) beyond the resident set before the call, each
+// case in a fresh process (this test binary run again on this test alone), since memory the
+// allocator keeps after a free would hide the next case's. The workspace forbids `unsafe`,
+// so no counting allocator; memory never touched is not counted, memory kept after a free
+// is, so the test errs towards failing.
+
+/// `VmRSS` or `VmHWM` of this process, in bytes.
+#[cfg(target_os = "linux")]
+fn status(field: &str) -> u128 {
+    let text = std::fs::read_to_string("/proc/self/status").unwrap();
+    let line = text.lines().find(|l| l.starts_with(field)).unwrap();
+    let kib: u128 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    kib * 1024
+}
+
+/// The bytes resident at the peak of `nearest` beyond those resident before it.
+#[cfg(target_os = "linux")]
+fn measured(mo: &Motion, t: &Tangent, k: usize, pool: &rayon::ThreadPool) -> u128 {
+    pool.install(|| {
+        // 5 resets the peak to the current resident set.
+        std::fs::write("/proc/self/clear_refs", "5").unwrap();
+        let before = status("VmRSS:");
+        let nb = nearest(mo, t, &MetricSettings::new(Metric::L2), k).unwrap();
+        let peak = status("VmHWM:");
+        drop(nb);
+        peak.saturating_sub(before)
+    })
+}
+
+/// Which case a child process measures: `walk K` or `duplicates K`.
+#[cfg(target_os = "linux")]
+const CASE: &str = "RESEQ_PEAK_BYTES_CASE";
+
+#[cfg(target_os = "linux")]
+#[test]
+fn nearest_stays_within_peak_bytes() {
+    if let Ok(case) = std::env::var(CASE) {
+        return measure(&case);
+    }
+    for case in ["walk 10", "walk 64", "duplicates 10", "duplicates 64"] {
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "tests::nearest_stays_within_peak_bytes", "--nocapture"])
+            .env(CASE, case)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        eprint!("{err}");
+        assert!(out.status.success(), "{case}: {err}");
+    }
+}
+
+/// Checks one case against the budget, in this process.
+#[cfg(target_os = "linux")]
+fn measure(case: &str) {
+    let (name, k) = case.split_once(' ').unwrap();
+    let k: usize = k.parse().unwrap();
+    let threads = 2;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    // A random walk (a frame's nearest are its neighbours in time), and a library where two
+    // frames in three are one of 37 poses: hundreds of exact duplicates a row, all inside
+    // the screen's slack, which a row must not hold all of.
+    let n = 20_000;
+    let values: Vec<f64> = if name == "walk" {
+        let mut walk = [0.0f64; 6];
+        noise(1, 6 * n)
+            .chunks(6)
+            .flat_map(|s| {
+                for (w, x) in walk.iter_mut().zip(s) {
+                    *w += 0.05 * x;
+                }
+                walk
+            })
+            .collect()
+    } else {
+        let poses = noise(2, 37 * 6);
+        let free = noise(3, 6 * n);
+        (0..n)
+            .flat_map(|f| {
+                let p = (f * 7919) % 37;
+                if f % 3 == 0 { &free[6 * f..6 * f + 6] } else { &poses[6 * p..6 * p + 6] }.to_vec()
+            })
+            .collect()
+    };
+    let (mo, t) = l2_case(n, values, GlobalDof::Exclude);
+    let got = measured(&mo, &t, k, &pool);
+    let budget = peak_bytes(n, 6, Some(k), threads);
+    eprintln!("{name}, k {k}: {got} bytes of {budget}");
+    assert!(got <= budget, "{name}, k {k}: {got} bytes, budget {budget}");
+}
