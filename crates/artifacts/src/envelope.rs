@@ -365,22 +365,10 @@ impl<W: Write> Write for Hashing<W> {
     }
 }
 
-/// Counts the bytes written to it and drops them.
-struct Counting(u64);
-
-impl Write for Counting {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.0 += buf.len() as u64;
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
 /// Writes the artifact bytes of `(header, payload)` to `out` without holding them in memory:
-/// one encoding pass to learn the body's length (the prefix needs it), one through the
-/// hasher into `out`. The bytes and digest are those of [`encode`].
+/// one encoding pass to learn the body's length (the prefix needs it; into bincode's
+/// `SizeWriter`, which only adds up lengths), one through the hasher into `out`. The bytes
+/// and digest are those of [`encode`].
 fn stream<P: Payload, W: Write>(
     header: &Header,
     payload: &P,
@@ -395,14 +383,12 @@ fn stream<P: Payload, W: Write>(
         bincode::error::EncodeError::Io { inner, .. } => Problem::Write(inner),
         e => Problem::Encode(e.to_string()),
     };
-    let mut counter = Counting(0);
+    // The body's length first (it precedes the body), counted without writing it.
     let body_len = {
-        let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut counter);
-        bincode::serde::encode_into_std_write((header, payload), &mut w, config())
+        let mut size = bincode::enc::write::SizeWriter::default();
+        bincode::serde::encode_into_writer((header, payload), &mut size, config())
             .map_err(encode_err)?;
-        w.flush().map_err(Problem::Write)?;
-        drop(w);
-        counter.0
+        size.bytes_written as u64
     };
     let mut hashing = Hashing { inner: out, hasher: blake3::Hasher::new(), len: 0 };
     {

@@ -47,12 +47,19 @@ pub fn settings_from_flags(flags: &[&str]) -> Result<(RunSettings, RunArgs)> {
 pub fn run(source: &Source, mut settings: RunSettings) -> Result<Chain> {
     let mut times = Vec::new();
     let memory = MemoryOpts { max_memory: settings.max_memory };
-    let motion =
-        timed(&mut times, "parse", || stage_parse(source, &settings.read, settings.format))?;
-    settings.resolve(&motion.payload)?;
+    let (motion_header, motion) =
+        timed(&mut times, "parse", || parse_source(source, &settings.read, settings.format))?;
+    settings.resolve(&motion)?;
     let s = &settings;
-    let (frames, keep) = (motion.payload.frames, s.neighbours);
-    let tangent = timed(&mut times, "tangent", || stage_tangent(&motion, &s.tangent))?;
+    let (frames, keep) = (motion.frames, s.neighbours);
+    // The motion's digest is taken beside the tangent stage (the tangent's header names it).
+    let (motion, tangent) = timed(&mut times, "tangent", || {
+        let (motion, linear) = Loaded::beside(motion_header, motion, |m| {
+            Ok(reseq_tangent::linearise(m, &s.tangent)?)
+        })?;
+        let tangent = Loaded::new(tangent_header(&s.tangent, motion.digest), linear)?;
+        Ok((motion, tangent))
+    })?;
     check_run_memory(frames, tangent.payload.dim, keep, s.geodesic.landmarks, &memory)?;
     let distances =
         timed(&mut times, "metric", || stage_metric(&motion, &tangent, &s.metric, keep))?;
@@ -68,8 +75,17 @@ pub fn run(source: &Source, mut settings: RunSettings) -> Result<Chain> {
         let embedding = timed(&mut times, "mds", || stage_mds_f32(geo, &graph, &s.mds))?;
         (None, embedding)
     } else {
-        let geodesics = timed(&mut times, "geodesic", || stage_geodesic(&graph, &s.geodesic))?;
-        let embedding = timed(&mut times, "mds", || stage_mds(&geodesics, &s.mds))?;
+        let geodesics = timed(&mut times, "geodesic", || {
+            Ok(reseq_geodesic::geodesics(&graph.payload, &s.geodesic)?)
+        })?;
+        // Their digest is taken beside the embedding (whose header names it).
+        let (geodesics, embedding) = timed(&mut times, "mds", || {
+            let header = geodesic_header(&s.geodesic, graph.digest);
+            let (geodesics, embedded) =
+                Loaded::beside(header, geodesics, |g| Ok(reseq_mds::embed(g, &s.mds)?))?;
+            let embedding = Loaded::new(mds_header(&s.mds, geodesics.digest), embedded)?;
+            Ok((geodesics, embedding))
+        })?;
         (Some(geodesics), embedding)
     };
     // What the run keeps in memory through the sequence stage: the pose distances and the

@@ -59,6 +59,22 @@ impl<P: Payload> Loaded<P> {
         crate::safe_io::write_artifact(path, &self.header, &self.payload)
     }
 
+    /// [`Loaded::new`] while `next` works on the payload: the digest streams the encoding
+    /// through one thread, so the next stage has the other cores meanwhile.
+    pub(crate) fn beside<T: Send>(
+        header: Header,
+        payload: P,
+        next: impl FnOnce(&P) -> Result<T> + Send,
+    ) -> Result<(Loaded<P>, T)>
+    where
+        P: Sync,
+    {
+        let (digest, made) =
+            rayon::join(|| artifacts::digest(&header, &payload), || next(&payload));
+        let digest = digest.map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
+        Ok((Loaded { header, payload, digest }, made?))
+    }
+
     /// Writes into a run's staging folder (synced as a whole before it is published).
     pub(crate) fn write_staged(&self, path: &Path) -> Result<()> {
         crate::safe_io::write_staged_artifact(path, &self.header, &self.payload)
@@ -77,6 +93,16 @@ pub(crate) fn stage_parse(
     read: &reseq_mocap::ReadOptions,
     format: Option<InputFormat>,
 ) -> Result<Loaded<Motion>> {
+    let (header, motion) = parse_source(source, read, format)?;
+    Loaded::new(header, motion)
+}
+
+/// [`stage_parse`] before its digest (which `run` takes beside the tangent stage).
+pub(crate) fn parse_source(
+    source: &Source,
+    read: &reseq_mocap::ReadOptions,
+    format: Option<InputFormat>,
+) -> Result<(Header, Motion)> {
     let read = *read;
     let mut header = reseq_mocap::header(&read);
     let motion = match source {
@@ -154,7 +180,7 @@ pub(crate) fn stage_parse(
             reseq_mocap::parse_bvh(bytes, name, &read).map_err(mocap_error)?
         }
     };
-    Loaded::new(header, motion)
+    Ok((header, motion))
 }
 
 /// One clip to parse: its bytes and name, and for an `.amc` its `.asf` (name, bytes).
@@ -189,8 +215,12 @@ pub(crate) fn stage_tangent(
     motion: &Loaded<Motion>,
     s: &reseq_tangent::TangentSettings,
 ) -> Result<Loaded<Tangent>> {
-    let header = reseq_tangent::header(s).input(artifacts::ArtifactKind::Motion, motion.digest);
-    Loaded::new(header, reseq_tangent::linearise(&motion.payload, s)?)
+    Loaded::new(tangent_header(s, motion.digest), reseq_tangent::linearise(&motion.payload, s)?)
+}
+
+/// The tangent artifact's header: its settings and the motion it was made from.
+pub(crate) fn tangent_header(s: &reseq_tangent::TangentSettings, motion: Digest) -> Header {
+    reseq_tangent::header(s).input(artifacts::ArtifactKind::Motion, motion)
 }
 
 /// What the metric stage made: the whole matrix or the nearest-neighbour lists.
@@ -305,16 +335,24 @@ pub(crate) fn stage_geodesic(
     g: &Loaded<Graph>,
     s: &reseq_geodesic::GeodesicSettings,
 ) -> Result<Loaded<Geodesics>> {
-    let header = reseq_geodesic::header(s).input(artifacts::ArtifactKind::Graph, g.digest);
-    Loaded::new(header, reseq_geodesic::geodesics(&g.payload, s)?)
+    Loaded::new(geodesic_header(s, g.digest), reseq_geodesic::geodesics(&g.payload, s)?)
+}
+
+/// The geodesics artifact's header: its settings and the graph it was made from.
+pub(crate) fn geodesic_header(s: &reseq_geodesic::GeodesicSettings, graph: Digest) -> Header {
+    reseq_geodesic::header(s).input(artifacts::ArtifactKind::Graph, graph)
 }
 
 pub(crate) fn stage_mds(
     geo: &Loaded<Geodesics>,
     s: &reseq_mds::MdsSettings,
 ) -> Result<Loaded<Embedding>> {
-    let header = reseq_mds::header(s).input(artifacts::ArtifactKind::Geodesics, geo.digest);
-    Loaded::new(header, reseq_mds::embed(&geo.payload, s)?)
+    Loaded::new(mds_header(s, geo.digest), reseq_mds::embed(&geo.payload, s)?)
+}
+
+/// The embedding's header: its settings and the geodesics it was made from.
+pub(crate) fn mds_header(s: &reseq_mds::MdsSettings, geodesics: Digest) -> Header {
+    reseq_mds::header(s).input(artifacts::ArtifactKind::Geodesics, geodesics)
 }
 
 /// MDS of the f32 geodesics `run` keeps in memory; the embedding's header names the graph
