@@ -565,7 +565,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Candidate partners of each frame (sorted, unique), from the manifold and the poses:
 /// every graph node's non-trivial graph neighbours; and, for up to `SCAN_LIMIT` frames, the
 /// `SCAN_CANDIDATES` best local minima over `j` of the single-frame pose distance (positions
-/// only, in single precision: it only proposes), or above that many frames the
+/// only, in their leading principal axes and single precision: it only proposes; see
+/// [`scan_coordinates`]), or above that many frames the
 /// `EMBEDDING_CANDIDATES` nearest nodes in the embedding.
 fn candidates(
     g: &Graph,
@@ -581,26 +582,7 @@ fn candidates(
         out[fa].extend(g.edges(a).map(|(b, _)| g.frames[b]).filter(|&fb| fb.abs_diff(fa) > tvwin));
     }
     let extra: Vec<Vec<usize>> = if n <= SCAN_LIMIT {
-        let joints = feats.dim / 6;
-        let pos: Vec<f32> = (0..n)
-            .flat_map(|f| {
-                let r = feats.row(f);
-                (0..joints).flat_map(move |k| (0..3).map(move |c| r[6 * k + c] as f32))
-            })
-            .collect();
-        let d3 = 3 * joints;
-        // Centred per coordinate (distances unchanged, the single-precision Gram products
-        // then lose less), |x|^2 per frame, and the products by faer's GEMM in row blocks.
-        let mut centred = pos.clone();
-        for k in 0..d3 {
-            let m = (0..n).map(|f| f64::from(pos[f * d3 + k])).sum::<f64>() / n as f64;
-            for f in 0..n {
-                centred[f * d3 + k] = (f64::from(pos[f * d3 + k]) - m) as f32;
-            }
-        }
-        let sq: Vec<f32> =
-            (0..n).map(|f| centred[f * d3..(f + 1) * d3].iter().map(|x| x * x).sum()).collect();
-        let c = Mat::from_fn(n, d3, |f, k| centred[f * d3 + k]);
+        let (c, sq) = scan_coordinates(feats, n);
         scan(&c, &sq, tvwin)
     } else {
         (0..g.nodes())
@@ -633,6 +615,139 @@ fn candidates(
     out.into_iter().map(|s| s.into_iter().collect()).collect()
 }
 
+/// The scan's coordinates leave out at most this fraction of the positions' total variance.
+const SCAN_RESIDUAL: f64 = 1e-4;
+/// Frames per task of the covariance and the projection (fixed: the bits do not depend on
+/// the threads).
+const PROJECTION_BLOCK: usize = 1024;
+
+/// The coordinates the scan compares frames in, one row per frame, and their squared norms:
+/// the joints' positions (the first half of each feature row), centred, in their leading
+/// principal axes, as few as leave out at most `SCAN_RESIDUAL` of the total variance
+/// (rounded up to a multiple of 8, the f32 lanes of a register).
+///
+/// A skeleton's positions have far fewer independent directions than coordinates (57 points
+/// and 171 coordinates on CMU's, 99.99% of the variance of issue 12's 17 clips in about 42 axes),
+/// and the scan's products cost in proportion to the coordinates: 48 instead of 171 there.
+/// Distances lose at most the left-out variance's part; the scan only proposes (each
+/// partner then slides to the exact window minimum), and of that library's 103,054
+/// transitions 103,014 were the same. Axes of a full (f64) decomposition of the 171 x 171
+/// covariance; if it fails, the centred positions themselves.
+fn scan_coordinates(feats: &Features, n: usize) -> (Mat<f32>, Vec<f32>) {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd::{self_adjoint_evd, self_adjoint_evd_scratch, ComputeEigenvectors};
+    use rayon::prelude::*;
+    let joints = feats.dim / 6;
+    let d3 = 3 * joints;
+    let blocks: Vec<(usize, usize)> =
+        (0..n).step_by(PROJECTION_BLOCK).map(|f| (f, PROJECTION_BLOCK.min(n - f))).collect();
+    // One column per frame (each frame's coordinates contiguous), read from the features
+    // once (they are 6 times larger); then centred per coordinate on the mean (per block,
+    // the blocks in order): distances unchanged, the scan's f32 products then lose less.
+    let mut values = vec![0.0f64; d3 * n];
+    values.par_chunks_mut(d3.max(1)).enumerate().for_each(|(f, column)| {
+        let row = feats.row(f);
+        for (k, c) in column.iter_mut().enumerate() {
+            *c = row[6 * (k / 3) + k % 3];
+        }
+    });
+    let sums: Vec<Vec<f64>> = blocks
+        .par_iter()
+        .map(|&(first, len)| {
+            let mut sum = vec![0.0f64; d3];
+            for column in values[first * d3..(first + len) * d3].chunks_exact(d3.max(1)) {
+                for (s, x) in sum.iter_mut().zip(column) {
+                    *s += x;
+                }
+            }
+            sum
+        })
+        .collect();
+    let mut mean = vec![0.0f64; d3];
+    for sum in &sums {
+        for (m, s) in mean.iter_mut().zip(sum) {
+            *m += s;
+        }
+    }
+    for m in &mut mean {
+        *m /= n.max(1) as f64;
+    }
+    values.par_chunks_mut(d3.max(1)).for_each(|column| {
+        for (c, m) in column.iter_mut().zip(&mean) {
+            *c -= m;
+        }
+    });
+    let centred = faer::MatRef::from_column_major_slice(&values, d3, n);
+    let partial: Vec<Mat<f64>> = blocks
+        .par_iter()
+        .map(|&(first, len)| {
+            let frames = centred.subcols(first, len);
+            let mut cov = Mat::<f64>::zeros(d3, d3);
+            matmul(cov.as_mut(), Accum::Replace, frames, frames.transpose(), 1.0f64, Par::Seq);
+            cov
+        })
+        .collect();
+    let mut cov = Mat::<f64>::zeros(d3, d3);
+    for p in &partial {
+        cov += p;
+    }
+    let mut variances = faer::diag::Diag::<f64>::zeros(d3);
+    let mut axes = Mat::<f64>::zeros(d3, d3);
+    let mut mem = MemBuffer::new(self_adjoint_evd_scratch::<f64>(
+        d3,
+        ComputeEigenvectors::Yes,
+        Par::Seq,
+        Default::default(),
+    ));
+    let decomposed = self_adjoint_evd(
+        cov.as_ref(),
+        variances.as_mut(),
+        Some(axes.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    // faer sorts eigenvalues in nondecreasing order: the leading axes are the last columns.
+    let variances: Vec<f64> = variances.column_vector().iter().rev().map(|&v| v.max(0.0)).collect();
+    let basis = match decomposed {
+        Ok(()) if variances.iter().all(|v| v.is_finite()) => {
+            let m = (leading_axes(&variances, SCAN_RESIDUAL).next_multiple_of(8)).min(d3);
+            Mat::<f64>::from_fn(d3, m, |k, p| axes[(k, d3 - 1 - p)])
+        }
+        _ => Mat::<f64>::identity(d3, d3),
+    };
+    let m = basis.ncols();
+    // The scan's rows: f32 coordinates, the squared norm of each as the scan rounds them.
+    let projected: Vec<Mat<f64>> = blocks
+        .par_iter()
+        .map(|&(first, len)| {
+            let mut out = Mat::<f64>::zeros(len, m);
+            let frames = centred.subcols(first, len).transpose();
+            matmul(out.as_mut(), Accum::Replace, frames, basis.as_ref(), 1.0f64, Par::Seq);
+            out
+        })
+        .collect();
+    let c = Mat::<f32>::from_fn(n, m, |f, p| {
+        projected[f / PROJECTION_BLOCK][(f % PROJECTION_BLOCK, p)] as f32
+    });
+    let sq: Vec<f32> = (0..n).map(|f| (0..m).map(|p| c[(f, p)] * c[(f, p)]).sum()).collect();
+    (c, sq)
+}
+
+/// The fewest leading values (sorted, largest first, non-negative) whose remainder is at
+/// most `residual` of their sum (one when the sum is 0: every frame is the same).
+fn leading_axes(values: &[f64], residual: f64) -> usize {
+    let total: f64 = values.iter().sum();
+    let mut left = total;
+    for (m, v) in values.iter().enumerate() {
+        if left <= residual * total {
+            return m.max(1);
+        }
+        left -= v;
+    }
+    values.len()
+}
+
 /// Block rows of the scan whose products are made at once (then every block's rows are
 /// walked over those columns).
 const SCAN_WAVE: usize = 8;
@@ -659,26 +774,25 @@ fn scan(c: &Mat<f32>, sq: &[f32], tvwin: usize) -> Vec<Vec<usize>> {
         })
         .collect();
     let mut out: Vec<Vec<Vec<usize>>> = vec![Vec::new(); blocks];
+    // Per block of a wave the products of its rows with frames first..n (column-major: column
+    // j - first holds frame j's products with the block's rows), in buffers made once (each
+    // product overwrites what is there).
+    let mut grams: Vec<Mat<f32>> =
+        (0..SCAN_WAVE.min(blocks)).map(|_| Mat::<f32>::zeros(SCAN_BLOCK.min(n), n)).collect();
     for wave in (0..blocks).step_by(SCAN_WAVE) {
         let wave_end = (wave + SCAN_WAVE).min(blocks);
-        // Per block of the wave the products of its rows with frames first..n (column-major:
-        // column j - first holds frame j's products with the block's rows).
-        let upper: Vec<Mat<f32>> = (wave..wave_end)
-            .into_par_iter()
-            .map(|b| {
-                let (first, len) = span(b);
-                let mut gram = Mat::<f32>::zeros(len, n - first);
-                matmul(
-                    gram.as_mut(),
-                    Accum::Replace,
-                    c.as_ref().subrows(first, len),
-                    c.as_ref().subrows(first, n - first).transpose(),
-                    1.0f32,
-                    Par::Seq,
-                );
-                gram
-            })
-            .collect();
+        grams.par_iter_mut().zip(wave..wave_end).for_each(|(gram, b)| {
+            let (first, len) = span(b);
+            matmul(
+                gram.as_mut().submatrix_mut(0, 0, len, n - first),
+                Accum::Replace,
+                c.as_ref().subrows(first, len),
+                c.as_ref().subrows(first, n - first).transpose(),
+                1.0f32,
+                Par::Seq,
+            );
+        });
+        let upper = &grams[..wave_end - wave];
         let done: Vec<Option<Vec<Vec<usize>>>> = scans
             .par_iter_mut()
             .enumerate()
@@ -852,14 +966,16 @@ fn transitions(
     let feats = features(motion);
     let (half, stride) = (window_half(motion.frame_time), window_stride(motion.frame_time));
     let w = Windows { features: &feats, clip_starts: &motion.clip_starts, total: n, half, stride };
+    use rayon::prelude::*;
+    // Each frame's step is its own (the median sorts them): made in parallel, the same list.
     let steps: Vec<f64> = (0..n.saturating_sub(1))
+        .into_par_iter()
         .filter(|&f| clip_end(&motion.clip_starts, n, f) > f + 1)
         .map(|f| w.distance(f, f + 1))
         .filter(|d| d.is_finite())
         .collect();
     let step = median(steps).max(1e-12);
     let limit = cap * cap * step;
-    use rayon::prelude::*;
     // Per frame i, its transitions (sorted by partner). Frames in chunks, each chunk's one
     // after another with one cache of pose distances; the values do not depend on what the
     // cache holds, so the result is the same for any number of threads.
@@ -1003,15 +1119,15 @@ fn decisions(
     short_last: bool,
 ) -> Decisions {
     let n = motion.frames;
-    let mut set: BTreeSet<usize> = trans.iter().map(|t| t.from).collect();
+    let mut frames: Vec<usize> = trans.iter().map(|t| t.from).collect();
     let mut vias: BTreeSet<usize> = BTreeSet::new();
     if let Some(r) = req {
-        set.insert(r.start);
-        set.insert(r.end);
-        set.extend(r.via.iter().copied());
+        frames.extend([r.start, r.end]);
+        frames.extend(r.via.iter().copied());
         vias.extend(r.via.iter().copied());
     }
-    let mut frames: Vec<usize> = set.into_iter().collect();
+    frames.sort_unstable();
+    frames.dedup();
     let real = frames.len();
     let index = |frames: &[usize], f: usize| frames[..real].binary_search(&f).ok();
     let same_clip = |a: usize, b: usize| {
@@ -1027,42 +1143,57 @@ fn decisions(
     }
     // The events an arc that reaches frame `b` may stop at while playing on from it: via
     // frames (and with `end_early`, the end) before `b + dwell`, then the first event at or
-    // after `b + dwell`, all inside b's clip.
-    let stops = |frames: &[usize], b: usize, end_early: bool| -> Vec<usize> {
+    // after `b + dwell`, all inside b's clip; each given to `stop` in that order.
+    // The events that are via frames, and the end's (sorted indices into `frames`).
+    let via_events: Vec<usize> = vias.iter().filter_map(|&f| index(&frames, f)).collect();
+    let end_event = req.and_then(|r| index(&frames, r.end));
+    let stops = |frames: &[usize], b: usize, end_early: bool, stop: &mut dyn FnMut(usize)| {
         let end = clip_end(&motion.clip_starts, n, b);
         let limit = (b + dwell).min(end);
         let (lo, hi) = (
             frames[..real].partition_point(|&f| f < b),
             frames[..real].partition_point(|&f| f < limit),
         );
-        let mut out: Vec<usize> = (lo..hi)
-            .filter(|&y| {
-                let f = frames[y];
-                vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f))
-            })
-            .collect();
+        // The via events in [lo, hi) and the end's (once, if it is one of them too), in
+        // order: what a scan of every event in the range for these would give.
+        let from = via_events.partition_point(|&y| y < lo);
+        let end_here = end_event.filter(|&y| end_early && (lo..hi).contains(&y));
+        let mut end_left = end_here;
+        for &y in via_events[from..].iter().take_while(|&&y| y < hi) {
+            if let Some(e) = end_left.filter(|&e| e <= y) {
+                if e < y {
+                    stop(e);
+                }
+                end_left = None;
+            }
+            stop(y);
+        }
+        if let Some(e) = end_left {
+            stop(e);
+        }
         let first = frames[..real].partition_point(|&f| f < b + dwell);
         if first < real && frames[first] < end {
-            out.push(first);
+            stop(first);
         }
-        out
     };
     // Transitions: land, dwell, then stop at the next event. The last copied segment is a
     // dwell long too (the end is no stop inside the dwell after a landing) unless
     // `short_last`.
     for t in trans {
         let Some(x) = index(&frames, t.from) else { continue };
-        for y in stops(&frames, t.to, short_last) {
+        stops(&frames, t.to, short_last, &mut |y| {
             let len = 1 + frames[y] - t.to;
             arcs.push(Arc { from: x, to: y, len, cost: t.cost, landing: Some(t.to) });
-        }
+        });
     }
     // The virtual start: the first segment plays a dwell before any transition (or stops at
     // the end on the way: a request that needs no transition).
     if let Some(r) = req {
         let v = frames.len();
+        let mut starts = Vec::new();
+        stops(&frames, r.start, true, &mut |y| starts.push(y));
         frames.push(r.start);
-        for y in stops(&frames, r.start, true) {
+        for y in starts {
             if frames[y] == r.start {
                 continue;
             }
@@ -1344,13 +1475,18 @@ fn plan_using(
         (trans, base, scc)
     };
     let mut span_threshold = s.threshold;
+    // The component the threshold was settled with: the first attempt's (same threshold and
+    // dwell), so it is not made again.
+    let mut settled = None;
     while span_threshold * RAISE_STEP <= s.threshold * MAX_RAISE + 1e-9 {
-        let (_, base, scc) = component_of(span_threshold, dwell_frames);
-        if span(motion, &base, &scc) as f64 >= MIN_SPAN * n as f64 {
+        let component = component_of(span_threshold, dwell_frames);
+        if span(motion, &component.1, &component.2) as f64 >= MIN_SPAN * n as f64 {
+            settled = Some(component);
             break;
         }
         span_threshold *= RAISE_STEP;
     }
+    let settled = std::cell::RefCell::new(settled);
     // One attempt at a threshold and a dwell: the request as asked first; only when it cannot
     // be met are its frames moved into the component (a frame there can always be left and
     // reached again).
@@ -1360,7 +1496,11 @@ fn plan_using(
                    short_last: bool,
                    extra: &[usize]|
      -> Result<_, SequenceError> {
-        let (trans, base, scc) = component_of(threshold, dwell);
+        let reuse = threshold == span_threshold && dwell == dwell_frames;
+        let (trans, base, scc) = reuse
+            .then(|| settled.borrow_mut().take())
+            .flatten()
+            .unwrap_or_else(|| component_of(threshold, dwell));
         // Without any cycle of transitions the request can still be plain playback.
         let no_cycle = !scc.iter().any(|&x| x);
         let keep: BTreeSet<usize> =

@@ -1,6 +1,8 @@
 //! The planner's transition search as it was before the window distances were computed four
 //! frame pairs at a time (issue 12), kept verbatim as the baseline that the tests compare the
-//! new code with bit for bit and that `benches/planner.rs` times it against.
+//! new code with bit for bit and that `benches/planner.rs` times it against. (Its scan is in
+//! the positions themselves; the new one in their leading principal axes gives the same
+//! candidates on the tests' clip, not on every library.)
 
 use super::{
     clip_end, clip_start, features, median, Features, Transition, EMBEDDING_CANDIDATES,

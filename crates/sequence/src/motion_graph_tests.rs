@@ -343,6 +343,10 @@ fn candidates_and_transitions_are_the_baselines_bit_for_bit() {
         let (g, e) = chain(m.frames);
         let tvwin = crate::forward_tvwin(&g);
         let feats = features(&m);
+        // The scan proposes in the positions' leading principal axes, the baseline in the
+        // positions: 8 of this clip's 9, the one left out too small (under 1e-4 of the
+        // variance) to move a minimum here. The search after it is the same by design.
+        assert_eq!((scan_coordinates(&feats, m.frames).0.ncols(), feats.dim / 2), (8, 9));
         assert_eq!(
             candidates(&g, &e, &feats, m.frames, tvwin),
             baseline::candidates(&g, &e, &feats, m.frames, tvwin)
@@ -462,6 +466,54 @@ fn the_half_scan_is_the_whole_scan_bit_for_bit_on_any_threads() {
     }
 }
 
+#[test]
+fn leading_axes_leave_out_at_most_the_residual() {
+    assert_eq!(leading_axes(&[4.0, 3.0, 2.0, 1.0], 0.1), 3);
+    assert_eq!(leading_axes(&[4.0, 3.0, 2.0, 1.0], 0.3), 2);
+    assert_eq!(leading_axes(&[4.0, 3.0, 2.0, 1.0], 0.0), 4);
+    assert_eq!(leading_axes(&[0.0, 0.0, 0.0], 1e-4), 1);
+    assert_eq!(leading_axes(&[], 1e-4), 0);
+}
+
+/// Features whose `joints` positions of each frame are `pose(f)` (velocities set to junk,
+/// which the scan must not read).
+fn position_features(n: usize, joints: usize, pose: impl Fn(usize, usize) -> f64) -> Features {
+    let dim = 6 * joints;
+    let mut values = vec![0.0; n * dim];
+    for f in 0..n {
+        for k in 0..3 * joints {
+            values[f * dim + 6 * (k / 3) + k % 3] = pose(f, k);
+            values[f * dim + 6 * (k / 3) + 3 + k % 3] = 1e3 * jitter(3, f, k);
+        }
+    }
+    Features { dim, values }
+}
+
+#[test]
+fn scan_coordinates_keep_the_distances_of_positions_in_few_directions() {
+    // 20 joints (60 coordinates) moving in a 3-dimensional subspace, offset far from the
+    // origin: the scan keeps 8 axes (3 rounded up to the lanes) and the distances.
+    let (n, joints) = (700, 20);
+    let dirs: Vec<[f64; 3]> =
+        (0..3 * joints).map(|k| std::array::from_fn(|a| jitter(11, k, a) - 0.5)).collect();
+    let latent = |f: usize, a: usize| (f as f64 * 0.01 * (a + 1) as f64).sin() * (3 - a) as f64;
+    let pose = |f: usize, k: usize| 40.0 + (0..3).map(|a| dirs[k][a] * latent(f, a)).sum::<f64>();
+    let feats = position_features(n, joints, pose);
+    let (c, sq) = scan_coordinates(&feats, n);
+    assert_eq!((c.nrows(), c.ncols()), (n, 8));
+    for (f, g) in [(0, 1), (5, 400), (699, 3), (123, 456)] {
+        let exact: f64 = (0..3 * joints).map(|k| (pose(f, k) - pose(g, k)).powi(2)).sum();
+        let scanned: f64 = (0..8).map(|p| f64::from(c[(f, p)] - c[(g, p)]).powi(2)).sum();
+        assert!((scanned - exact).abs() <= 1e-4 * exact.max(1e-3), "{f} {g}: {scanned} {exact}");
+        let norm: f32 = (0..8).map(|p| c[(f, p)] * c[(f, p)]).sum();
+        assert_eq!(sq[f], norm);
+    }
+    // Positions in every direction keep every coordinate (9, not rounded up past it).
+    let feats = position_features(300, 3, |f, k| jitter(5, f, k));
+    let (c, _) = scan_coordinates(&feats, 300);
+    assert_eq!(c.ncols(), 9);
+}
+
 /// Every pose distance, on the AVX2 path and on the fallback, is the plain sequential sum
 /// over the features in feature order, bit for bit: features of many magnitudes (so that
 /// another order of the additions gives other bits, checked), dims that are not multiples
@@ -558,4 +610,113 @@ fn window_pairs_are_the_samples_inside_both_clips() {
             }
         }
     }
+}
+
+/// [`decisions`] as it was before its stops were found without scanning every event in the
+/// dwell (the reference for the test below).
+fn decisions_reference(
+    motion: &Motion,
+    trans: &[Transition],
+    req: Option<&Request>,
+    dwell: usize,
+    short_last: bool,
+) -> Vec<(usize, usize, usize, u64, Option<usize>)> {
+    let n = motion.frames;
+    let mut set: BTreeSet<usize> = trans.iter().map(|t| t.from).collect();
+    let mut vias: BTreeSet<usize> = BTreeSet::new();
+    if let Some(r) = req {
+        set.insert(r.start);
+        set.insert(r.end);
+        set.extend(r.via.iter().copied());
+        vias.extend(r.via.iter().copied());
+    }
+    let mut frames: Vec<usize> = set.into_iter().collect();
+    let real = frames.len();
+    let index = |frames: &[usize], f: usize| frames[..real].binary_search(&f).ok();
+    let same_clip = |a: usize, b: usize| {
+        clip_start(&motion.clip_starts, a) == clip_start(&motion.clip_starts, b)
+    };
+    let mut arcs = Vec::new();
+    for x in 0..real.saturating_sub(1) {
+        let (f, next) = (frames[x], frames[x + 1]);
+        if same_clip(f, next) {
+            arcs.push((x, x + 1, next - f, 0.0f64.to_bits(), None));
+        }
+    }
+    let stops = |frames: &[usize], b: usize, end_early: bool| -> Vec<usize> {
+        let end = clip_end(&motion.clip_starts, n, b);
+        let limit = (b + dwell).min(end);
+        let (lo, hi) = (
+            frames[..real].partition_point(|&f| f < b),
+            frames[..real].partition_point(|&f| f < limit),
+        );
+        let mut out: Vec<usize> = (lo..hi)
+            .filter(|&y| {
+                let f = frames[y];
+                vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f))
+            })
+            .collect();
+        let first = frames[..real].partition_point(|&f| f < b + dwell);
+        if first < real && frames[first] < end {
+            out.push(first);
+        }
+        out
+    };
+    for t in trans {
+        let Some(x) = index(&frames, t.from) else { continue };
+        for y in stops(&frames, t.to, short_last) {
+            arcs.push((x, y, 1 + frames[y] - t.to, t.cost.to_bits(), Some(t.to)));
+        }
+    }
+    if let Some(r) = req {
+        let v = frames.len();
+        frames.push(r.start);
+        for y in stops(&frames, r.start, true) {
+            if frames[y] != r.start {
+                arcs.push((v, y, frames[y] - r.start, 0.0f64.to_bits(), None));
+            }
+        }
+    }
+    arcs
+}
+
+#[test]
+fn decision_arcs_are_the_scans_of_every_event_in_the_dwell() {
+    let mut m = clip();
+    m.clip_starts = vec![0, 55, 100];
+    let n = m.frames;
+    // Transitions from and to frames all over the clips, many landing near vias and the end.
+    let trans: Vec<Transition> = (0..400)
+        .map(|k| {
+            let from = (jitter(1, k, 0) * n as f64) as usize;
+            let to = (jitter(2, k, 0) * n as f64) as usize;
+            Transition { from, to, ratio: 1.0, cost: 1.0 + jitter(3, k, 0) }
+        })
+        .collect();
+    let via_sets: [&[usize]; 4] = [&[], &[30], &[30, 34, 60, 61, 99], &[12, 40]];
+    let mut with_stops = 0;
+    for via in via_sets {
+        for (start, end) in [(10, 40), (40, 12), (60, 61), (99, 30)] {
+            for dwell in [0, 3, 12] {
+                for short_last in [false, true] {
+                    let req = Request { start, end, via };
+                    for req in [None, Some(&req)] {
+                        let d = decisions(&m, &trans, req, dwell, short_last);
+                        let got: Vec<_> = d
+                            .arcs
+                            .iter()
+                            .map(|a| (a.from, a.to, a.len, a.cost.to_bits(), a.landing))
+                            .collect();
+                        assert_eq!(
+                            got,
+                            decisions_reference(&m, &trans, req, dwell, short_last),
+                            "via {via:?} {start} -> {end} dwell {dwell} {short_last}"
+                        );
+                        with_stops += got.len();
+                    }
+                }
+            }
+        }
+    }
+    assert!(with_stops > 0);
 }
