@@ -200,20 +200,26 @@ impl Scene {
 
 /// World bounds over all frames of all panels: min and max per axis.
 fn bounds(panels: &[Sequence]) -> Result<([f64; 3], [f64; 3]), RenderError> {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for s in panels {
-        for &f in &s.frames {
-            for p in points(&kinematics::motion_pose(s.motion, f)) {
-                if p.iter().all(|v| v.is_finite()) {
-                    for a in 0..3 {
-                        lo[a] = lo[a].min(p[a]);
-                        hi[a] = hi[a].max(p[a]);
-                    }
-                }
-            }
+    use rayon::prelude::*;
+    let empty = || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let widen = |(mut lo, mut hi): ([f64; 3], [f64; 3]), p: [f64; 3]| {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
         }
-    }
+        (lo, hi)
+    };
+    // Every frame's pose (a whole library's, for the source panel) in parallel: minima and
+    // maxima of finite numbers do not depend on the order they are taken in.
+    let (lo, hi) = panels
+        .par_iter()
+        .flat_map(|s| s.frames.par_iter().map(move |&f| (s.motion, f)))
+        .map(|(motion, f)| {
+            points(&kinematics::motion_pose(motion, f))
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .fold(empty(), widen)
+        })
+        .reduce(empty, |a, (lo, hi)| widen(widen(a, lo), hi));
     if lo.iter().chain(&hi).any(|v| !v.is_finite()) {
         return Err(RenderError::Empty("no finite joint positions to frame".into()));
     }
@@ -387,7 +393,8 @@ fn draw_panel(motion: &Motion, frame: usize, scene: &Scene, shot: &Shot) -> Pixm
 /// How many rendered frames a jump stays highlighted.
 const HOLD: usize = 6;
 
-/// GIF frames drawn and coded in parallel at a time (a batch of 640x240 pictures is 5 MB).
+/// GIF frames drawn and coded in parallel at a time (a batch of 640x240 pictures is 5 MB,
+/// its panels at most 20 MB).
 const PREVIEW_BATCH: usize = 32;
 
 /// The animated GIF of `panels` side by side, looping forever.
@@ -486,22 +493,36 @@ fn preview_gif_in_batches(
     }
 
     let palette = palette();
-    // One GIF frame's palette indices: its panels drawn side by side.
-    let picture = |shots: &[(usize, Shot)]| -> Result<Vec<u8>, RenderError> {
-        let mut frame = Pixmap::new(total_w, ph)
-            .ok_or_else(|| RenderError::Setting("cannot make the GIF picture".into()))?;
+    let blank = || {
+        Pixmap::new(total_w, ph)
+            .ok_or_else(|| RenderError::Setting("cannot make the GIF picture".into()))
+    };
+    // The backdrop: every panel's background side by side, and its indices.
+    let mut backdrop = blank()?;
+    let (row, panel_row) = (4 * total_w as usize, 4 * pw as usize);
+    for (to, from) in backdrop
+        .data_mut()
+        .chunks_exact_mut(row)
+        .zip(scene.background.data().chunks_exact(panel_row))
+    {
+        for panel in to.chunks_exact_mut(panel_row) {
+            panel.copy_from_slice(from);
+        }
+    }
+    let backdrop_index = palette.index(&backdrop);
+    // One GIF frame's palette indices: its panels (drawn) side by side.
+    let picture = |drawn: &[&Pixmap]| -> Result<Vec<u8>, RenderError> {
+        let mut frame = blank()?;
         // Every panel is opaque (a white background drawn over), so placing it is copying
         // its rows: the pixels source-over blending would give, without the blending.
-        let (row, panel_row) = (4 * total_w as usize, 4 * pw as usize);
-        for (p, (s, (i, shot))) in panels.iter().zip(shots).enumerate() {
-            let panel = draw_panel(s.motion, s.frames[*i], &scene, shot);
+        for (p, panel) in drawn.iter().enumerate() {
             let rows =
                 frame.data_mut().chunks_exact_mut(row).zip(panel.data().chunks_exact(panel_row));
             for (to, from) in rows {
                 to[p * panel_row..(p + 1) * panel_row].copy_from_slice(from);
             }
         }
-        Ok(palette.index(&frame))
+        Ok(palette.index_over(&frame, backdrop.data(), &backdrop_index))
     };
     // Drawing and LZW coding are most of the time and every frame's are independent: they
     // run in parallel, `batch` frames at a time (so that only a batch of pictures is
@@ -515,8 +536,40 @@ fn preview_gif_in_batches(
         enc.set_repeat(gif::Repeat::Infinite).map_err(|e| encode_err("GIF", e))?;
         let mut previous: Option<Vec<u8>> = None;
         for batch in plan.chunks(batch.max(1)) {
-            let indices: Vec<Vec<u8>> =
-                batch.par_iter().map(|(shots, _)| picture(shots)).collect::<Result<_, _>>()?;
+            // Each different panel of the batch drawn once (a pure function of its pose and
+            // labels): a panel holding its last pose, or a still stretch, is the same picture
+            // frame after frame.
+            let mut unique: Vec<(usize, &(usize, Shot))> = Vec::new();
+            let mut seen: std::collections::HashMap<(usize, usize, &str, Option<&str>), usize> =
+                std::collections::HashMap::new();
+            let which: Vec<Vec<usize>> = batch
+                .iter()
+                .map(|(shots, _)| {
+                    shots
+                        .iter()
+                        .enumerate()
+                        .map(|(p, shot)| {
+                            let (i, Shot { counter, jump, .. }) = shot;
+                            let key = (p, *i, counter.as_str(), jump.as_deref());
+                            *seen.entry(key).or_insert_with(|| {
+                                unique.push((p, shot));
+                                unique.len() - 1
+                            })
+                        })
+                        .collect()
+                })
+                .collect();
+            let drawn: Vec<Pixmap> = unique
+                .par_iter()
+                .map(|&(p, (i, shot))| {
+                    let s = &panels[p];
+                    draw_panel(s.motion, s.frames[*i], &scene, shot)
+                })
+                .collect();
+            let indices: Vec<Vec<u8>> = which
+                .par_iter()
+                .map(|w| picture(&w.iter().map(|&u| &drawn[u]).collect::<Vec<_>>()))
+                .collect::<Result<_, _>>()?;
             let coded: Vec<gif::Frame<'static>> = (0..batch.len())
                 .into_par_iter()
                 .map(|k| {
@@ -620,29 +673,28 @@ fn delta_frame(
     let Some(prev) = previous.filter(|p| p.len() == now.len()) else {
         return frame(0, 0, w, h, None, now.to_vec());
     };
-    let (wu, hu) = (usize::from(w), usize::from(h));
-    let (mut x0, mut x1, mut y0, mut y1) = (wu, 0, hu, 0);
-    for y in 0..hu {
-        for x in 0..wu {
-            let i = y * wu + x;
-            if prev[i] != now[i] {
-                x0 = x0.min(x);
-                x1 = x1.max(x);
-                y0 = y0.min(y);
-                y1 = y1.max(y);
-            }
+    let wu = usize::from(w);
+    // The changed rectangle, row by row: an unchanged row is one slice comparison, and in a
+    // changed one the first and last changed pixels bound it.
+    let (mut x0, mut x1, mut y0, mut y1) = (wu, 0, usize::MAX, 0);
+    for (y, (p, q)) in prev.chunks_exact(wu).zip(now.chunks_exact(wu)).enumerate() {
+        if p == q {
+            continue;
         }
+        let first = p.iter().zip(q).position(|(a, b)| a != b).unwrap_or(0);
+        let last = p.iter().zip(q).rposition(|(a, b)| a != b).unwrap_or(0);
+        (x0, x1) = (x0.min(first), x1.max(last));
+        (y0, y1) = (y0.min(y), y);
     }
-    if x0 > x1 {
+    if y0 == usize::MAX {
         // Nothing changed: one transparent pixel keeps the frame (and its delay).
         (x0, x1, y0, y1) = (0, 0, 0, 0);
     }
     let mut buffer = Vec::with_capacity((x1 - x0 + 1) * (y1 - y0 + 1));
     for y in y0..=y1 {
-        for x in x0..=x1 {
-            let i = y * wu + x;
-            buffer.push(if prev[i] == now[i] { TRANSPARENT } else { now[i] });
-        }
+        let row = y * wu + x0..y * wu + x1 + 1;
+        let changed = prev[row.clone()].iter().zip(&now[row]);
+        buffer.extend(changed.map(|(&a, &b)| if a == b { TRANSPARENT } else { b }));
     }
     let (dw, dh) = ((x1 - x0 + 1) as u16, (y1 - y0 + 1) as u16);
     frame(x0 as u16, y0 as u16, dw, dh, Some(TRANSPARENT), buffer)
@@ -674,34 +726,72 @@ fn palette() -> &'static Palette {
         rgb.extend([0, 0, 0]);
         let entries: Vec<[i32; 3]> =
             rgb.chunks(3).map(|c| [i32::from(c[0]), i32::from(c[1]), i32::from(c[2])]).collect();
-        let mut lut = vec![0u8; 32 * 32 * 32];
-        for (key, slot) in lut.iter_mut().enumerate() {
-            let q = [(key >> 10) & 31, (key >> 5) & 31, key & 31].map(|v| (v * 255 / 31) as i32);
-            let mut best = (i32::MAX, 0usize);
-            for (n, e) in entries.iter().enumerate().take(usize::from(TRANSPARENT)) {
-                let d = (0..3).map(|a| (e[a] - q[a]).pow(2)).sum::<i32>();
-                // Strictly smaller: ties go to the lower index.
-                if d < best.0 {
-                    best = (d, n);
-                }
-            }
-            *slot = best.1 as u8;
-        }
+        let lut = (0..32 * 32 * 32).map(|key| nearest_entry(&entries, lut_colour(key))).collect();
         Palette { rgb, lut }
     })
 }
 
+/// The colour a lookup key stands for (5 bits per channel, stretched to 0..=255).
+fn lut_colour(key: usize) -> [i32; 3] {
+    [(key >> 10) & 31, (key >> 5) & 31, key & 31].map(|v| (v * 255 / 31) as i32)
+}
+
+/// The palette entry nearest to `q` (squared distance; ties to the lower index), the
+/// transparent slot excluded. The cube's part is per channel: its squared distance is a sum
+/// of one term per channel, so the nearest level of each (the lower one on a tie) gives the
+/// nearest entry of the cube, and the lowest index among equals. Then the greys, which come
+/// after the cube, replace it only when strictly nearer. (This is the search over every
+/// entry, 36 times fewer terms: a test compares the two on every key.)
+fn nearest_entry(entries: &[[i32; 3]], q: [i32; 3]) -> u8 {
+    let level = |v: i32| {
+        let mut best = (i32::MAX, 0usize);
+        for l in 0..6 {
+            let d = (51 * l as i32 - v).pow(2);
+            if d < best.0 {
+                best = (d, l);
+            }
+        }
+        best
+    };
+    let [(dr, r), (dg, g), (db, b)] = q.map(level);
+    let mut best = (dr + dg + db, 36 * r + 6 * g + b);
+    for (n, e) in entries.iter().enumerate().take(usize::from(TRANSPARENT)).skip(216) {
+        let d = (0..3).map(|a| (e[a] - q[a]).pow(2)).sum::<i32>();
+        if d < best.0 {
+            best = (d, n);
+        }
+    }
+    best.1 as u8
+}
+
 impl Palette {
     fn index(&self, pm: &Pixmap) -> Vec<u8> {
-        pm.data()
-            .chunks_exact(4)
-            .map(|px| {
-                let key = (usize::from(px[0] >> 3) << 10)
-                    | (usize::from(px[1] >> 3) << 5)
-                    | usize::from(px[2] >> 3);
-                self.lut.get(key).copied().unwrap_or(0)
-            })
-            .collect()
+        pm.data().chunks_exact(4).map(|px| self.lookup(px)).collect()
+    }
+
+    fn lookup(&self, px: &[u8]) -> u8 {
+        let key = (usize::from(px[0] >> 3) << 10)
+            | (usize::from(px[1] >> 3) << 5)
+            | usize::from(px[2] >> 3);
+        self.lut.get(key).copied().unwrap_or(0)
+    }
+
+    /// [`Palette::index`] of `pm`, given a picture `under` of the same size and its indices:
+    /// most of a preview's picture is its backdrop, so a run of 16 pixels the same as the
+    /// backdrop's takes the backdrop's indices (the index is a function of the pixel alone).
+    fn index_over(&self, pm: &Pixmap, under: &[u8], under_index: &[u8]) -> Vec<u8> {
+        const RUN: usize = 16;
+        let data = pm.data();
+        let mut out = Vec::with_capacity(data.len() / 4);
+        let runs = data.chunks(4 * RUN).zip(under.chunks(4 * RUN)).zip(under_index.chunks(RUN));
+        for ((pixels, backdrop), indices) in runs {
+            if pixels == backdrop {
+                out.extend_from_slice(indices);
+            } else {
+                out.extend(pixels.chunks_exact(4).map(|px| self.lookup(px)));
+            }
+        }
+        out
     }
 }
 
@@ -944,6 +1034,24 @@ mod tests {
         assert_eq!(nice(23.0), 20.0);
         assert_eq!(nice(4.0), 5.0);
         assert_eq!(nice(80.0), 100.0);
+    }
+
+    #[test]
+    fn the_lookup_is_the_nearest_entry_of_the_whole_palette() {
+        let p = palette();
+        let entries: Vec<[i32; 3]> =
+            p.rgb.chunks(3).map(|c| [i32::from(c[0]), i32::from(c[1]), i32::from(c[2])]).collect();
+        for key in 0..32 * 32 * 32 {
+            let q = lut_colour(key);
+            let mut best = (i32::MAX, 0usize);
+            for (n, e) in entries.iter().enumerate().take(usize::from(TRANSPARENT)) {
+                let d = (0..3).map(|a| (e[a] - q[a]).pow(2)).sum::<i32>();
+                if d < best.0 {
+                    best = (d, n);
+                }
+            }
+            assert_eq!(usize::from(p.lut[key]), best.1, "key {key}");
+        }
     }
 
     #[test]
