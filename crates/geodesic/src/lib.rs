@@ -91,7 +91,8 @@ pub enum GeodesicError {
 
 /// An upper bound of the bytes the geodesic stage allocates for `n` nodes (`landmarks`: L
 /// sources, or None for all pairs) on `threads` worker threads: the `L x n` (or `n x n`)
-/// result, the landmark search's rows, and per thread Dijkstra's scratch, counted as 64
+/// result, the landmark search's rows (from 64 even landmarks on, hubs' `f64` rows up to
+/// half as many), and per thread Dijkstra's scratch, counted as 64
 /// bytes per node: the queue holds each node at most once (8 bytes) with a 4-byte slot per
 /// node, and `all_pairs_f32` adds two `f64` rows (16), 28 bytes in all (the 64 date from a
 /// lazy-deletion heap and are kept as a margin). `all_pairs_f32`'s `f32` result is half of
@@ -103,7 +104,10 @@ pub fn peak_bytes(n: usize, landmarks: Option<usize>, threads: usize) -> u128 {
     let heap = threads.max(1) as u128 * n as u128 * 4 * 16;
     match landmarks {
         None => matrix_bytes(n, n) + heap,
-        Some(l) => matrix_bytes(l.min(n), n) + matrix_bytes(3, n) + heap,
+        Some(l) => {
+            let rows = matrix_bytes(l.min(n), n);
+            rows + rows / LANDMARKS_PER_HUB as u128 + matrix_bytes(3, n) + heap
+        }
     }
 }
 
@@ -375,6 +379,26 @@ fn unreachable_in(g: &Graph, from: usize, row: &[f64]) -> Option<GeodesicError> 
     })
 }
 
+/// From this many evenly chosen landmarks on, their rows come from hubs' rows (see
+/// [`separators`]) when the graph has small separators: a Dijkstra from each coarse hub, and
+/// per landmark (and per fine hub) a search of its own cell and a few passes of
+/// `min(x, a + y)` over hubs' rows, instead of a Dijkstra over the whole graph per landmark.
+/// Each entry is then a real `f64` path sum added in another order than Dijkstra's (the
+/// module notes of [`separators`]: about 1e-15 relative).
+const HUB_LANDMARKS_MIN: usize = 64;
+/// Fine cells of the landmarks' hubs. All pairs want small cells (each row's local search is
+/// repeated `n` times); a few hundred landmarks do not repay the fine hubs' rows of small
+/// cells. 500 landmarks, the geodesic rows with 200, 400, 800 and 1600 nodes per cell:
+/// 161, 121, 88 and 117 ms on issue 12's 11,717-node library (about 16 cells), 356, 335,
+/// 128 and 129 ms on the 13,471-node Daz library (one run each, 2 cores); with 16 cells 85
+/// and 121-126 ms, against 181 and 219-237 ms of one Dijkstra per landmark (two runs).
+const LANDMARK_CELLS: usize = 16;
+const DEFAULT_PARTITION: separators::Partition = separators::Partition::DEFAULT;
+/// ... and while there are at least this many landmarks per hub: the hubs' `f64` rows are
+/// then at most half the landmarks' own, the memory [`peak_bytes`] allows for them (a 200k
+/// -frame library's many hubs would not fit beside 500 landmark rows).
+const LANDMARKS_PER_HUB: usize = 2;
+
 /// [`LandmarkChoice::Even`]: nodes `floor(i n / count)`, distinct since `count <= n`, the
 /// first node 0 (so a disconnected graph is reported from node 0, as by the other routes).
 fn even_landmarks(
@@ -385,13 +409,25 @@ fn even_landmarks(
 ) -> Result<(Vec<f64>, Vec<usize>), GeodesicError> {
     let n = csr.nodes();
     let sources: Vec<usize> = (0..count).map(|i| i * n / count).collect();
-    let mut values = vec![f64::INFINITY; size];
+    if count >= HUB_LANDMARKS_MIN {
+        // Row 0 decides connectivity (the error every route reports) and the first centre.
+        let mut queue = Queue::new(n);
+        let mut row0 = vec![f64::INFINITY; n];
+        dijkstra(csr, 0, &mut row0, &mut queue);
+        disconnected(g, row0.iter().position(|v| v.is_infinite()).map(|to| (0, to)))?;
+        if let Some(values) = hub_landmark_rows(csr, &row0, &sources, &mut queue) {
+            return Ok((values, sources));
+        }
+    }
+    // Zeroed pages come from the allocator untouched: each row's task fills its own.
+    let mut values = vec![0.0; size];
     let first_unreachable = values
         .par_chunks_mut(n)
         .zip(&sources)
         .map_init(
             || Queue::new(n),
             |queue, (row, &src)| {
+                row.fill(f64::INFINITY);
                 dijkstra(csr, src, row, queue);
                 row.iter().position(|v| v.is_infinite()).map(|to| (src, to))
             },
@@ -400,6 +436,31 @@ fn even_landmarks(
         .min();
     disconnected(g, first_unreachable)?;
     Ok((values, sources))
+}
+
+/// The rows of `sources` from hubs' rows (`row0`: node 0's row of the connected graph), or
+/// `None` when the graph has no small separators or too many hubs for their rows to fit.
+fn hub_landmark_rows(
+    csr: &Csr,
+    row0: &[f64],
+    sources: &[usize],
+    queue: &mut Queue,
+) -> Option<Vec<f64>> {
+    let n = csr.nodes();
+    let partition = separators::Partition {
+        nodes_per_cell: n.div_ceil(LANDMARK_CELLS).max(DEFAULT_PARTITION.nodes_per_cell),
+        ..DEFAULT_PARTITION
+    };
+    let hubs = separators::hubs(csr, row0, queue, partition)
+        .filter(|h| h.hubs.len() * LANDMARKS_PER_HUB <= sources.len())?;
+    let rows = separators::hub_rows(csr, &hubs);
+    // Every entry is written by its row's task (zeroed pages are not touched before).
+    let mut values = vec![0.0; sources.len() * n];
+    values.par_chunks_mut(n).zip(sources).for_each_init(
+        || separators::Search::new(n),
+        |search, (row, &src)| separators::full_row(csr, &hubs, &rows, src, row, search),
+    );
+    Some(values)
 }
 
 /// [`LandmarkChoice::MaxMin`]: one Dijkstra after another, each next landmark the node

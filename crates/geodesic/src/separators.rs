@@ -130,7 +130,7 @@ pub(super) fn hubs(g: &Csr, row0: &[f64], queue: &mut Queue, p: Partition) -> Op
 }
 
 /// One node's search: its local distances, the nodes touched, the hubs reached and kept.
-struct Search {
+pub(super) struct Search {
     queue: Queue,
     local: Vec<f64>,
     touched: Vec<u32>,
@@ -139,7 +139,7 @@ struct Search {
 }
 
 impl Search {
-    fn new(n: usize) -> Search {
+    pub fn new(n: usize) -> Search {
         Search {
             queue: Queue::new(n),
             local: vec![f64::INFINITY; n],
@@ -199,6 +199,22 @@ pub(super) fn row(
     out[..src].fill(f32::INFINITY);
     for (o, &v) in out[src..].iter_mut().zip(&s.row[src..]) {
         *o = v as f32;
+    }
+}
+
+/// The whole `f64` row of `src` (a hub's is its row in `rows`), for the landmark rows.
+pub(super) fn full_row(
+    g: &Csr,
+    hubs: &Hubs,
+    rows: &[f64],
+    src: usize,
+    out: &mut [f64],
+    search: &mut Search,
+) {
+    let n = g.nodes();
+    match hubs.slot[src] {
+        ABSENT => borrow(g, &hubs.slot, hubs.hubs.len() as u32, rows, src, 0, out, search),
+        k => out.copy_from_slice(&rows[k as usize * n..(k as usize + 1) * n]),
     }
 }
 

@@ -429,6 +429,39 @@ fn f32_storage_is_the_f64_matrix_rounded_on_a_synthetic_graph() {
     assert_f32_is_close(&compact.values, &full.values);
 }
 
+/// From 64 even landmarks on, on a graph with small separators, the rows come from hubs'
+/// rows (170 hubs here: at most half the landmarks): each within 1e-12 of the all-pairs row (the order of a path's additions is all that
+/// differs), the same bits on one thread, the landmark block exactly symmetric.
+#[test]
+fn landmark_rows_through_hubs_are_the_all_pairs_rows() {
+    let g = synthetic::bench_graph(3200);
+    let n = g.nodes();
+    let full = all_pairs(&g).unwrap();
+    let csr = Csr::new(&g);
+    let sources: Vec<usize> = (0..352).map(|i| i * n / 352).collect();
+    let rows = hub_landmark_rows(&csr, &full.values[..n], &sources, &mut Queue::new(n))
+        .expect("a curve's kNN graph has small separators");
+    let geo = landmarks(&g, 352, LandmarkChoice::Even).unwrap();
+    assert_eq!(geo.sources.as_deref(), Some(&sources[..]));
+    for (i, &s) in sources.iter().enumerate() {
+        for b in 0..n {
+            let (x, y) = (rows[i * n + b], full.get(s, b));
+            assert!((x - y).abs() <= 1e-12 * y.max(1.0), "row {s} col {b}: {x} vs {y}");
+            // Off the landmark block, the stage's rows are these.
+            if !sources.contains(&b) {
+                assert_eq!(geo.get(i, b).to_bits(), x.to_bits());
+            }
+        }
+    }
+    for i in 0..352 {
+        for j in 0..352 {
+            assert_eq!(geo.get(i, sources[j]).to_bits(), geo.get(j, sources[i]).to_bits());
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    assert_eq!(pool.install(|| landmarks(&g, 352, LandmarkChoice::Even).unwrap()), geo);
+}
+
 /// The same on random graphs of every small size (strip counts 1 and 2, partial strips),
 /// through separators of 3-node cells.
 #[test]
