@@ -44,6 +44,10 @@ const FULL_DECOMPOSITION_MAX_NODES: usize = 2000;
 /// to the full decomposition up to this many nodes (seconds to a minute), and fails beyond.
 const FALLBACK_MAX_NODES: usize = 6000;
 
+/// Nodes placed per task by Landmark MDS (their coordinates stay in cache while every
+/// landmark's row goes by).
+const PLACEMENT_NODES: usize = 256;
+
 /// An eigenvalue at or below this fraction of `l_1` counts as zero (METHOD section 6).
 const ZERO_EIGENVALUE: f64 = 1e-9;
 
@@ -289,15 +293,28 @@ fn landmark_embed(
     let mu: Vec<f64> = (0..l)
         .map(|i| block.values[i * l..(i + 1) * l].iter().map(|v| v * v).sum::<f64>() / l as f64)
         .collect();
+    // y_a[p]: the sum over landmarks i, in order, of v_p[i] (delta_a[i] - mu_i), for a block
+    // of nodes at a time, landmark by landmark (so each landmark's row is read along, not
+    // down its columns; every sum still adds its terms in the order of i).
     let mut all = vec![0.0; n * m];
-    all.par_chunks_mut(m).enumerate().for_each(|(a, y)| {
-        for (p, yp) in y.iter_mut().enumerate() {
-            let mut dot = 0.0;
-            for i in 0..l {
-                let d = g.values[i * n + a];
-                dot += vectors[(i, p)] * (d * d - mu[i]);
+    let v: Vec<f64> =
+        (0..l).flat_map(|i| (0..m).map(move |p| (i, p))).map(|ip| vectors[ip]).collect();
+    all.par_chunks_mut(m * PLACEMENT_NODES).enumerate().for_each(|(block, y)| {
+        let first = block * PLACEMENT_NODES;
+        for i in 0..l {
+            let row = &g.values[i * n + first..i * n + first + y.len() / m];
+            let vi = &v[i * m..(i + 1) * m];
+            for (&d, ya) in row.iter().zip(y.chunks_exact_mut(m)) {
+                let centred = d * d - mu[i];
+                for (yp, &vp) in ya.iter_mut().zip(vi) {
+                    *yp += vp * centred;
+                }
             }
-            *yp = -0.5 * dot * inv[p];
+        }
+        for ya in y.chunks_exact_mut(m) {
+            for (yp, &ip) in ya.iter_mut().zip(&inv) {
+                *yp = -0.5 * *yp * ip;
+            }
         }
     });
     // Sign convention on all nodes' coordinates.
@@ -335,9 +352,19 @@ fn check_landmarks(g: &Geodesics, sources: &[usize]) -> Result<Geodesics, MdsErr
     if g.values.len() != l.saturating_mul(n) {
         return Err(MdsError::Shape { found: g.values.len(), nodes: n });
     }
-    if let Some((e, &v)) = g.values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0))
-    {
-        return Err(MdsError::BadValue { a: e / n, b: e % n, value: v });
+    // Per landmark row in parallel: whether every entry is finite and non-negative, and the
+    // largest; the first bad entry in row-major order is then the one a scan finds.
+    let good = |v: &f64| (0.0..f64::INFINITY).contains(v);
+    let rows: Vec<(bool, f64)> = g
+        .values
+        .par_chunks(n.max(1))
+        .map(|row| (row.iter().all(good), row.iter().copied().fold(0.0f64, f64::max)))
+        .collect();
+    if let Some(i) = rows.iter().position(|&(ok, _)| !ok) {
+        let row = &g.values[i * n..(i + 1) * n];
+        if let Some((b, &value)) = row.iter().enumerate().find(|(_, v)| !good(v)) {
+            return Err(MdsError::BadValue { a: i, b, value });
+        }
     }
     if let Some(&a) = sources.iter().find(|&&a| a >= n) {
         return Err(MdsError::Shape { found: a, nodes: n });
@@ -349,7 +376,8 @@ fn check_landmarks(g: &Geodesics, sources: &[usize]) -> Result<Geodesics, MdsErr
     let block = Geodesics { frames: sources.to_vec(), values, sources: None };
     check_geodesics(&block)?;
     // Every node's squared distances enter the placement too: bound them like the block.
-    let max = g.values.iter().fold(0.0f64, |a, &b| a.max(b));
+    // The largest entry (finite and non-negative by now: any order gives it).
+    let max = rows.iter().map(|r| r.1).fold(0.0f64, f64::max);
     let limit = (f64::MAX / (4.0 * n.max(l) as f64)).sqrt();
     if max >= limit {
         return Err(MdsError::TooLarge { max, nodes: n, limit });

@@ -585,6 +585,19 @@ fn bad_landmark_rows_are_errors() {
     let mut bad = lm.clone();
     bad.values[1] = f64::NAN;
     assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::BadValue { .. })));
+    // The first bad entry in row-major order is the one named.
+    let mut bad = lm.clone();
+    bad.values[3] = -1.0; // landmark row 1, node 0
+    bad.values[5] = f64::INFINITY; // row 1, node 2
+    assert!(matches!(
+        embed(&bad, &MdsSettings::default()),
+        Err(MdsError::BadValue { a: 1, b: 0, value }) if value == -1.0
+    ));
+    bad.values[2] = f64::INFINITY; // row 0, node 2
+    assert!(matches!(
+        embed(&bad, &MdsSettings::default()),
+        Err(MdsError::BadValue { a: 0, b: 2, .. })
+    ));
     let mut bad = lm.clone();
     bad.values[0] = 1.0; // landmark 0 at distance 1 of itself
     assert!(matches!(embed(&bad, &MdsSettings::default()), Err(MdsError::NonzeroDiagonal { .. })));
