@@ -501,13 +501,18 @@ impl Centred {
         for m in &mut mean {
             *m /= n as f64;
         }
-        let values: Vec<f64> = values
-            .chunks_exact(dim.max(1))
-            .take(n)
-            .flat_map(|row| row.iter().zip(&mean).map(|(v, m)| v - m))
-            .collect();
-        let values = if dim == 0 { Vec::new() } else { values };
+        // Each row centred, and its squared norm, on its own: in parallel, the same bits.
+        let mut centred = vec![0.0; if dim == 0 { 0 } else { n * dim }];
+        centred.par_chunks_mut(dim.max(1)).zip(values.par_chunks(dim.max(1))).for_each(
+            |(out, row)| {
+                for ((o, v), m) in out.iter_mut().zip(row).zip(&mean) {
+                    *o = v - m;
+                }
+            },
+        );
+        let values = centred;
         let sq = (0..n)
+            .into_par_iter()
             .map(|i| dot(&values[i * dim..(i + 1) * dim], &values[i * dim..(i + 1) * dim]))
             .collect();
         Centred { n, dim, values, sq }
@@ -547,10 +552,16 @@ impl Centred {
     /// candidates are ranked exactly, the result is the same.
     fn nearest(&self, k: usize) -> Vec<Vec<(f64, u32)>> {
         let (n, dim) = (self.n, self.dim);
-        let c = Mat::<f32>::from_fn(n, dim, |i, d| self.values[i * dim + d] as f32);
-        // Squared norms of the rounded rows, summed in f64: the screen's own |a'|^2.
-        let sq: Vec<f64> =
-            (0..n).map(|i| (0..dim).map(|d| f64::from(c[(i, d)]).powi(2)).sum::<f64>()).collect();
+        // The rows rounded to f32 (row-major, made in parallel; the GEMM packs its operands
+        // whatever their layout), and their squared norms summed in f64: the screen's own
+        // |a'|^2.
+        let rounded: Vec<f32> = self.values.par_iter().map(|&v| v as f32).collect();
+        let c = faer::MatRef::from_row_major_slice(&rounded, n, dim);
+        let sq: Vec<f64> = rounded
+            .par_chunks(dim.max(1))
+            .map(|row| row.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>())
+            .collect();
+        let sq = if dim == 0 { vec![0.0; n] } else { sq };
         let sq_max = self.sq.iter().copied().fold(0.0, f64::max);
         // Rounding the rows to f32 moves |a - b|^2 by at most about 4 u (|a|^2 + |b|^2), the
         // f32 products by 2 dim u |a| |b|, and the direct f64 sum is far tighter: gamma

@@ -631,8 +631,13 @@ pub fn quality(
     if unit <= 0.0 {
         return Err(QualityError::StillReference);
     }
-    let steps: Vec<f64> =
-        step_distances(output, &joints, &clip_ranges(output)).iter().map(|d| d / unit).collect();
+    // A clip scored against itself has its steps already.
+    let output_steps = if same {
+        reference_frame_steps.iter().flatten().copied().collect()
+    } else {
+        step_distances(output, &joints, &clip_ranges(output))
+    };
+    let steps: Vec<f64> = output_steps.iter().map(|d| d / unit).collect();
     let discontinuity_max = steps.iter().copied().fold(0.0, f64::max);
 
     let foot_height = settings.foot_height.unwrap_or(CONTACT_FRACTION_OF_H * output.height);
