@@ -752,25 +752,30 @@ fn leading_axes(values: &[f64], residual: f64) -> usize {
 /// walked over those columns).
 const SCAN_WAVE: usize = 8;
 
-/// The scan's minima of every frame (see [`RowScan`]) from the centred positions `c` (one row
-/// per frame) and their squared norms `sq`.
+/// The scan's minima of every frame (see [`RowMinima`]) from the centred positions `c` (one
+/// row per frame) and their squared norms `sq`.
 ///
 /// The products are symmetric bit for bit: each is one dot product of two rows, summed in
 /// the same order whichever of the two is the left operand (a product of two numbers is the
 /// same either way round), so only those of each block of rows with the frames from the
 /// block on are made (half of all), by faer's GEMM; the columns below a block come from the
-/// blocks above it, transposed. Blocks are made a wave of `SCAN_WAVE` at a time, in parallel;
-/// then each block's rows walk on over the wave's columns, in parallel over blocks and in
-/// column order within each, so the result is the same for any number of threads.
+/// blocks above it. Blocks are made a wave of `SCAN_WAVE` at a time, in parallel; then each
+/// block's rows walk on over the wave's columns, in parallel over blocks and in column
+/// order within each row, so the result is the same for any number of threads.
+///
+/// A block's products are stored one column per frame after its first (the products of
+/// that frame with the block's rows), so a block below reads each of its rows' products with
+/// the block's frames as one contiguous run; its own columns are transposed a tile of
+/// `SCAN_BLOCK` at a time so that each row walks along contiguous values too.
 fn scan(c: &Mat<f32>, sq: &[f32], tvwin: usize) -> Vec<Vec<usize>> {
     use rayon::prelude::*;
     let n = sq.len();
     let blocks = n.div_ceil(SCAN_BLOCK);
     let span = |b: usize| (b * SCAN_BLOCK, SCAN_BLOCK.min(n - b * SCAN_BLOCK));
-    let mut scans: Vec<RowScan> = (0..blocks)
+    let mut scans: Vec<Vec<RowMinima>> = (0..blocks)
         .map(|b| {
             let (first, len) = span(b);
-            RowScan::new(&sq[first..first + len], first, n, tvwin)
+            (first..first + len).map(|i| RowMinima::new(i, sq[i], tvwin)).collect()
         })
         .collect();
     let mut out: Vec<Vec<Vec<usize>>> = vec![Vec::new(); blocks];
@@ -797,34 +802,39 @@ fn scan(c: &Mat<f32>, sq: &[f32], tvwin: usize) -> Vec<Vec<usize>> {
             .par_iter_mut()
             .enumerate()
             .skip(wave)
-            .map(|(b, scan)| {
+            .map(|(b, rows)| {
                 let (first, len) = span(b);
-                // The wave's blocks above this one: their rows are this block's columns, the
-                // products of each transposed into `tile` (column jj at jj * len).
-                let mut tile = vec![0.0f32; SCAN_BLOCK * len];
+                // The wave's blocks above this one: their rows are this block's columns, and
+                // column `first - k_first + r` of their products is row r's run over them.
                 for k in wave..wave_end.min(b) {
                     let (k_first, k_len) = span(k);
                     let g = &upper[k - wave];
-                    for r in 0..len {
+                    for (r, row) in rows.iter_mut().enumerate() {
                         let products = &g.col_as_slice(first - k_first + r)[..k_len];
-                        for (jj, &p) in products.iter().enumerate() {
-                            tile[jj * len + r] = p;
-                        }
-                    }
-                    for jj in 0..k_len {
-                        let j = k_first + jj;
-                        scan.column(j, sq[j], &tile[jj * len..(jj + 1) * len]);
+                        row.columns(k_first, &sq[k_first..k_first + k_len], products);
                     }
                 }
                 if b >= wave_end {
                     return None;
                 }
-                // This block's own products: every column from its first frame on.
+                // This block's own products: every column from its first frame on, a tile
+                // of columns at a time transposed into rows (row r's run at r * SCAN_BLOCK).
                 let g = &upper[b - wave];
-                for (j, &sq_j) in sq.iter().enumerate().skip(first) {
-                    scan.column(j, sq_j, g.col_as_slice(j - first));
+                let mut tile = vec![0.0f32; SCAN_BLOCK * len];
+                for tile_first in (first..n).step_by(SCAN_BLOCK) {
+                    let width = SCAN_BLOCK.min(n - tile_first);
+                    for jj in 0..width {
+                        let products = &g.col_as_slice(tile_first - first + jj)[..len];
+                        for (r, &p) in products.iter().enumerate() {
+                            tile[r * SCAN_BLOCK + jj] = p;
+                        }
+                    }
+                    for (r, row) in rows.iter_mut().enumerate() {
+                        let run = &tile[r * SCAN_BLOCK..r * SCAN_BLOCK + width];
+                        row.columns(tile_first, &sq[tile_first..tile_first + width], run);
+                    }
                 }
-                Some(std::mem::replace(scan, RowScan::new(&[], 0, 0, 0)).finish())
+                Some(std::mem::take(rows).into_iter().map(|row| row.finish(n)).collect())
             })
             .collect();
         for (b, d) in done.into_iter().enumerate() {
@@ -846,7 +856,7 @@ fn total_key(x: f32) -> i32 {
 /// For each row `r` of a block of the scan (frame `first + r`, its products with every frame
 /// in `gram`'s row `r`), the frames `j` (`|j - i| > tvwin`) where the distance
 /// `|x_i|^2 + |x_j|^2 - 2 x_i.x_j` has a local minimum over `j`, the `SCAN_CANDIDATES`
-/// smallest (ties: the lower frame): [`RowScan`] over every column of `gram`.
+/// smallest (ties: the lower frame): [`RowMinima`] over every column of `gram`.
 #[cfg(test)]
 fn scan_block(
     gram: &Mat<f32>,
@@ -855,101 +865,120 @@ fn scan_block(
     first: usize,
     tvwin: usize,
 ) -> Vec<Vec<usize>> {
-    let mut scan = RowScan::new(sq_rows, first, sq.len(), tvwin);
-    for (j, &sq_j) in sq.iter().enumerate() {
-        scan.column(j, sq_j, gram.col_as_slice(j));
-    }
-    scan.finish()
+    let n = sq.len();
+    let row_of = |r: usize| -> Vec<f32> { (0..n).map(|j| gram[(r, j)]).collect() };
+    (0..sq_rows.len())
+        .map(|r| {
+            let mut row = RowMinima::new(first + r, sq_rows[r], tvwin);
+            let products = row_of(r);
+            // In runs of uneven lengths, as the scan's blocks and tiles cut them.
+            let mut j = 0;
+            for run in [1, SCAN_BLOCK, 7].into_iter().cycle() {
+                if j >= n {
+                    break;
+                }
+                let end = (j + run).min(n);
+                row.columns(j, &sq[j..end], &products[j..end]);
+                j = end;
+            }
+            row.finish(n)
+        })
+        .collect()
 }
 
-/// The scan of a block of rows (frames `first..first + len`) over the columns `j = 0..n` in
-/// order: per row the two previous distances and the best minima so far. The products come
-/// one column at a time, each column's for every row of the block (from the block's own
-/// products or, for a column below the block, from that column's block's products, the same
-/// bits: see [`candidates`]); a column's distances are first compared with each row's worst
-/// kept minimum all at once, and only the few below it looked at further.
-struct RowScan<'a> {
-    sq_rows: &'a [f32],
-    first: usize,
-    n: usize,
+/// The scan of one frame `i`'s row over the columns `j = 0..n` in order, given in runs of
+/// at most `SCAN_BLOCK` (from a block's own products or, for columns below the block, from
+/// that column's block's products: the same bits, see [`scan`]): the row's last two
+/// distances and its best minima so far. Each run's distances are first compared with the
+/// worst kept minimum all at once, and only a run with one below it looked at further.
+struct RowMinima {
+    i: usize,
+    sq_i: f32,
     tvwin: usize,
     /// The next column expected.
     next: usize,
-    best: Vec<Vec<(f32, usize)>>,
-    /// Per row the key of the worst kept minimum once the list is full (else above any key).
-    worst: Vec<i32>,
-    /// Per row the distances at j - 2 and j - 1, and at j.
-    before: Vec<f32>,
-    prev: Vec<f32>,
-    cur: Vec<f32>,
+    best: Vec<(f32, usize)>,
+    /// The key of the worst kept minimum once the list is full (else above any key).
+    worst: i32,
+    /// The distances at `next - 2` and `next - 1` (infinite before the first column, so
+    /// that frame 0 is a minimum on its left).
+    before: f32,
+    prev: f32,
 }
 
-impl<'a> RowScan<'a> {
-    fn new(sq_rows: &'a [f32], first: usize, n: usize, tvwin: usize) -> Self {
-        let len = sq_rows.len();
-        RowScan {
-            sq_rows,
-            first,
-            n,
+impl RowMinima {
+    fn new(i: usize, sq_i: f32, tvwin: usize) -> Self {
+        RowMinima {
+            i,
+            sq_i,
             tvwin,
             next: 0,
-            best: vec![Vec::with_capacity(SCAN_CANDIDATES + 1); len],
-            worst: vec![i32::MAX; len],
-            before: vec![0.0; len],
-            prev: vec![0.0; len],
-            cur: vec![0.0; len],
+            best: Vec::with_capacity(SCAN_CANDIDATES + 1),
+            worst: i32::MAX,
+            before: f32::INFINITY,
+            prev: f32::INFINITY,
         }
     }
 
-    /// Column `j` (the next one): `sq_j = |x_j|^2` and the products `x_i.x_j` of the rows.
-    fn column(&mut self, j: usize, sq_j: f32, gram: &[f32]) {
-        debug_assert_eq!(j, self.next);
-        for ((o, &g), &sq_r) in self.cur.iter_mut().zip(gram).zip(self.sq_rows) {
-            *o = sq_r + sq_j - 2.0 * g;
-        }
-        if j > 0 {
-            self.decide(j - 1, true);
-        }
-        std::mem::swap(&mut self.before, &mut self.prev);
-        std::mem::swap(&mut self.prev, &mut self.cur);
-        self.next = j + 1;
-    }
-
-    /// Frame `f` is decided once the distances after it are known (`after`: they are, in
-    /// `cur`; else `f` is the last frame).
-    fn decide(&mut self, f: usize, after: bool) {
-        let (prev, worst) = (&self.prev, &self.worst);
-        let any = prev.iter().zip(worst).fold(false, |any, (&v, &w)| any | (total_key(v) < w));
-        if !any {
+    /// Columns `first..first + sq.len()` (the next ones): `sq = |x_j|^2` and the products
+    /// `x_i.x_j`. Frames `first - 1 ..` up to the run's second last are decided (each once
+    /// the distance after it is known).
+    fn columns(&mut self, first: usize, sq: &[f32], products: &[f32]) {
+        debug_assert_eq!(first, self.next);
+        let m = products.len();
+        debug_assert!(m <= SCAN_BLOCK && sq.len() == m);
+        if m == 0 {
             return;
         }
-        for r in 0..self.sq_rows.len() {
-            let v = self.prev[r];
-            if total_key(v) >= self.worst[r] || f.abs_diff(self.first + r) <= self.tvwin {
-                continue;
+        // The run's distances after the two before it: e[t + 1] is frame first - 1 + t.
+        let mut e = [0.0f32; SCAN_BLOCK + 2];
+        e[0] = self.before;
+        e[1] = self.prev;
+        for ((o, &s), &p) in e[2..m + 2].iter_mut().zip(sq).zip(products) {
+            *o = self.sq_i + s - 2.0 * p;
+        }
+        // Frame first - 1 (none before the first column) and the run's frames but its last.
+        let from = usize::from(first == 0);
+        let worst = self.worst;
+        let any = e[from + 1..m + 1].iter().fold(false, |any, &v| any | (total_key(v) < worst));
+        if any {
+            for t in from..m {
+                self.offer(first + t - 1, e[t + 1], e[t], e[t + 2]);
             }
-            let local = (f == 0 || v <= self.before[r]) && (!after || v <= self.cur[r]);
-            if !local {
-                continue;
-            }
-            let list = &mut self.best[r];
-            // After every kept entry of the same distance: those have lower frames.
-            let at = list.partition_point(|x| x.0.total_cmp(&v).is_le());
-            list.insert(at, (v, f));
-            list.truncate(SCAN_CANDIDATES);
-            if list.len() == SCAN_CANDIDATES {
-                self.worst[r] = total_key(list[SCAN_CANDIDATES - 1].0);
-            }
+        }
+        if m >= 2 {
+            (self.before, self.prev) = (e[m], e[m + 1]);
+        } else if m == 1 {
+            (self.before, self.prev) = (self.prev, e[2]);
+        }
+        self.next = first + m;
+    }
+
+    /// Frame `f` at distance `v` between distances `left` and `right` (infinite where there
+    /// is none): kept when it is a local minimum among the best, outside the time window.
+    fn offer(&mut self, f: usize, v: f32, left: f32, right: f32) {
+        if total_key(v) >= self.worst || f.abs_diff(self.i) <= self.tvwin {
+            return;
+        }
+        if !(v <= left && v <= right) {
+            return;
+        }
+        // After every kept entry of the same distance: those have lower frames.
+        let at = self.best.partition_point(|x| x.0.total_cmp(&v).is_le());
+        self.best.insert(at, (v, f));
+        self.best.truncate(SCAN_CANDIDATES);
+        if self.best.len() == SCAN_CANDIDATES {
+            self.worst = total_key(self.best[SCAN_CANDIDATES - 1].0);
         }
     }
 
-    /// The rows' minima, once every column has come.
-    fn finish(mut self) -> Vec<Vec<usize>> {
-        debug_assert_eq!(self.next, self.n);
-        if self.n > 0 {
-            self.decide(self.n - 1, false);
+    /// The row's minima, once all `n` columns have come: the last frame decided too.
+    fn finish(mut self, n: usize) -> Vec<usize> {
+        debug_assert_eq!(self.next, n);
+        if n > 0 {
+            self.offer(n - 1, self.prev, self.before, f32::INFINITY);
         }
-        self.best.into_iter().map(|list| list.into_iter().map(|(_, j)| j).collect()).collect()
+        self.best.into_iter().map(|(_, j)| j).collect()
     }
 }
 
@@ -1393,12 +1422,12 @@ pub fn peak_bytes(motion: &Motion, g: &Graph, threads: usize) -> u128 {
     let candidates = n * 48 + pairs * (32 + 32 + 48 + 16);
     let threads = threads.max(1) as u128;
     let scan = if motion.frames <= SCAN_LIMIT {
-        // Positions, centred copy and the matrix of them (f32), |x|^2; per thread a row
-        // block of Gram products, and (at most) one row's local minima.
         // Positions, centred copy and the matrix of them (f32), |x|^2; a wave of row blocks'
-        // products with the frames after them, and per frame its scan's state (three
+        // products with the frames after them, and per frame its scan's state (its last two
         // distances, the worst key and a list of minima).
-        n * (3 * 3 * points * 4 + 4) + SCAN_WAVE as u128 * SCAN_BLOCK as u128 * n * 4 + n * 128
+        let per_row = std::mem::size_of::<RowMinima>() + (SCAN_CANDIDATES + 1) * 16;
+        n * (3 * 3 * points * 4 + 4 + per_row as u128)
+            + SCAN_WAVE as u128 * SCAN_BLOCK as u128 * n * 4
     } else {
         threads * n * 16
     };
