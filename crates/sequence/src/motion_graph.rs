@@ -23,7 +23,10 @@
 //!    them form a directed graph; it is pruned to its largest strongly connected component, so
 //!    that playback never reaches a dead end. A start that cannot reach it, or an end it cannot
 //!    reach, moves to the nearest frame that can, and the path's notes say so.
-//! 6. **Planning.** Without a length, the cheapest path (ties: fewer frames). With a length `N`,
+//! 6. **Planning.** Without a length, the cheapest path (ties: fewer frames); when the end is
+//!    the start or after it in the same clip and no via frame is asked, that is the clip's own
+//!    playback (it costs nothing, every transition at least a positive penalty), and steps
+//!    3 to 5 are skipped. With a length `N`,
 //!    dynamic programming over (stage, decision frame, frames so far) finds the cheapest path
 //!    whose length is within 2% of `N` (ties: nearer `N`, then shorter).
 //! 7. **Variety.** The cheapest path of a long request repeats the cheapest loop. From
@@ -1479,9 +1482,9 @@ fn plan_using(
     for &v in &s.via {
         crate::node_of(g, "via", v)?;
     }
-    if s.min_frames.is_none() && s.via.is_empty() && s.start == s.end {
+    if let Some(frames) = plain_playback(motion, s) {
         return Ok(Path {
-            frames: vec![s.start],
+            frames,
             waypoints: vec![s.start, s.end],
             cost: 0.0,
             jumps: 0,
@@ -1489,6 +1492,36 @@ fn plan_using(
             notes: Vec::new(),
         });
     }
+    search_and_route(g, e, motion, s, max_table_bytes, transitions)
+}
+
+/// The frames of a request that the source's own playback meets at no cost, which no path
+/// with a transition can match: no length and no via frames asked, and the end the start or
+/// after it in the same clip, with a positive penalty (every transition then costs at least
+/// the penalty: `ratio + penalty`, scaled up by the jitter, and the ratio is not negative).
+/// The cheapest path of the search is then always that playback (every request of this kind
+/// can be met by it), so the transitions of the whole clip or library are not searched for.
+fn plain_playback(motion: &Motion, s: &SequenceSettings) -> Option<Vec<usize>> {
+    if s.min_frames.is_some() || !s.via.is_empty() {
+        return None;
+    }
+    let same_clip =
+        clip_start(&motion.clip_starts, s.start) == clip_start(&motion.clip_starts, s.end);
+    let playable = s.start == s.end || (s.penalty > 0.0 && s.start < s.end && same_clip);
+    playable.then(|| (s.start..=s.end).collect())
+}
+
+/// [`plan_using`] after its checks: the transitions, the threshold and dwell settled, the
+/// route, the variety visits.
+fn search_and_route(
+    g: &Graph,
+    e: &Embedding,
+    motion: &Motion,
+    s: &SequenceSettings,
+    max_table_bytes: u128,
+    transitions: TransitionSearch,
+) -> Result<Path, SequenceError> {
+    let n = motion.frames;
     let tvwin = crate::forward_tvwin(g);
     let dwell_frames = (s.dwell / motion.frame_time).round() as usize;
     let all = transitions(g, e, motion, s, tvwin, s.threshold * MAX_RAISE_FOR_REQUEST);

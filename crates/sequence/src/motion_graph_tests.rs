@@ -720,3 +720,44 @@ fn decision_arcs_are_the_scans_of_every_event_in_the_dwell() {
     }
     assert!(with_stops > 0);
 }
+
+#[test]
+fn a_request_plain_playback_meets_is_the_searched_path_without_the_search() {
+    for m in variants() {
+        let (g, e) = chain(m.frames);
+        let last = m.frames - 1;
+        let clip_end = |f: usize| {
+            let next = m.clip_starts.iter().find(|&&c| c > f);
+            next.map_or(last, |&c| c - 1)
+        };
+        for (start, end) in [(10, 40), (0, clip_end(0)), (33, 34), (60, clip_end(60)), (7, 7)] {
+            for (seed, penalty, threshold) in [(0, 2.0, 12.0), (5, 0.5, 1.0), (9, 2.0, 0.2)] {
+                let s = SequenceSettings { seed, penalty, threshold, ..settings(start, end, None) };
+                let planned = plan(&g, &e, &m, &s).unwrap();
+                let searched = search_and_route(&g, &e, &m, &s, u128::MAX, transitions).unwrap();
+                let what =
+                    format!("{start}..{end} seed {seed} penalty {penalty}, {:?}", m.clip_starts);
+                assert_eq!(planned.frames, (start..=end).collect::<Vec<_>>(), "{what}");
+                assert_eq!(
+                    (&planned.frames, &planned.waypoints, planned.cost, planned.jumps),
+                    (&searched.frames, &searched.waypoints, searched.cost, searched.jumps),
+                    "{what}"
+                );
+                // The search may say that it raised the threshold (for transitions the path
+                // does not take); nothing else.
+                assert!(planned.notes.is_empty(), "{what}");
+                assert!(searched.notes.iter().all(|n| n.starts_with("threshold raised")), "{what}");
+            }
+        }
+        // Not plain playback: these are searched (an end before the start, in another clip,
+        // a length, no penalty).
+        let plain = |s: &SequenceSettings| plain_playback(&m, s).is_some();
+        assert!(!plain(&settings(40, 10, None)));
+        assert!(!plain(&settings(10, 40, Some(31))));
+        assert!(!plain(&SequenceSettings { penalty: 0.0, ..settings(10, 40, None) }));
+        assert!(!plain(&SequenceSettings { via: vec![20], ..settings(10, 40, None) }));
+        if m.clip_starts.len() > 1 {
+            assert!(!plain(&settings(10, 60, None)));
+        }
+    }
+}
