@@ -949,11 +949,8 @@ impl RowMinima {
                 self.offer(first + t - 1, e[t + 1], e[t], e[t + 2]);
             }
         }
-        if m >= 2 {
-            (self.before, self.prev) = (e[m], e[m + 1]);
-        } else if m == 1 {
-            (self.before, self.prev) = (self.prev, e[2]);
-        }
+        // The run's last two distances (with one column, e[1] is the previous `prev`).
+        (self.before, self.prev) = (e[m], e[m + 1]);
         self.next = first + m;
     }
 
