@@ -1,6 +1,9 @@
-//! What the shipped binary links, read from `cargo tree --locked --offline`: bvh_anim (and the
+//! What the shipped binary links, read from `cargo tree --locked`: bvh_anim (and the
 //! lexical crates with soundness advisories it pulls) only with the non-default feature
 //! `reseq-mocap/bvh-anim-cross-check`, and none of faer's unused defaults (npyz -> pest).
+//!
+//! Not `--offline`: the cross-check feature's packages are not in a fresh package cache (the
+//! default build never downloads them), so cargo may fetch them here, from the locked tree.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -11,7 +14,7 @@ fn cli_tree(features: &[&str]) -> Vec<String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
     let mut cmd = Command::new(cargo);
-    cmd.args(["tree", "--locked", "--offline", "-p", "reseq-cli", "-e", "normal,build"])
+    cmd.args(["tree", "--locked", "-p", "reseq-cli", "-e", "normal,build"])
         .args(["--prefix", "none", "--format", "{p}", "--manifest-path"])
         .arg(root.join("Cargo.toml"));
     for f in features {

@@ -2,8 +2,10 @@
 //! Cargo.lock declares a newer `rust-version` than the workspace does, every member inherits
 //! the workspace's value, and the README promises the same toolchain.
 //!
-//! Reads `cargo metadata --format-version 1 --locked --offline`: every locked package, for
-//! every target platform, with the `rust-version` its own manifest declares. (A package that
+//! Reads `cargo metadata --format-version 1 --locked`: every locked package, for every target
+//! platform, with the `rust-version` its own manifest declares. Not `--offline`: other
+//! platforms' packages are not in a fresh package cache (a build never downloads them), so
+//! cargo may fetch them here, from the locked tree. (A package that
 //! declares none cannot be checked this way; the README's Dependencies section says so.)
 #![allow(clippy::unwrap_used)]
 
@@ -74,14 +76,14 @@ fn locked_tree_fits_the_workspace_rust_version() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
     let out = Command::new(&cargo)
-        .args(["metadata", "--format-version", "1", "--locked", "--offline", "--manifest-path"])
+        .args(["metadata", "--format-version", "1", "--locked", "--manifest-path"])
         .arg(root.join("Cargo.toml"))
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "cargo metadata --locked --offline failed (run `cargo fetch --locked` once to download \
-         every locked package, including other platforms'): {}",
+        "cargo metadata --locked failed (it reads every locked package, other platforms' too, \
+         and downloads those the package cache lacks): {}",
         String::from_utf8_lossy(&out.stderr)
     );
     let metadata: Value = serde_json::from_slice(&out.stdout).unwrap();
