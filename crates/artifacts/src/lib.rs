@@ -14,6 +14,7 @@
 pub mod clips;
 mod envelope;
 pub mod euler;
+pub mod floor;
 pub mod input;
 pub mod kinematics;
 pub mod memory;

@@ -8,8 +8,8 @@
 //!   rotation can be written) and the two legs must not share a joint. No profile: nothing
 //!   is done.
 //! - **Contact** of a foot at output frame `t` is read from the SOURCE frame `frames[t]`: the
-//!   foot is within [`CONTACT_HEIGHT`] `H` of the source's lowest foot height (both feet, all
-//!   frames: the quality figure's rule) and its horizontal speed there (central difference
+//!   foot is within [`CONTACT_HEIGHT`] `H` of the floor under that frame (the lowest foot
+//!   within 1 s in its clip, [`reseq_artifacts::floor`]: the quality figure's rule) and its horizontal speed there (central difference
 //!   inside the frame's clip, one-sided at a clip's ends) is below [`CONTACT_SPEED`] `H`/s.
 //!   The height test alone would also plant a foot that is still low but already sliding
 //!   through heel strike or toe-off; holding those would drag the leg. A **contact run** is
@@ -41,12 +41,13 @@
 
 use super::{scale, sub, Pose};
 use reseq_artifacts::euler::rotation_order;
+use reseq_artifacts::floor;
 use reseq_artifacts::kinematics;
 use reseq_artifacts::profiles::PROFILES;
 use reseq_artifacts::quat::{self, Quat};
 use reseq_artifacts::{Motion, Skeleton};
 
-/// A foot is low enough for contact within this many `H` of the lowest foot height (the
+/// A foot is low enough for contact within this many `H` of the floor under the frame (the
 /// quality figure's threshold).
 pub const CONTACT_HEIGHT: f64 = 0.05;
 /// A foot is still enough for contact below this horizontal speed, `H` per second. Measured
@@ -314,7 +315,8 @@ pub(crate) fn two_bone(
 }
 
 /// Per output frame and foot, whether the source frame has that foot in contact: low (within
-/// `CONTACT_HEIGHT` of the lowest foot height) and still (slower than `CONTACT_SPEED`).
+/// `CONTACT_HEIGHT` of the floor under the frame, [`reseq_artifacts::floor`]: the quality
+/// figure's rule) and still (slower than `CONTACT_SPEED`).
 fn contacts(source: &Motion, frames: &[usize], legs: &[Leg; 2]) -> Vec<[bool; 2]> {
     let feet: Vec<[[f64; 3]; 2]> = (0..source.frames)
         .map(|f| {
@@ -322,8 +324,9 @@ fn contacts(source: &Motion, frames: &[usize], legs: &[Leg; 2]) -> Vec<[bool; 2]
             legs.map(|l| p.joints[l.foot])
         })
         .collect();
-    let lowest = feet.iter().flatten().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-    let low = lowest + CONTACT_HEIGHT * source.height;
+    let lowest: Vec<f64> = feet.iter().map(|p| p[0][1].min(p[1][1])).collect();
+    let ranges = reseq_artifacts::clips::ranges(&source.clip_starts, source.frames);
+    let floors = floor::local_floors(&lowest, &ranges, floor::half_window(source.frame_time));
     let fast = CONTACT_SPEED * source.height;
     let clip = |f: usize| reseq_artifacts::clips::bounds(&source.clip_starts, source.frames, f);
     let in_contact = |f: usize, i: usize| {
@@ -335,7 +338,7 @@ fn contacts(source: &Motion, frames: &[usize], legs: &[Leg; 2]) -> Vec<[bool; 2]
         } else {
             0.0
         };
-        feet[f][i][1] <= low && speed < fast
+        feet[f][i][1] <= floors[f] + CONTACT_HEIGHT * source.height && speed < fast
     };
     frames.iter().map(|&f| [in_contact(f, 0), in_contact(f, 1)]).collect()
 }
@@ -643,8 +646,13 @@ mod tests {
         let rows: Vec<Vec<f64>> = (0..30).map(|f| stand(0.01 * f as f64, 17.0)).collect();
         let m = motion(legs_skeleton(), &rows);
         let n = m.frames;
+        // The source's own playback has no jump and is left a copy of it, sliding feet and all.
+        let identity = path((0..n).collect(), n);
+        let settings_on = settings(RootMode::Reintegrate, Blend::None, true);
+        let off = postprocess(&m, &identity, &settings(RootMode::Reintegrate, Blend::None, false));
+        assert_eq!(postprocess(&m, &identity, &settings_on).unwrap(), off.unwrap());
         let cases = [
-            ((0..n).collect::<Vec<_>>(), Blend::None),
+            ((0..15).chain(16..n).collect::<Vec<_>>(), Blend::None),
             ((0..20).chain(5..20).collect(), Blend::Inertialize),
         ];
         for (frames, blend) in cases {

@@ -47,7 +47,9 @@
 //!   source frame has a foot planted (low and still), the foot's floor-plane position is held
 //!   where it was at the start of the contact by a two-bone IK on its leg (hip and knee turned,
 //!   the foot's world orientation kept), and the correction is let go over 0.1 s after it.
-//!   It runs last, on the output of the steps above, whenever one of them is on.
+//!   It runs last, on the output of the steps above, whenever one of them is on and the path
+//!   has a jump: a path without one is its source's own playback, which no transition made
+//!   slide, and stays a copy of it.
 //!
 //! A frame that no post-process changes (in the first run and outside every blend window)
 //! has its channel row copied bit for bit from the source, so the identity re-sequence comes
@@ -604,7 +606,10 @@ pub fn postprocess(
     if settings.root == RootMode::Reintegrate && settings.heading == Heading::MatchSource {
         straighten(source, frames, &mut shown, raw);
     }
-    if settings.foot_lock && !settings.is_off() {
+    // A path without a jump is its source's own playback: no transition made a foot slide,
+    // so holding feet would only edit the capture (on 16_15 from 46 to 373 it raised the
+    // discontinuity mean from 1.17 to 1.29) and the output would no longer be the section.
+    if settings.foot_lock && !settings.is_off() && jump.iter().any(|&j| j) {
         footlock::lock(source, frames, &mut shown, raw);
     }
     build(file, frames, &shown)

@@ -18,9 +18,12 @@
 //!   ../shared/mocap/cmu/bvh). There is no guessing fallback (the lowest End Sites are often the
 //!   toe and heel of ONE foot): with no profile and no names given, foot skate is null with the
 //!   reason in [`Quality::foot_skate_note`].
-//! - **Contact**: a foot is in contact during step `t -> t+1` when its height is within
-//!   `foot_height` of the lowest foot height of the clip (both feet, all frames) at both `t` and
-//!   `t+1`. Default `foot_height = 0.05 H`.
+//! - **Contact**: a foot is in contact during step `t -> t+1` (inside one clip) when its height
+//!   is within `foot_height` of the floor at both `t` and `t+1`. Default `foot_height = 0.05 H`.
+//!   The **floor** under a frame is the lowest foot height (both feet) within 1 s of it in its
+//!   clip: capture floors are not level (see [`reseq_artifacts::floor`]). An output frame that plays a
+//!   source frame stands on that source frame's floor, so a copied section has exactly the
+//!   source's contacts; frames of unknown origin stand on their own.
 //! - **Rotating joints** (coverage, tempo): the joints with a rotation channel, the root
 //!   excluded (its rotation is the global orientation), that the reference moves at all (more
 //!   than 1e-6 rad from its first frame); still finger and toe joints would only dilute a
@@ -34,6 +37,7 @@
 //!   limits defined once, in the `verdict` module.
 
 // Naming profiles and Table 1 weights, shared by the metric stage and the quality figures.
+use reseq_artifacts::floor;
 use reseq_artifacts::kinematics::motion_pose;
 use reseq_artifacts::profiles;
 use reseq_artifacts::quat::{self, Quat};
@@ -51,7 +55,8 @@ pub struct QualitySettings {
     /// Window of a backward step, in source frames. None: `floor(0.15 s / dt)`, at least 1
     /// (the graph stage's default, with its 1e-9 rounding allowance).
     pub tvwin: Option<usize>,
-    /// Contact threshold above the clip's lowest foot height, file units. None: `0.05 H`.
+    /// Contact threshold above the floor (the lowest foot height within 1 s), file units.
+    /// None: `0.05 H`.
     pub foot_height: Option<f64>,
     /// The two foot joints (left, right). None: found by naming profile.
     pub feet: Option<[String; 2]>,
@@ -81,7 +86,7 @@ pub struct Quality {
     pub tvwin: usize,
     /// The foot joints used (None when none were found).
     pub feet: Option<[String; 2]>,
-    /// The contact threshold used, file units above the lowest foot height.
+    /// The contact threshold used, file units above the floor.
     pub foot_height: f64,
     /// The naming profile that gave the Lee weights.
     pub profile: String,
@@ -128,21 +133,24 @@ pub struct Quality {
     pub played_source: Option<PlayedSource>,
 }
 
-/// The source's own per-frame figures where a re-sequence plays it: each copied output step
-/// `i -> i+1` contributes the source's step `i -> i+1`, each output frame the source's frame,
-/// as often as it is played; jumps contribute nothing. A figure of the output over this
-/// baseline is what the re-sequencing added (its jumps, blends and corrections), whichever
-/// part of the clip was chosen: a request with no length that plays the livelier half of a
-/// dance is compared with that half, not with the whole clip. For a lengthened output that
-/// plays its source evenly it tends to the whole clip's figure.
+/// The source's own per-frame figures where a re-sequence plays it, computed by the same
+/// functions as the output's on the *played motion*: the source frames the output plays, in
+/// its order, cut into clips at every jump (each copied run a clip of its own, each frame on
+/// its source frame's floor). Copied steps count as often as played; jumps count nothing. A
+/// verbatim section (no jump) is its own played motion, so its figures equal these exactly. A
+/// figure of the output over this baseline is what the re-sequencing added (its jumps, blends
+/// and corrections), whichever part of the clip was chosen: a request with no length that
+/// plays the livelier half of a dance is compared with that half, not with the whole clip.
+/// For a lengthened output that plays its source evenly it tends to the whole clip's figure.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlayedSource {
-    /// Mean of the source's normalised steps over the copied steps.
+    /// Mean normalised step of the played motion (velocities inside each copied run).
     pub discontinuity_mean: f64,
-    /// Mean contact-foot speed of the source over the copied steps, H per second (None: no
-    /// foot joints, or no foot in contact over a copied step).
+    /// Mean contact-foot speed of the played motion, H per second (None: no foot joints, or
+    /// no foot in contact over a copied step).
     pub foot_skate: Option<f64>,
-    /// Fraction of the played source frames whose root moves against the facing.
+    /// Fraction of the played motion's frames whose root moves against the facing (smoothed
+    /// inside each copied run).
     pub backward_root_fraction: f64,
     /// Heading drift, degrees, of the source's facing as the output plays it: turned by the
     /// source's own turn over each copied step and by nothing over a jump (the turning of the
@@ -341,35 +349,58 @@ fn root_sliding(motion: &Motion) -> f64 {
     mean(&speeds) / motion.height
 }
 
-/// Mean horizontal speed of the feet in contact, in H per second; None when no foot is ever
-/// in contact over a whole step.
-fn foot_skate(motion: &Motion, feet: [usize; 2], threshold: f64) -> Option<f64> {
-    let speeds: Vec<f64> =
-        contact_speeds(motion, feet, threshold).into_iter().flatten().flatten().collect();
-    (!speeds.is_empty()).then(|| mean(&speeds) / motion.height)
-}
+/// Per frame, the two feet's positions (left, right; Y up) and the floor under the frame.
+type FeetOnFloor = (Vec<[[f64; 3]; 2]>, Vec<f64>);
 
-/// Per step `t -> t+1` (entry `t`, `frames - 1` of them) and per foot, the foot's horizontal
-/// speed in file units per second when it is in contact at both frames, None otherwise.
-fn contact_speeds(motion: &Motion, feet: [usize; 2], threshold: f64) -> Vec<[Option<f64>; 2]> {
-    let positions: Vec<[[f64; 3]; 2]> = (0..motion.frames)
+/// The two feet's positions (left, right) at every frame, Y up.
+fn foot_positions(motion: &Motion, feet: [usize; 2]) -> Vec<[[f64; 3]; 2]> {
+    (0..motion.frames)
         .map(|f| {
             let p = motion_pose(motion, f);
             [p.joints[feet[0]], p.joints[feet[1]]]
         })
-        .collect();
-    let lowest = positions.iter().flatten().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-    let contact = |p: [f64; 3]| p[1] <= lowest + threshold;
-    positions
-        .windows(2)
-        .map(|w| {
-            [0, 1].map(|k| {
-                let (a, b) = (w[0][k], w[1][k]);
-                (contact(a) && contact(b))
-                    .then(|| (b[0] - a[0]).hypot(b[2] - a[2]) / motion.frame_time)
-            })
-        })
         .collect()
+}
+
+/// Per frame, the floor its feet are measured from ([`reseq_artifacts::floor`]: the lowest foot
+/// within 1 s in its clip; capture floors are not level).
+fn local_floors(
+    positions: &[[[f64; 3]; 2]],
+    ranges: &[(usize, usize)],
+    frame_time: f64,
+) -> Vec<f64> {
+    let lowest: Vec<f64> = positions.iter().map(|p| p[0][1].min(p[1][1])).collect();
+    floor::local_floors(&lowest, ranges, floor::half_window(frame_time))
+}
+
+/// Per step `t -> t+1` (entry `t`) and per foot, the foot's horizontal speed in file units per
+/// second when it is in contact at both frames (within `threshold` of that frame's floor),
+/// None otherwise and for the last frame of each range (no step leaves a clip).
+fn contact_speeds(
+    positions: &[[[f64; 3]; 2]],
+    floors: &[f64],
+    ranges: &[(usize, usize)],
+    threshold: f64,
+    dt: f64,
+) -> Vec<[Option<f64>; 2]> {
+    let contact = |t: usize, k: usize| positions[t][k][1] <= floors[t] + threshold;
+    let mut out = vec![[None; 2]; positions.len()];
+    for &(s, e) in ranges {
+        for t in s..e.saturating_sub(1) {
+            out[t] = [0, 1].map(|k| {
+                let (a, b) = (positions[t][k], positions[t + 1][k]);
+                (contact(t, k) && contact(t + 1, k)).then(|| (b[0] - a[0]).hypot(b[2] - a[2]) / dt)
+            });
+        }
+    }
+    out
+}
+
+/// Mean of the contact speeds in H per second; None when no foot is ever in contact over a
+/// whole step.
+fn skate_of(speeds: &[[Option<f64>; 2]], height: f64) -> Option<f64> {
+    let v: Vec<f64> = speeds.iter().flatten().flatten().copied().collect();
+    (!v.is_empty()).then(|| mean(&v) / height)
 }
 
 /// The joints whose rotation counts as pose, for coverage and tempo: every joint with a
@@ -515,21 +546,27 @@ fn backward_root_fraction(motion: &Motion) -> f64 {
 }
 
 /// Per frame, whether its root moves against the facing (see
-/// [`Quality::backward_root_fraction`]).
+/// [`Quality::backward_root_fraction`]); the smoothing window stays inside the frame's clip, and
+/// a frame alone in its clip has no velocity (never backward).
 fn backward_root_frames(motion: &Motion) -> Vec<bool> {
-    let n = motion.frames;
     let dt = motion.frame_time;
     let k = ((SMOOTHING_SECONDS / dt).round() as usize).max(1);
     let min_speed = MOVING_FRACTION_OF_H * motion.height;
-    (0..n)
-        .map(|t| {
-            let (lo, hi) = (t.saturating_sub(k), (t + k).min(n - 1));
+    let mut out = vec![false; motion.frames];
+    for (s, e) in clip_ranges(motion) {
+        for (t, slot) in out.iter_mut().enumerate().take(e).skip(s) {
+            let (lo, hi) = (t.saturating_sub(k).max(s), (t + k).min(e - 1));
+            if hi == lo {
+                continue;
+            }
             let d = sub3(motion.root_positions[hi], motion.root_positions[lo]);
             let time = (hi - lo) as f64 * dt;
             let speed = d[0].hypot(d[2]) / time;
-            speed > min_speed && facing(motion, t).is_some_and(|f| d[0] * f[0] + d[2] * f[1] < 0.0)
-        })
-        .collect()
+            *slot = speed > min_speed
+                && facing(motion, t).is_some_and(|f| d[0] * f[0] + d[2] * f[1] < 0.0);
+        }
+    }
+    out
 }
 
 /// Mean pose change per step over the steps inside `ranges`.
@@ -641,7 +678,33 @@ pub fn quality(
     let discontinuity_max = steps.iter().copied().fold(0.0, f64::max);
 
     let foot_height = settings.foot_height.unwrap_or(CONTACT_FRACTION_OF_H * output.height);
-    let (foot_skate, foot_skate_note) = match feet_found {
+    // Source frames that all lie in the reference: the output plays them.
+    let played_frames = source_frames.filter(|s| !same && s.iter().all(|&f| f < reference.frames));
+    // The feet's positions and floors, the reference's first: an output frame that plays a
+    // source frame is measured from that frame's floor, so that a copied section has exactly
+    // the source's contacts there (its own lowest foot, when it misses the clip's lowest
+    // frame, would be higher and take lift-off for contact).
+    let reference_feet = feet_found.filter(|_| same || played_frames.is_some()).map(|f| {
+        let positions = foot_positions(reference, f);
+        let floors = local_floors(&positions, &clip_ranges(reference), reference.frame_time);
+        (positions, floors)
+    });
+    let output_feet = match feet_found {
+        None => None,
+        Some(_) if same => reference_feet.clone(),
+        Some(f) => {
+            let positions = foot_positions(output, f);
+            let floors = match (played_frames, &reference_feet) {
+                (Some(s), Some((_, reference_floors))) => {
+                    s.iter().map(|&f| reference_floors[f]).collect()
+                }
+                // Frames of unknown origin stand on their own floor.
+                _ => local_floors(&positions, &clip_ranges(output), output.frame_time),
+            };
+            Some((positions, floors))
+        }
+    };
+    let (foot_skate, foot_skate_note) = match &output_feet {
         None => (
             None,
             Some(format!(
@@ -649,10 +712,19 @@ pub fn quality(
                 profiles::PROFILES.iter().map(|p| p.feet.join("/")).collect::<Vec<_>>().join(", ")
             )),
         ),
-        Some(f) => match foot_skate(output, f, foot_height) {
-            Some(v) => (Some(v), None),
-            None => (None, Some("no foot stays in contact over a whole step".to_owned())),
-        },
+        Some((positions, floors)) => {
+            let speeds = contact_speeds(
+                positions,
+                floors,
+                &clip_ranges(output),
+                foot_height,
+                output.frame_time,
+            );
+            match skate_of(&speeds, output.height) {
+                Some(v) => (Some(v), None),
+                None => (None, Some("no foot stays in contact over a whole step".to_owned())),
+            }
+        }
     };
     let feet = feet_found.map(|f| f.map(|k| output.skeleton.joints[k].name.clone()));
 
@@ -680,16 +752,12 @@ pub fn quality(
             .map(|l| l as f64 * output.frame_time)
             .collect::<Vec<f64>>()
     });
-    let played_source = match source_frames {
-        Some(s) if !std::ptr::eq(output, reference) && s.iter().all(|&f| f < reference.frames) => {
-            let steps: Vec<f64> = reference_frame_steps.iter().map(|d| d.unwrap_or(0.0)).collect();
-            let copied = |t: usize| {
-                reference_frame_steps[s[t]].is_some() && s[t].checked_add(1) == Some(s[t + 1])
-            };
-            played_source(reference, s, &steps, &copied, unit, feet_found, foot_height)
-        }
-        _ => None,
-    };
+    let played_source = played_frames.and_then(|s| {
+        let copied = |t: usize| {
+            reference_frame_steps[s[t]].is_some() && s[t].checked_add(1) == Some(s[t + 1])
+        };
+        played_source(reference, s, &copied, &joints, unit, reference_feet.as_ref(), foot_height)
+    });
     let segment_mean_seconds = lengths.as_deref().map(mean);
     let segment_p10_seconds = lengths.and_then(|l| nearest_rank(l, SEGMENT_PERCENTILE));
 
@@ -725,36 +793,80 @@ pub fn quality(
     })
 }
 
-/// [`PlayedSource`] of the output steps for which `copied(t)` holds (`t -> t+1` plays the
-/// source's step `s[t] -> s[t] + 1`); `steps[f]` is the reference's step `f -> f+1` before
-/// normalisation by `unit`. None when no step is copied.
+/// The reference's frames `s` as one motion whose clips are the copied runs: a clip breaks
+/// after every output step `t` that is not `copied(t)`. Scored by the same functions as the
+/// output, it is what the output would be had every jump been a cut.
+fn played_motion(reference: &Motion, s: &[usize], copied: &dyn Fn(usize) -> bool) -> Motion {
+    let j = reference.joint_count();
+    let c = reference.skeleton.channel_count();
+    let gather = |width: usize, f: usize| f * width..(f + 1) * width;
+    Motion {
+        sources: reference.sources.clone(),
+        skeleton: reference.skeleton.clone(),
+        frame_time: reference.frame_time,
+        frames: s.len(),
+        channels: s
+            .iter()
+            .flat_map(|&f| reference.channels[gather(c, f)].iter().copied())
+            .collect(),
+        value_text: reseq_artifacts::ValueText {
+            exponents: reference.value_text.exponents,
+            computed_rows: Vec::new(),
+        },
+        rotations: s
+            .iter()
+            .flat_map(|&f| reference.rotations[gather(j, f)].iter().copied())
+            .collect(),
+        root_positions: s.iter().map(|&f| reference.root_positions[f]).collect(),
+        height: reference.height,
+        clip_starts: std::iter::once(0)
+            .chain((0..s.len() - 1).filter(|&t| !copied(t)).map(|t| t + 1))
+            .collect(),
+        source_frames: s
+            .iter()
+            .map(|&f| reference.source_frames.get(f).copied().unwrap_or(f))
+            .collect(),
+        lead_in_dropped: Vec::new(),
+        every: reference.every,
+        up: reference.up,
+        up_given: reference.up_given,
+    }
+}
+
+/// [`PlayedSource`] of an output that plays the reference's frames `s`, its step `t -> t+1`
+/// copying the source's step `s[t] -> s[t] + 1` where `copied(t)`: the output's own figures
+/// computed on [`played_motion`] (each reference frame measured from its own floor, from
+/// `reference_feet`). A verbatim section (no jump) is its played motion, so its figures equal
+/// these. None when no step is copied.
 fn played_source(
     reference: &Motion,
     s: &[usize],
-    steps: &[f64],
     copied: &dyn Fn(usize) -> bool,
+    joints: &[(usize, f64)],
     unit: f64,
-    feet: Option<[usize; 2]>,
+    reference_feet: Option<&FeetOnFloor>,
     foot_height: f64,
 ) -> Option<PlayedSource> {
-    let played: Vec<usize> = (0..s.len() - 1).filter(|&t| copied(t)).map(|t| s[t]).collect();
-    if played.is_empty() {
+    if !(0..s.len() - 1).any(copied) {
         return None;
     }
-    let disc: Vec<f64> = played.iter().map(|&f| steps[f] / unit).collect();
-    let foot_skate = feet.and_then(|feet| {
-        let speeds = contact_speeds(reference, feet, foot_height);
-        let v: Vec<f64> = played.iter().flat_map(|&f| speeds[f]).flatten().collect();
-        (!v.is_empty()).then(|| mean(&v) / reference.height)
+    let played = played_motion(reference, s, copied);
+    let ranges = clip_ranges(&played);
+    let disc: Vec<f64> =
+        step_distances(&played, joints, &ranges).iter().map(|d| d / unit).collect();
+    let foot_skate = reference_feet.and_then(|(positions, floors)| {
+        let positions: Vec<[[f64; 3]; 2]> = s.iter().map(|&f| positions[f]).collect();
+        let floors: Vec<f64> = s.iter().map(|&f| floors[f]).collect();
+        let speeds = contact_speeds(&positions, &floors, &ranges, foot_height, played.frame_time);
+        skate_of(&speeds, played.height)
     });
-    let backward = backward_root_frames(reference);
     let heading_drift_degrees =
         drift_of(&played_facings(reference, s, copied), reference.frame_time);
     Some(PlayedSource {
         heading_drift_degrees,
         discontinuity_mean: mean(&disc),
         foot_skate,
-        backward_root_fraction: s.iter().filter(|&&f| backward[f]).count() as f64 / s.len() as f64,
+        backward_root_fraction: backward_root_fraction(&played),
     })
 }
 

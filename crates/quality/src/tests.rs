@@ -898,6 +898,12 @@ fn verdict_applies_each_limit() {
     assert_eq!(pass(&seg(0.24), "copied segment mean (s)", 1.0), Some(false));
     let p10 = with(&|q| q.segment_p10_seconds = Some(0.05));
     assert_eq!(pass(&p10, "copied segment p10 (s)", 1.0), Some(false));
+    // 12 frames at a 120 Hz file's rounded frame time (0.00833333) are the 0.1 s limit; 11
+    // are not.
+    let frames =
+        |k: f64| with(&move |q: &mut Quality| q.segment_p10_seconds = Some(k * 0.00833333));
+    assert_eq!(pass(&frames(12.0), "copied segment p10 (s)", 1.0), Some(true));
+    assert_eq!(pass(&frames(11.0), "copied segment p10 (s)", 1.0), Some(false));
     assert_eq!(pass(&with(&|q| q.segment_p10_seconds = None), "copied segment p10 (s)", 1.0), None);
     let dm = source.discontinuity_mean;
     let mean = |r: f64| with(&move |q: &mut Quality| q.discontinuity_mean = r * dm);
@@ -1111,4 +1117,91 @@ fn each_refusal_reads_as_it_should() {
         clip(skeleton(["lToe", "rToe"]), (0..5).map(|t| ([0.0, 90.0, 0.0], pose(t))).collect());
     let e = msg(&m, None, &other, &d);
     assert!(e.starts_with("the output and reference skeletons differ ("), "{e}");
+}
+
+// ---------- the floor, clip boundaries, and a verbatim section against its baseline ----------
+
+#[test]
+fn feet_gliding_up_a_slope_stay_in_contact_on_the_local_floor() {
+    // The root rises 0.03 H a second for 3 s (0.09 H in all, beyond the 0.05 H contact band
+    // above the clip's lowest foot) while it accelerates along Z: both feet stand on a sloped
+    // floor and glide with it. Every step is a contact, so the skate is the mean horizontal
+    // speed over all steps, (z_last - z_0) / duration; against the clip's lowest foot only
+    // the slow first second would count.
+    let (n, rise, a) = (361, 0.03 * H, 20.0);
+    let z = |t: usize| a * (t as f64 * DT).powi(2);
+    let frames =
+        (0..n).map(|t| ([0.0, 90.0 + rise * t as f64 * DT, z(t)], pose(t))).collect::<Vec<_>>();
+    let m = clip(skeleton(["lFoot", "rFoot"]), frames);
+    let expect = (z(n - 1) - z(0)) / ((n - 1) as f64 * DT) / H;
+    let skate = score(&m).foot_skate.unwrap();
+    assert!((skate - expect).abs() < 1e-9, "{skate} against {expect}");
+}
+
+/// A library of two clips of `travelling` forward motion, the second starting again where
+/// the first started (its root jumps back across the boundary).
+fn two_walks() -> Motion {
+    let one = travelling(0.0, [0.0, 0.0, 50.0], 40);
+    let frames: Vec<usize> = (0..40).chain(0..40).collect();
+    let mut m = replay(&one, &frames);
+    m.clip_starts = vec![0, 40];
+    m
+}
+
+#[test]
+fn no_figure_is_taken_across_a_clip_boundary() {
+    // Feet on the floor gliding at 50 units/s, then back 1.6 s of travel at the boundary:
+    // a step across it would count a contact at 120 times that speed and a backward root.
+    let m = two_walks();
+    let q = score(&m);
+    assert!((q.foot_skate.unwrap() - 50.0 / H).abs() < 1e-9, "{q:?}");
+    assert_eq!(q.backward_root_fraction, 0.0);
+}
+
+#[test]
+fn a_verbatim_section_scores_exactly_as_its_played_baseline() {
+    // The played baseline is the output's own figures on the source's frames, so a section
+    // copied verbatim has exactly them: on a synthetic clip with a flip, a library, and every
+    // clip in ../shared, sections at the start, middle and end (most miss the clip's lowest
+    // foot, so a floor of their own would differ from the source's).
+    let same = |name: &str, out: &Motion, frames: &[usize], source: &Motion| {
+        let q = quality(out, Some(frames), source, &QualitySettings::default()).unwrap();
+        let p = q.played_source.clone().unwrap();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+        assert!(close(q.discontinuity_mean, p.discontinuity_mean), "{name}: {q:?}");
+        assert!(close(q.backward_root_fraction, p.backward_root_fraction), "{name}: {q:?}");
+        assert!(close(q.heading_drift_degrees, p.heading_drift_degrees), "{name}: {q:?}");
+        match (q.foot_skate, p.foot_skate) {
+            (Some(a), Some(b)) => assert!(close(a, b), "{name}: skate {a} against {b}"),
+            (a, b) => assert_eq!(a, b, "{name}"),
+        }
+        assert_eq!(q.jumps, Some(0));
+    };
+    let sections = |n: usize| [(0, n / 3), (n / 3, 2 * n / 3), (n / 2, n)];
+    for (name, m) in [("two halves", two_halves()), ("two walks", two_walks())] {
+        for (a, b) in sections(m.frames) {
+            let b = clip_ranges(&m).iter().find(|r| r.0 <= a && a < r.1).map_or(b, |r| b.min(r.1));
+            let frames: Vec<usize> = (a..b).collect();
+            same(&format!("{name} {a}..{b}"), &replay(&m, &frames), &frames, &m);
+        }
+    }
+    let dir = std::path::PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/mocap/cmu/bvh"
+    ));
+    let Some(_) = shared_clip("16_15.bvh") else { return };
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".bvh"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 30, "{names:?}");
+    for name in names {
+        let m = shared_clip(&name).unwrap();
+        for (a, b) in sections(m.frames) {
+            let frames: Vec<usize> = (a..b).collect();
+            same(&format!("{name} {a}..{b}"), &replay(&m, &frames), &frames, &m);
+        }
+    }
 }

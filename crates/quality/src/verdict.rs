@@ -13,6 +13,9 @@ pub const MAX_ROOT_TELEPORTS: f64 = 0.0;
 pub const MIN_SEGMENT_MEAN_SECONDS: f64 = 0.25;
 /// Shortest 10th-percentile copied segment, seconds (a cut every 12 frames at 120 Hz).
 pub const MIN_SEGMENT_P10_SECONDS: f64 = 0.1;
+/// A duration limit allows this relative shortfall: BVH files write the frame time rounded
+/// (0.00833333 for 120 Hz), which makes 12 frames 0.09999996 s.
+const FRAME_TIME_ROUNDING: f64 = 1e-6;
 /// Largest mean discontinuity, times the source's.
 pub const MAX_DISCONTINUITY_MEAN_RATIO: f64 = 1.3;
 /// Largest maximum discontinuity, times the source's.
@@ -91,7 +94,8 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
         None => (source.heading_drift_degrees, "source"),
     };
     let at_most = |limit: f64| move |v: f64, _: Option<f64>| Some(v <= limit);
-    let at_least = |limit: f64| move |v: f64, _: Option<f64>| Some(v >= limit);
+    let at_least_seconds =
+        |limit: f64| move |v: f64, _: Option<f64>| Some(v >= limit * (1.0 - FRAME_TIME_ROUNDING));
     let times = |ratio: f64| move |v: f64, s: Option<f64>| s.map(|s| v <= ratio * s);
     let plus = |extra: f64| move |v: f64, s: Option<f64>| s.map(|s| v <= s + extra);
     let coverage_applies = output_over_source_length >= COVERAGE_MIN_LENGTH_RATIO;
@@ -115,14 +119,14 @@ pub fn verdict(output: &Quality, source: &Quality, output_over_source_length: f6
             output.segment_mean_seconds,
             source.segment_mean_seconds,
             format!(">= {MIN_SEGMENT_MEAN_SECONDS}"),
-            at_least(MIN_SEGMENT_MEAN_SECONDS),
+            at_least_seconds(MIN_SEGMENT_MEAN_SECONDS),
         ),
         check(
             "copied segment p10 (s)",
             output.segment_p10_seconds,
             source.segment_p10_seconds,
             format!(">= {MIN_SEGMENT_P10_SECONDS}"),
-            at_least(MIN_SEGMENT_P10_SECONDS),
+            at_least_seconds(MIN_SEGMENT_P10_SECONDS),
         ),
         check(
             "discontinuity mean",

@@ -18,7 +18,11 @@
 //!    ratio plus `penalty` (units of the source's step), perturbed per seed.
 //! 4. **Dwell.** After a transition the path plays at least `dwell` seconds before the next
 //!    one: a transition's arc lands at `j + 1` and continues to the first decision frame at or
-//!    after `j + 1 + dwell` (or to the end or a `via` frame on the way).
+//!    after `j + 1 + dwell` (or to a `via` frame on the way). It also plays a dwell from the
+//!    start before its first transition, and from its last landing to the end. An end that no
+//!    landing a dwell before it can reach (an end near its clip's start) allows a last segment
+//!    of three quarters, half, a quarter of the dwell, then any length, in that order, and the
+//!    path's notes say so; only then is the dwell itself shortened.
 //! 5. **Pruning.** The decision frames (transition sources, start, end, via) and the arcs between
 //!    them form a directed graph; it is pruned to its largest strongly connected component, so
 //!    that playback never reaches a dead end. A start that cannot reach it, or an end it cannot
@@ -1145,7 +1149,7 @@ fn decisions(
     trans: &[Transition],
     req: Option<&Request>,
     dwell: usize,
-    short_last: bool,
+    last_hold: usize,
 ) -> Decisions {
     let n = motion.frames;
     let mut frames: Vec<usize> = trans.iter().map(|t| t.from).collect();
@@ -1171,46 +1175,49 @@ fn decisions(
         }
     }
     // The events an arc that reaches frame `b` may stop at while playing on from it: via
-    // frames (and with `end_early`, the end) before `b + dwell`, then the first event at or
-    // after `b + dwell`, all inside b's clip; each given to `stop` in that order.
+    // frames (and with `end_from = Some(m)`, the end when it is at or after `b + m`) before
+    // `b + dwell`, then the first event at or after `b + dwell`, all inside b's clip; each
+    // given to `stop` in that order.
     // The events that are via frames, and the end's (sorted indices into `frames`).
     let via_events: Vec<usize> = vias.iter().filter_map(|&f| index(&frames, f)).collect();
     let end_event = req.and_then(|r| index(&frames, r.end));
-    let stops = |frames: &[usize], b: usize, end_early: bool, stop: &mut dyn FnMut(usize)| {
-        let end = clip_end(&motion.clip_starts, n, b);
-        let limit = (b + dwell).min(end);
-        let (lo, hi) = (
-            frames[..real].partition_point(|&f| f < b),
-            frames[..real].partition_point(|&f| f < limit),
-        );
-        // The via events in [lo, hi) and the end's (once, if it is one of them too), in
-        // order: what a scan of every event in the range for these would give.
-        let from = via_events.partition_point(|&y| y < lo);
-        let end_here = end_event.filter(|&y| end_early && (lo..hi).contains(&y));
-        let mut end_left = end_here;
-        for &y in via_events[from..].iter().take_while(|&&y| y < hi) {
-            if let Some(e) = end_left.filter(|&e| e <= y) {
-                if e < y {
-                    stop(e);
+    let stops =
+        |frames: &[usize], b: usize, end_from: Option<usize>, stop: &mut dyn FnMut(usize)| {
+            let end = clip_end(&motion.clip_starts, n, b);
+            let limit = (b + dwell).min(end);
+            let (lo, hi) = (
+                frames[..real].partition_point(|&f| f < b),
+                frames[..real].partition_point(|&f| f < limit),
+            );
+            // The via events in [lo, hi) and the end's (once, if it is one of them too), in
+            // order: what a scan of every event in the range for these would give.
+            let from = via_events.partition_point(|&y| y < lo);
+            let end_here = end_event
+                .filter(|&y| end_from.is_some_and(|m| frames[y] >= b + m) && (lo..hi).contains(&y));
+            let mut end_left = end_here;
+            for &y in via_events[from..].iter().take_while(|&&y| y < hi) {
+                if let Some(e) = end_left.filter(|&e| e <= y) {
+                    if e < y {
+                        stop(e);
+                    }
+                    end_left = None;
                 }
-                end_left = None;
+                stop(y);
             }
-            stop(y);
-        }
-        if let Some(e) = end_left {
-            stop(e);
-        }
-        let first = frames[..real].partition_point(|&f| f < b + dwell);
-        if first < real && frames[first] < end {
-            stop(first);
-        }
-    };
-    // Transitions: land, dwell, then stop at the next event. The last copied segment is a
-    // dwell long too (the end is no stop inside the dwell after a landing) unless
-    // `short_last`.
+            if let Some(e) = end_left {
+                stop(e);
+            }
+            let first = frames[..real].partition_point(|&f| f < b + dwell);
+            if first < real && frames[first] < end {
+                stop(first);
+            }
+        };
+    // Transitions: land, dwell, then stop at the next event. The last copied segment is at
+    // least `last_hold` frames long (the end is no stop before `landing + last_hold`); with
+    // `last_hold` the dwell, a dwell long like the others.
     for t in trans {
         let Some(x) = index(&frames, t.from) else { continue };
-        stops(&frames, t.to, short_last, &mut |y| {
+        stops(&frames, t.to, Some(last_hold), &mut |y| {
             let len = 1 + frames[y] - t.to;
             arcs.push(Arc { from: x, to: y, len, cost: t.cost, landing: Some(t.to) });
         });
@@ -1220,7 +1227,7 @@ fn decisions(
     if let Some(r) = req {
         let v = frames.len();
         let mut starts = Vec::new();
-        stops(&frames, r.start, true, &mut |y| starts.push(y));
+        stops(&frames, r.start, Some(0), &mut |y| starts.push(y));
         frames.push(r.start);
         for y in starts {
             if frames[y] == r.start {
@@ -1529,7 +1536,7 @@ fn search_and_route(
     // component is found without the request's anchors, so that it does not depend on it.
     let component_of = |threshold: f64, dwell: usize| {
         let trans: Vec<Transition> = all.iter().copied().filter(|t| t.ratio <= threshold).collect();
-        let base = decisions(motion, &trans, None, dwell, false);
+        let base = decisions(motion, &trans, None, dwell, dwell);
         let scc = largest_scc(&base);
         (trans, base, scc)
     };
@@ -1552,7 +1559,7 @@ fn search_and_route(
     // `extra` are variety frames (step 7), already playable, visited after the request's own.
     let attempt = |threshold: f64,
                    dwell: usize,
-                   short_last: bool,
+                   last_hold: usize,
                    extra: &[usize]|
      -> Result<_, SequenceError> {
         let reuse = threshold == span_threshold && dwell == dwell_frames;
@@ -1567,7 +1574,7 @@ fn search_and_route(
         let trans: Vec<Transition> = trans.into_iter().filter(|t| keep.contains(&t.from)).collect();
         let route_for = |start: usize, end: usize, via: &[usize]| {
             let req = Request { start, end, via };
-            let d = decisions(motion, &trans, Some(&req), dwell, short_last);
+            let d = decisions(motion, &trans, Some(&req), dwell, last_hold);
             let arcs = route(&d, &req, s.min_frames, max_table_bytes)?;
             Ok::<_, SequenceError>(arcs.map(|arcs| (d, arcs)))
         };
@@ -1610,21 +1617,25 @@ fn search_and_route(
             .map(|(d, arcs)| (d, arcs, start, end, via, moves, base, scc)))
     };
     // The dwell: the setting; then the last segment may be shorter (an end close to a clip's
-    // start); then halved, down to none. At each dwell the threshold is raised (up to
-    // MAX_RAISE_FOR_REQUEST times the setting) before the dwell is shortened: a looser
-    // transition is less visible than a cut every few frames.
-    let mut levels = vec![(dwell_frames, false), (dwell_frames, true)];
+    // start, which no landing a whole dwell before it can reach), three quarters, half, a
+    // quarter of the dwell and then any length: a cut a few frames before the end is the
+    // most visible of all, so it is the last resort; then the dwell halved, down to none. At
+    // each level the threshold is raised (up to MAX_RAISE_FOR_REQUEST times the setting)
+    // before the next: a looser transition is less visible than a cut every few frames.
+    let mut levels: Vec<(usize, usize)> =
+        [4, 3, 2, 1, 0].iter().map(|&q| (dwell_frames, dwell_frames * q / 4)).collect();
+    levels.dedup();
     let mut dw = dwell_frames;
     while dw > 0 {
         dw /= 2;
-        levels.push((dw, true));
+        levels.push((dw, 0));
     }
     let mut result = None;
-    'levels: for (dwell, short_last) in levels {
+    'levels: for (dwell, last_hold) in levels {
         let mut threshold = span_threshold;
         loop {
-            if let Some(found) = attempt(threshold, dwell, short_last, &[])? {
-                result = Some((found, threshold, dwell, short_last));
+            if let Some(found) = attempt(threshold, dwell, last_hold, &[])? {
+                result = Some((found, threshold, dwell, last_hold));
                 break 'levels;
             }
             if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9 {
@@ -1633,7 +1644,7 @@ fn search_and_route(
             threshold *= RAISE_STEP;
         }
     }
-    let Some((mut found, threshold, dwell, short_last)) = result else {
+    let Some((mut found, threshold, dwell, last_hold)) = result else {
         let threshold = s.threshold * MAX_RAISE_FOR_REQUEST;
         let (_, _, scc) = component_of(threshold, 0);
         return Err(if !scc.iter().any(|&x| x) {
@@ -1673,7 +1684,7 @@ fn search_and_route(
         }
         extra.push(f);
         // A visit that cannot be planned (or would exceed the state limit) is skipped.
-        match attempt(threshold, dwell, short_last, &extra) {
+        match attempt(threshold, dwell, last_hold, &extra) {
             Ok(Some(next)) if path_frames(&next.0, &next.1, next.2).1 <= cost + budget(d, arcs) => {
                 found = next;
             }
@@ -1707,6 +1718,19 @@ fn search_and_route(
         ));
     }
     let (frames, cost) = path_frames(&d, &arcs_of_path, start);
+    // The last copied run: the frames after the path's last jump.
+    let last_run = 1 + frames
+        .windows(2)
+        .rev()
+        .take_while(|w| w[0] + 1 == w[1] && motion.clip_starts.binary_search(&w[1]).is_err())
+        .count();
+    if last_run < frames.len() && last_run <= dwell && last_hold < dwell {
+        notes.push(format!(
+            "the last copied segment plays {last_run} frames, less than the dwell ({dwell} \
+             frames): no transition the request can take lands a dwell before the end frame \
+             {end}"
+        ));
+    }
     let mut waypoints = vec![start];
     waypoints.extend(&via);
     waypoints.push(end);

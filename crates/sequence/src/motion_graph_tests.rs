@@ -619,7 +619,7 @@ fn decisions_reference(
     trans: &[Transition],
     req: Option<&Request>,
     dwell: usize,
-    short_last: bool,
+    last_hold: usize,
 ) -> Vec<(usize, usize, usize, u64, Option<usize>)> {
     let n = motion.frames;
     let mut set: BTreeSet<usize> = trans.iter().map(|t| t.from).collect();
@@ -643,7 +643,7 @@ fn decisions_reference(
             arcs.push((x, x + 1, next - f, 0.0f64.to_bits(), None));
         }
     }
-    let stops = |frames: &[usize], b: usize, end_early: bool| -> Vec<usize> {
+    let stops = |frames: &[usize], b: usize, end_from: Option<usize>| -> Vec<usize> {
         let end = clip_end(&motion.clip_starts, n, b);
         let limit = (b + dwell).min(end);
         let (lo, hi) = (
@@ -653,7 +653,8 @@ fn decisions_reference(
         let mut out: Vec<usize> = (lo..hi)
             .filter(|&y| {
                 let f = frames[y];
-                vias.contains(&f) || (end_early && req.is_some_and(|r| r.end == f))
+                vias.contains(&f)
+                    || (end_from.is_some_and(|m| f >= b + m) && req.is_some_and(|r| r.end == f))
             })
             .collect();
         let first = frames[..real].partition_point(|&f| f < b + dwell);
@@ -664,14 +665,14 @@ fn decisions_reference(
     };
     for t in trans {
         let Some(x) = index(&frames, t.from) else { continue };
-        for y in stops(&frames, t.to, short_last) {
+        for y in stops(&frames, t.to, Some(last_hold)) {
             arcs.push((x, y, 1 + frames[y] - t.to, t.cost.to_bits(), Some(t.to)));
         }
     }
     if let Some(r) = req {
         let v = frames.len();
         frames.push(r.start);
-        for y in stops(&frames, r.start, true) {
+        for y in stops(&frames, r.start, Some(0)) {
             if frames[y] != r.start {
                 arcs.push((v, y, frames[y] - r.start, 0.0f64.to_bits(), None));
             }
@@ -698,10 +699,10 @@ fn decision_arcs_are_the_scans_of_every_event_in_the_dwell() {
     for via in via_sets {
         for (start, end) in [(10, 40), (40, 12), (60, 61), (99, 30)] {
             for dwell in [0, 3, 12] {
-                for short_last in [false, true] {
+                for last_hold in [0, dwell / 2, dwell] {
                     let req = Request { start, end, via };
                     for req in [None, Some(&req)] {
-                        let d = decisions(&m, &trans, req, dwell, short_last);
+                        let d = decisions(&m, &trans, req, dwell, last_hold);
                         let got: Vec<_> = d
                             .arcs
                             .iter()
@@ -709,8 +710,8 @@ fn decision_arcs_are_the_scans_of_every_event_in_the_dwell() {
                             .collect();
                         assert_eq!(
                             got,
-                            decisions_reference(&m, &trans, req, dwell, short_last),
-                            "via {via:?} {start} -> {end} dwell {dwell} {short_last}"
+                            decisions_reference(&m, &trans, req, dwell, last_hold),
+                            "via {via:?} {start} -> {end} dwell {dwell} last {last_hold}"
                         );
                         with_stops += got.len();
                     }
