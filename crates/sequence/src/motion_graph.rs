@@ -1315,6 +1315,10 @@ const MAX_RAISE: f64 = 2.5;
 const MAX_RAISE_FOR_REQUEST: f64 = 5.0;
 /// The threshold is raised in steps of this factor.
 const RAISE_STEP: f64 = 1.25;
+/// At most this many raises of the threshold at one dwell (1.25^8 > MAX_RAISE_FOR_REQUEST):
+/// the factor bounds are relative to the setting, so at `--threshold 0` only this count ends
+/// the raising (0 * 1.25 is 0 for ever).
+const MAX_RAISES: usize = 8;
 /// Requests at least this many times the clip's length visit the component's unplayed parts
 /// (module docs, step 7).
 const COVER_FROM: f64 = 2.0;
@@ -1520,7 +1524,9 @@ fn search_and_route(
 ) -> Result<Path, SequenceError> {
     let n = motion.frames;
     let tvwin = crate::forward_tvwin(g);
-    let dwell_frames = (s.dwell / motion.frame_time).round() as usize;
+    // At least one frame is played between two transitions: `--dwell 0` (no dwell asked)
+    // is one frame, as any dwell under half a frame is; a zero-frame segment is no segment.
+    let dwell_frames = ((s.dwell / motion.frame_time).round() as usize).max(1);
     let all = transitions(g, e, motion, s, tvwin, s.threshold * MAX_RAISE_FOR_REQUEST);
     let mut notes = Vec::new();
 
@@ -1537,7 +1543,9 @@ fn search_and_route(
     // The component the threshold was settled with: the first attempt's (same threshold and
     // dwell), so it is not made again.
     let mut settled = None;
-    while span_threshold * RAISE_STEP <= s.threshold * MAX_RAISE + 1e-9 {
+    let mut raises = 0;
+    while span_threshold * RAISE_STEP <= s.threshold * MAX_RAISE + 1e-9 && raises < MAX_RAISES {
+        raises += 1;
         let component = component_of(span_threshold, dwell_frames);
         if span(motion, &component.1, &component.2) as f64 >= MIN_SPAN * n as f64 {
             settled = Some(component);
@@ -1622,12 +1630,14 @@ fn search_and_route(
     let mut result = None;
     'levels: for (dwell, short_last) in levels {
         let mut threshold = span_threshold;
-        loop {
+        for raise in 0..=MAX_RAISES {
             if let Some(found) = attempt(threshold, dwell, short_last, &[])? {
                 result = Some((found, threshold, dwell, short_last));
                 break 'levels;
             }
-            if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9 {
+            if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9
+                || raise == MAX_RAISES
+            {
                 break;
             }
             threshold *= RAISE_STEP;
