@@ -92,7 +92,8 @@ pub enum MocapError {
     },
     #[error("{file}:{line}: `Frames: 0`: the clip has no frames")]
     NoFrames { file: String, line: usize },
-    #[error("{file}:{line}: expected `Frame Time: <seconds>`, found `{found}`")]
+    /// `found` is quoted by its maker (`the end of the file` is not a quote).
+    #[error("{file}:{line}: expected `Frame Time: <seconds>`, found {found}")]
     BadFrameTimeLine { file: String, line: usize, found: String },
     #[error(
         "{file}:{line}: frame time `{value}` is not a number of seconds from 0.000001 to 3600"

@@ -342,6 +342,25 @@ fn layout(skeleton: &Skeleton) -> Vec<(&str, Option<usize>, &[Channel], bool)> {
 /// The clips must have the same joint names, parents, channel layouts and End Sites, the
 /// same `every` and the same frame time (to 1e-9 relative); offsets may differ slightly
 /// (the same actor captured twice) and the first clip's skeleton and height are kept.
+/// Clips whose summed bone lengths differ by this factor or more are not one library.
+const OFFSET_RATIO: f64 = 2.0;
+
+/// The summed lengths of a skeleton's offsets (End Sites included).
+fn bone_length(s: &reseq_artifacts::Skeleton) -> f64 {
+    let norm = |o: &[f64; 3]| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
+    s.joints.iter().map(|j| norm(&j.offset) + j.end_site.as_ref().map_or(0.0, norm)).sum()
+}
+
+/// A number in at most 4 significant digits, for messages.
+fn short_number(v: f64) -> String {
+    let s = format!("{v:.4}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        s
+    }
+}
+
 pub fn concat(motions: Vec<Motion>) -> Result<Motion, MocapError> {
     let mut iter = motions.into_iter();
     let mut out = iter.next().ok_or(MocapError::ConcatEmpty)?;
@@ -370,6 +389,20 @@ pub fn concat(motions: Vec<Motion>) -> Result<Motion, MocapError> {
                     a.0
                 )));
             }
+        }
+        // The same joints at another scale (centimetres against metres or inches, or another
+        // subject's skeleton mistaken for this one): transitions between them would be
+        // jumps of the whole body. Factor 2 in the summed bone lengths is no one subject.
+        let (a, b) = (bone_length(&out.skeleton), bone_length(&next.skeleton));
+        if a > 0.0 && b > 0.0 && (b / a >= OFFSET_RATIO || a / b >= OFFSET_RATIO) {
+            return Err(mismatch(format!(
+                "its joint offsets are {:.3}x those of the first clip (bones {} against {} \
+                 units long in all): another unit or another skeleton; scale one clip to the \
+                 other's units, or run them separately",
+                b / a,
+                crate::short_number(b),
+                crate::short_number(a)
+            )));
         }
         if next.up != out.up {
             return Err(mismatch(format!(

@@ -680,7 +680,7 @@ impl Parser<'_> {
             return Err(MocapError::BadFrameTimeLine {
                 file: self.f(),
                 line: time_line,
-                found: clip(line.trim()),
+                found: format!("`{}", odd_spaces(&clip(line.trim()))),
             });
         }
         self.exponents |= has_exponent(tokens[2]);
@@ -812,6 +812,26 @@ fn clip(s: &str) -> String {
         end -= 1;
     }
     format!("{}...", &s[..end])
+}
+
+/// `text` with every space that is not an ASCII one (a no-break space pasted from a web page
+/// looks like the expected form) shown as `<U+00A0>`, and a sentence saying so.
+fn odd_spaces(text: &str) -> String {
+    let odd = |c: char| {
+        c.is_whitespace() && !c.is_ascii_whitespace() || c == '\u{feff}' || c == '\u{200b}'
+    };
+    let Some(first) = text.chars().find(|&c| odd(c)) else { return format!("{text}`") };
+    let shown: String = text
+        .chars()
+        .map(|c| if odd(c) { format!("<U+{:04X}>", c as u32) } else { c.to_string() })
+        .collect();
+    let name = match first {
+        '\u{a0}' => "a no-break space".to_owned(),
+        '\u{202f}' => "a narrow no-break space".to_owned(),
+        '\u{feff}' | '\u{200b}' => "a zero-width space".to_owned(),
+        c => format!("a non-ASCII space (U+{:04X})", c as u32),
+    };
+    format!("{shown}` ({name} where a plain space belongs)")
 }
 
 #[cfg(test)]
