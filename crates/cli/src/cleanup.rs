@@ -49,7 +49,8 @@ pub fn install() {
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
         return;
     };
-    std::thread::spawn(move || {
+    // A process that may not start a thread (`ulimit -u`) runs without the handler.
+    let _ = std::thread::Builder::new().name("reseq-signals".into()).spawn(move || {
         if let Some(signal) = signals.forever().next() {
             // Wait for the write in progress, and let no other start.
             let _exclusive = GATE.write().unwrap_or_else(|e| e.into_inner());
@@ -59,7 +60,7 @@ pub fn install() {
                     if p.is_dir() { std::fs::remove_dir_all(p) } else { std::fs::remove_file(p) };
             }
             let name = if signal == SIGINT { "SIGINT" } else { "SIGTERM" };
-            eprintln!("error: interrupted by {name}; nothing was left half-written");
+            warn!("error: interrupted by {name}; nothing was left half-written");
             std::process::exit(128 + signal);
         }
     });
@@ -87,32 +88,63 @@ const LOCK_PREFIX: &str = ".reseq-lock-";
 
 /// The exclusive right to write one output folder, held until dropped.
 pub struct RunLock {
-    file: std::fs::File,
+    file: Option<std::fs::File>,
     path: PathBuf,
 }
 
 impl RunLock {
-    /// Takes the lock of `target` (a folder that need not exist yet) in `parent`, or fails
-    /// with a sentence when another process holds it.
+    /// Takes the lock of `target` (a folder that need not exist yet, given by its resolved
+    /// path, so that `-o .` and `-o "$PWD"` take one lock) in `parent`, or fails with a
+    /// sentence when another process holds it. The lock file is opened without following a
+    /// link and without blocking, and must be a regular file: a FIFO, a link or anything
+    /// else at its path is refused, never opened through.
     pub fn take(parent: &Path, target: &Path) -> Result<RunLock> {
         let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let path = parent.join(format!("{LOCK_PREFIX}{name}"));
         let fail = |e: std::io::Error| OutputError(format!("cannot lock {}: {e}", path.display()));
+        let foreign = |what: &str| {
+            anyhow::anyhow!(
+                "{} is {what}, not reseq's lock file for {}; reseq does not open it: remove it \
+                 and run again",
+                path.display(),
+                target.display()
+            )
+        };
         // The lock file is removed on release, so a holder may unlink the file we opened
         // just after we opened it: then our lock is on a dead file, and we open again.
         for _ in 0..100 {
-            let file = writing(|| {
-                let f = std::fs::OpenOptions::new()
-                    .create(true)
-                    .truncate(false)
-                    .write(true)
-                    .open(&path);
-                if f.is_ok() {
-                    remember(&path);
+            if let Ok(m) = std::fs::symlink_metadata(&path) {
+                if !m.file_type().is_file() {
+                    return Err(foreign(crate::safe_io::kind_of(&m.file_type())));
                 }
-                f
-            })
-            .map_err(fail)?;
+            }
+            let file = writing(|| {
+                let mut options = std::fs::OpenOptions::new();
+                options.create(true).truncate(false).write(true);
+                #[cfg(unix)]
+                {
+                    use std::os::unix::fs::OpenOptionsExt;
+                    options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_CLOEXEC);
+                }
+                options.open(&path)
+            });
+            let file = match file {
+                Ok(f) => f,
+                // A link put there since the look above (O_NOFOLLOW), or a FIFO without a
+                // reader (O_NONBLOCK).
+                #[cfg(unix)]
+                Err(e) if matches!(e.raw_os_error(), Some(libc::ELOOP | libc::ENXIO)) => {
+                    let kind = std::fs::symlink_metadata(&path)
+                        .map_or("not a regular file", |m| crate::safe_io::kind_of(&m.file_type()));
+                    return Err(foreign(kind));
+                }
+                Err(e) => return Err(fail(e).into()),
+            };
+            let kind = file.metadata().map_err(fail)?.file_type();
+            if !kind.is_file() {
+                return Err(foreign(crate::safe_io::kind_of(&kind)));
+            }
+            remember(&path);
             if !fs4::fs_std::FileExt::try_lock_exclusive(&file).map_err(fail)? {
                 forget(&path);
                 return Err(OutputError(format!(
@@ -124,19 +156,28 @@ impl RunLock {
                 .into());
             }
             if same_file(&file, &path) {
-                return Ok(RunLock { file, path });
+                return Ok(RunLock { file: Some(file), path });
             }
+            forget(&path);
         }
         Err(OutputError(format!("cannot lock {}: it keeps being replaced", path.display())).into())
     }
 }
 
+impl RunLock {
+    /// Releases the lock now (unlinked while held, then closed), freeing its descriptor.
+    pub fn release(&mut self) {
+        if let Some(file) = self.file.take() {
+            forget(&self.path);
+            let _ = std::fs::remove_file(&self.path);
+            let _ = fs4::fs_std::FileExt::unlock(&file);
+        }
+    }
+}
+
 impl Drop for RunLock {
     fn drop(&mut self) {
-        // Unlink while holding the lock, then release it by closing.
-        forget(&self.path);
-        let _ = std::fs::remove_file(&self.path);
-        let _ = fs4::fs_std::FileExt::unlock(&self.file);
+        self.release();
     }
 }
 

@@ -165,7 +165,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
         ),
     };
     crate::safe_io::write_file(&a.out, &out)?;
-    println!("wrote {} ({summary})", a.out.display());
+    say!("wrote {} ({summary})", a.out.display());
     Ok(())
 }
 

@@ -98,22 +98,22 @@ pub fn inspect(path: &Path, json: bool) -> Result<()> {
             "settings": settings,
             "inputs": inputs,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!("file:     {name}");
-    println!("kind:     {}", header.kind);
-    println!("format:   version {}", artifacts::FORMAT_VERSION);
-    println!("producer: {} {}", header.producer, header.producer_version);
-    println!("digest:   {digest}");
-    println!("shape:    {shape}");
-    println!("settings:");
+    say!("file:     {name}");
+    say!("kind:     {}", header.kind);
+    say!("format:   version {}", artifacts::FORMAT_VERSION);
+    say!("producer: {} {}", header.producer, header.producer_version);
+    say!("digest:   {digest}");
+    say!("shape:    {shape}");
+    say!("settings:");
     for (k, v) in &header.settings {
-        println!("  {k} = {v}");
+        say!("  {k} = {v}");
     }
-    println!("inputs:");
+    say!("inputs:");
     for i in &header.inputs {
-        println!("  {} {}", i.kind, i.digest);
+        say!("  {} {}", i.kind, i.digest);
     }
     Ok(())
 }

@@ -5,8 +5,23 @@
 //! as well as the binary so that `cargo xtask pipeline` routes `reseq run`'s flags from these
 //! very definitions ([`args::Cli`]) instead of a copied list.
 
+/// A line to standard output that a closed pipe or a full device cannot make panic (see
+/// `term`); `say!` is `println!`, `say_raw!` is `print!`.
+macro_rules! say {
+    ($($t:tt)*) => { $crate::term::say(format_args!($($t)*), true) };
+}
+macro_rules! say_raw {
+    ($($t:tt)*) => { $crate::term::say(format_args!($($t)*), false) };
+}
+/// A line to standard error, control bytes escaped.
+macro_rules! warn {
+    ($($t:tt)*) => { $crate::term::warn(format_args!($($t)*)) };
+}
+
+mod alias;
 pub mod args;
 mod cleanup;
+mod consistency;
 mod export;
 mod inspect;
 mod quality_cmd;
@@ -15,6 +30,7 @@ mod report;
 mod safe_io;
 mod size;
 mod stages;
+mod term;
 
 /// The chain in memory, as `reseq run` wires it, for the xtask and the cross-crate tests.
 pub use stages::{chain, Loaded, PoseDistances, RunSettings, Source};
@@ -42,19 +58,31 @@ pub fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => {
             if let Some(message) = negative_value(&e) {
-                eprintln!("error: {message}");
+                warn!("error: {message}");
                 return ExitCode::from(2);
             }
             // clap prints help/version to stdout with status 0, usage errors with status 2.
-            let _ = e.print();
+            // Help into a full device is a failure (exit 1); into a closed pipe, a quiet end.
+            if let Err(written) = e.print() {
+                if !e.use_stderr() && written.kind() != std::io::ErrorKind::BrokenPipe {
+                    warn!("error: cannot write the help to standard output: {written}");
+                    return ExitCode::from(1);
+                }
+            }
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
     cleanup::install();
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => match term::stdout_outcome() {
+            None => ExitCode::SUCCESS,
+            Some(message) => {
+                warn!("error: {message}");
+                ExitCode::from(1)
+            }
+        },
         Err(e) => {
-            eprintln!("error: {e:#}");
+            warn!("error: {e:#}");
             ExitCode::from(exit_status(&e))
         }
     }
@@ -62,17 +90,20 @@ pub fn main() -> ExitCode {
 
 /// The exit status of a failure (README, "Exit status"): 1 for what the input does not
 /// explain — an output that could not be written ([`OutputError`]), a disk that fails a read
-/// or a write (EIO, ENOSPC, EFBIG, EDQUOT, EROFS), an eigensolver that did not converge, a
+/// or a write (EIO, ENOSPC, EFBIG, EDQUOT, EROFS), a process limit (EMFILE, ENFILE, threads
+/// or address space that cannot be had), an eigensolver that did not converge, a
 /// preview that could not be drawn or encoded, or that does not decode once written — and 2
 /// for bad usage or bad input (everything else: every stage error names the input or
 /// setting that caused it).
 fn exit_status(e: &anyhow::Error) -> u8 {
     use reseq_mds::MdsError;
     use reseq_render::RenderError;
-    // EIO, EFBIG, ENOSPC, EROFS, EDQUOT.
-    const DISK_FAULTS: [i32; 5] = [5, 27, 28, 30, 122];
+    // EIO, ENFILE, EMFILE, EFBIG, ENOSPC, EROFS, EDQUOT: the disk's or the process's
+    // limits, not the input's fault.
+    const DISK_FAULTS: [i32; 7] = [5, 23, 24, 27, 28, 30, 122];
     let internal = e.chain().any(|c| {
         c.downcast_ref::<OutputError>().is_some()
+            || c.downcast_ref::<stages::ResourceError>().is_some()
             || c.downcast_ref::<std::io::Error>()
                 .and_then(std::io::Error::raw_os_error)
                 .is_some_and(|code| DISK_FAULTS.contains(&code))
@@ -140,8 +171,11 @@ fn outputs(c: &args::Command) -> Vec<(&std::path::Path, bool)> {
 }
 
 fn run(cli: args::Cli) -> Result<()> {
-    if let Some(threads) = cli.threads {
-        stages::set_threads(threads)?;
+    // Outputs against inputs first: a refused alias costs nothing.
+    alias::check(&cli.command)?;
+    // Before any parallel stage: rayon's own pool would panic where threads cannot start.
+    if !matches!(cli.command, args::Command::Completions(_) | args::Command::Man(_)) {
+        stages::set_threads(cli.threads)?;
     }
     safe_io::set_follow_symlinks(cli.follow_symlinks);
     for (path, folder) in outputs(&cli.command) {
@@ -184,13 +218,13 @@ fn run(cli: args::Cli) -> Result<()> {
     }
 }
 
-/// Writes generated text to stdout; a closed or full stdout is an I/O error (exit 1).
+/// Writes generated text to stdout; a full stdout is an I/O error (exit 1), a closed pipe
+/// a quiet end (see `term`).
 fn print_bytes(bytes: &[u8], what: &str) -> Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    out.write_all(bytes)
-        .and_then(|()| out.flush())
-        .map_err(|e| OutputError(format!("cannot write {what} to stdout: {e}")))?;
+    term::write_stdout(bytes);
+    if let Some(message) = term::stdout_outcome() {
+        return Err(OutputError(format!("{message} (writing {what})")).into());
+    }
     Ok(())
 }
 
@@ -205,7 +239,7 @@ fn man(out: Option<&std::path::Path>) -> Result<()> {
     match out {
         Some(path) => {
             safe_io::write_file(path, &page)?;
-            println!("wrote {}", path.display());
+            say!("wrote {}", path.display());
         }
         None => print_bytes(&page, "the manual page")?,
     }

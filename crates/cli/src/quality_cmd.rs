@@ -34,6 +34,57 @@ pub struct QualityArgs {
     /// Print the figures as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// The weighted joints, for a skeleton no built-in naming profile fits (as `reseq run
+    /// --joint-map`): `hips=L,R knees=L,R shoulders=L,R elbows=L,R`, left then right.
+    #[arg(long)]
+    pub joint_map: Option<reseq_metric::JointMap>,
+}
+
+/// The motion with the joints of `map` renamed to the names of a built-in naming profile
+/// none of whose names the skeleton uses otherwise, so that the quality figures find their
+/// weighted joints; the profile's own name is then reported as `--joint-map`.
+fn mapped(
+    mut motion: reseq_artifacts::Motion,
+    map: &reseq_metric::JointMap,
+    name: &str,
+) -> Result<reseq_artifacts::Motion> {
+    use reseq_artifacts::profiles::PROFILES;
+    let given: [&str; 8] = [
+        &map.hips[0],
+        &map.hips[1],
+        &map.knees[0],
+        &map.knees[1],
+        &map.shoulders[0],
+        &map.shoulders[1],
+        &map.elbows[0],
+        &map.elbows[1],
+    ];
+    let mut index = [0usize; 8];
+    for (slot, joint) in index.iter_mut().zip(given) {
+        *slot = motion.skeleton.joint_index(joint).ok_or_else(|| {
+            let joints: Vec<&str> =
+                motion.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+            anyhow::anyhow!(
+                "--joint-map names `{joint}`, which is not a joint of {name} (its joints: {})",
+                joints.join(", ")
+            )
+        })?;
+    }
+    let free = PROFILES.iter().find(|p| {
+        motion
+            .skeleton
+            .joints
+            .iter()
+            .enumerate()
+            .all(|(i, j)| index.contains(&i) || !p.weighted.contains(&j.name.as_str()))
+    });
+    let Some(profile) = free else {
+        bail!("--joint-map: {name} already uses names of every built-in naming profile for other joints");
+    };
+    for (i, target) in index.iter().zip(profile.weighted) {
+        motion.skeleton.joints[*i].name = target.to_owned();
+    }
+    Ok(motion)
 }
 
 fn feet(s: &str) -> Result<[String; 2]> {
@@ -59,7 +110,10 @@ pub fn run(a: &QualityArgs) -> Result<()> {
     };
     let (motion, name) = if crate::stdin::is_stdin(&a.clip) {
         // The same bounded read as a file, and only a BVH is scored.
-        let bytes = crate::stdin::read(opts.limits.max_file_bytes)?;
+        let bytes = crate::stdin::read(opts.limits.max_file_bytes, None)?;
+        if bytes.iter().all(u8::is_ascii_whitespace) {
+            bail!("{} is empty: nothing came on standard input", crate::stdin::NAME);
+        }
         if crate::stdin::sniff(&bytes) != Some(crate::stdin::Kind::Bvh) {
             bail!("{}: not a BVH (it does not start with HIERARCHY)", crate::stdin::NAME);
         }
@@ -71,12 +125,24 @@ pub fn run(a: &QualityArgs) -> Result<()> {
             .with_context(|| format!("cannot read {}", a.clip.display()))?;
         (motion, a.clip.display().to_string())
     };
-    let q = reseq_quality::quality(&motion, None, &motion, &settings)
-        .with_context(|| format!("cannot score {name}"))?;
+    let motion = match &a.joint_map {
+        Some(map) => mapped(motion, map, &name)?,
+        None => motion,
+    };
+    let mut q = reseq_quality::quality(&motion, None, &motion, &settings).map_err(|e| match e {
+        e @ reseq_quality::QualityError::NoProfile { .. } => anyhow::anyhow!(
+            "cannot score {name}: {e}; name its weighted joints with --joint-map \
+             'hips=L,R knees=L,R shoulders=L,R elbows=L,R'"
+        ),
+        e => anyhow::Error::new(e).context(format!("cannot score {name}")),
+    })?;
+    if a.joint_map.is_some() {
+        q.profile = "--joint-map".to_owned();
+    }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&q)?);
+        say!("{}", serde_json::to_string_pretty(&q)?);
     } else {
-        print!("{}", table(&name, &q));
+        say_raw!("{}", table(&name, &q));
     }
     Ok(())
 }

@@ -64,6 +64,12 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         max_frames: a.max_frames,
     };
     let sheet = SheetOptions { count: a.sheet_frames, ..SheetOptions::default() };
+    if crate::stdin::is_stdin(&a.input) {
+        bail!(
+            "render reads a clip or a run folder by its name, not from standard input (`-`): \
+             save the clip to a file and give its name"
+        );
+    }
     let is_run = a.input.is_dir();
     if a.up.is_some() && is_run {
         bail!(
@@ -85,6 +91,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     let run;
     let clip;
     let panels: Vec<Sequence> = if is_run {
+        crate::consistency::check_run_folder(&a.input)?;
         run = RunDir::load(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
         if a.compare {
             vec![run.source(), run.result()]
@@ -108,7 +115,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     if let (Some(out), Some(gif)) = (out, gif) {
         write(&out, &gif)?;
         let info = render::gif_info(&gif)?;
-        println!(
+        say!(
             "wrote {} ({}x{}, {} frames)",
             out.display(),
             info.width,
@@ -119,12 +126,13 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     if let (Some(path), Some(png)) = (&a.sheet, png) {
         write(path, &png)?;
         let (w, h) = render::png_size(&png)?;
-        println!("wrote {} ({w}x{h})", path.display());
+        say!("wrote {} ({w}x{h})", path.display());
     }
     Ok(())
 }
 
 pub fn plot(a: &PlotArgs) -> Result<()> {
+    crate::consistency::check_run_folder(&a.run)?;
     let run = RunDir::load(&a.run).with_context(|| format!("reading {}", a.run.display()))?;
     let (Some(graph), Some(embedding)) = (&run.graph, &run.embedding) else {
         bail!("{} has no graph.art or no embedding.art to plot", a.run.display());
@@ -143,7 +151,7 @@ pub fn plot(a: &PlotArgs) -> Result<()> {
         match &f.svg {
             Some(text) => {
                 write(&svg, text.as_bytes())?;
-                println!("wrote {} and {}", svg.display(), png.display());
+                say!("wrote {} and {}", svg.display(), png.display());
             }
             None => {
                 // An SVG left from an earlier plot into this folder would show another run.
@@ -152,7 +160,7 @@ pub fn plot(a: &PlotArgs) -> Result<()> {
                         OutputError(format!("cannot remove the stale {}: {e}", svg.display()))
                     })?;
                 }
-                println!(
+                say!(
                     "wrote {} ({} drawn elements: SVG only up to {})",
                     png.display(),
                     f.elements,

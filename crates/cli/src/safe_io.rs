@@ -20,7 +20,8 @@ pub fn set_follow_symlinks(follow: bool) {
 pub fn read_input(p: &Path, limit: u64) -> Result<Vec<u8>> {
     use reseq_artifacts::input::{read_limited, InputError};
     read_limited(p, limit).map_err(|e| match e {
-        InputError::Io(e) => anyhow!("cannot read {}: {e}", p.display()),
+        // The error kept as the source: its code decides the exit (EMFILE, EIO: 1).
+        InputError::Io(e) => anyhow::Error::new(e).context(format!("cannot read {}", p.display())),
         e @ InputError::TooLarge { .. } => anyhow!(
             "{}: {e} for an input file (raise the limit with --max-file-bytes)",
             p.display()
@@ -29,7 +30,7 @@ pub fn read_input(p: &Path, limit: u64) -> Result<Vec<u8>> {
 }
 
 /// What a path that is neither a regular file nor a folder is, in words.
-fn kind_of(t: &std::fs::FileType) -> &'static str {
+pub(crate) fn kind_of(t: &std::fs::FileType) -> &'static str {
     #[cfg(unix)]
     {
         use std::os::unix::fs::FileTypeExt;
@@ -54,7 +55,7 @@ fn kind_of(t: &std::fs::FileType) -> &'static str {
 
 /// Where a symbolic link finally points (following up to 40 links, relative ones from the
 /// link's folder); the last path need not exist.
-fn resolve_links(path: &Path) -> Result<PathBuf> {
+pub(crate) fn resolve_links(path: &Path) -> Result<PathBuf> {
     let mut at = path.to_path_buf();
     for _ in 0..40 {
         match std::fs::symlink_metadata(&at) {

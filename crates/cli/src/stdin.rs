@@ -30,13 +30,15 @@ pub fn check_once(paths: &[std::path::PathBuf]) -> Result<()> {
 }
 
 /// All of standard input, refused as soon as more than `limit` bytes have come out of it.
-pub fn read(limit: u64) -> Result<Vec<u8>> {
+/// `flag`: the flag of the command that raises the limit (None: the command has none).
+pub fn read(limit: u64, flag: Option<&str>) -> Result<Vec<u8>> {
     use reseq_artifacts::input::{read_limited_stream, InputError};
     read_limited_stream(std::io::stdin().lock(), limit).map_err(|e| match e {
         InputError::Io(e) => anyhow!("cannot read {NAME}: {e}"),
-        e @ InputError::TooLarge { .. } => {
-            anyhow!("{NAME}: {e} for an input file (raise the limit with --max-file-bytes)")
-        }
+        e @ InputError::TooLarge { .. } => match flag {
+            Some(flag) => anyhow!("{NAME}: {e} for an input file (raise the limit with {flag})"),
+            None => anyhow!("{NAME}: {e} for an input file (this command has no flag to raise it)"),
+        },
     })
 }
 
@@ -46,6 +48,15 @@ pub fn kind(bytes: &[u8], format: Option<InputFormat>, after_asf: bool) -> Resul
     match format {
         Some(InputFormat::Bvh) => Ok(Kind::Bvh),
         Some(InputFormat::AsfAmc) => Ok(if after_asf { Kind::Amc } else { Kind::Asf }),
+        None if bytes.iter().all(u8::is_ascii_whitespace) => bail!(
+            "{NAME} is empty{}: nothing came on standard input (pipe a clip into it, or give \
+             a file name instead of `-`)",
+            if bytes.is_empty() { "" } else { " (only white space)" }
+        ),
+        None if !looks_like_text(bytes) => bail!(
+            "{NAME} is not a clip: its first bytes are binary (a BVH, .asf or .amc is text); \
+             give a clip, or --format bvh|asf-amc"
+        ),
         None => sniff(bytes).ok_or_else(|| {
             anyhow!(
                 "{NAME}: cannot tell its format (a BVH starts with HIERARCHY, an .asf has a \
@@ -54,6 +65,21 @@ pub fn kind(bytes: &[u8], format: Option<InputFormat>, after_asf: bool) -> Resul
             )
         }),
     }
+}
+
+/// True when the first 4 KiB are text: no NUL, and no more than 1 in 100 other control
+/// bytes or invalid UTF-8 (a clip is text; random or binary bytes are not).
+fn looks_like_text(bytes: &[u8]) -> bool {
+    let head = &bytes[..bytes.len().min(4096)];
+    if head.contains(&0) {
+        return false;
+    }
+    let text = String::from_utf8_lossy(head);
+    let odd = text
+        .chars()
+        .filter(|&c| c == '\u{fffd}' || (c.is_control() && !c.is_ascii_whitespace()))
+        .count();
+    odd * 100 <= text.chars().count()
 }
 
 /// Tells a clip's kind from its first keywords: `HIERARCHY` first is a BVH; a `:bonedata`
@@ -68,7 +94,8 @@ pub fn sniff(bytes: &[u8]) -> Option<Kind> {
     if first.split_whitespace().next()?.eq_ignore_ascii_case("HIERARCHY") {
         return Some(Kind::Bvh);
     }
-    if first.chars().next().is_some_and(|c| c.is_ascii_digit()) {
+    // An .amc frame starts with a line that is just its number.
+    if first.parse::<u64>().is_ok() {
         return Some(Kind::Amc);
     }
     for l in lines {
@@ -76,7 +103,7 @@ pub fn sniff(bytes: &[u8]) -> Option<Kind> {
         match word.as_str() {
             ":bonedata" | ":root" | ":hierarchy" => return Some(Kind::Asf),
             ":fully-specified" | ":degrees" | ":radians" => return Some(Kind::Amc),
-            _ if word.starts_with(|c: char| c.is_ascii_digit()) => return Some(Kind::Amc),
+            _ if l.parse::<u64>().is_ok() => return Some(Kind::Amc),
             _ => {}
         }
     }
@@ -102,6 +129,9 @@ mod tests {
         assert_eq!(sniff(b"1\nroot 0 0 0 0 0 0\n"), Some(Kind::Amc));
         assert_eq!(sniff(b"Frames: 3\n"), None);
         assert_eq!(sniff(b""), None);
+        // Random bytes that happen to hold digits are no .amc.
+        assert_eq!(sniff(b"7\xf3\x91zq\n42x\n"), None);
+        assert_eq!(sniff(b"#!OML:ASF\n12\nroot 0 0 0\n"), Some(Kind::Amc));
     }
 
     #[test]
@@ -111,5 +141,11 @@ mod tests {
         assert_eq!(kind(b"junk", Some(InputFormat::AsfAmc), true).unwrap(), Kind::Amc);
         let e = kind(b"junk", None, false).unwrap_err().to_string();
         assert!(e.contains("<stdin>") && e.contains("--format"), "{e}");
+        let e = kind(b"", None, false).unwrap_err().to_string();
+        assert!(e.contains("<stdin> is empty"), "{e}");
+        let e = kind(b" \n\t", None, false).unwrap_err().to_string();
+        assert!(e.contains("<stdin> is empty (only white space)"), "{e}");
+        let e = kind(b"1\x00\x9f\xffroot", None, false).unwrap_err().to_string();
+        assert!(e.contains("binary"), "{e}");
     }
 }

@@ -3,21 +3,79 @@
 
 use super::*;
 
-pub fn set_threads(threads: usize) -> Result<()> {
-    if threads == 0 {
-        bail!("--threads must be at least 1");
+/// A limit of the process or the machine (threads that cannot start, address space that
+/// cannot be had): exit 1, not a bad input.
+#[derive(Debug)]
+pub struct ResourceError(pub String);
+
+impl std::fmt::Display for ResourceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
     }
+}
+
+impl std::error::Error for ResourceError {}
+
+/// Builds the worker pool every parallel stage runs on, once, before any of them: with
+/// `--threads`, else `RAYON_NUM_THREADS`, else one per core; either request capped at 4 per
+/// core. A pool that cannot start (`ulimit -u`, `ulimit -v` too small for the threads'
+/// stacks) is a [`ResourceError`] naming the limit, not rayon's panic at first use.
+pub fn set_threads(threads: Option<usize>) -> Result<()> {
+    let from_env = std::env::var("RAYON_NUM_THREADS").ok();
+    let (requested, flag) = match (threads, from_env.as_deref().map(str::trim)) {
+        (Some(0), _) => bail!("--threads must be at least 1"),
+        (Some(t), _) => (t, "--threads"),
+        (None, Some(v)) => match v.parse::<usize>() {
+            Ok(t) if t > 0 => (t, "RAYON_NUM_THREADS"),
+            Ok(_) => (0, ""),
+            Err(_) => bail!(
+                "RAYON_NUM_THREADS={v} is not a thread count: give a whole number of at least \
+                 1, or unset it"
+            ),
+        },
+        (None, None) => (0, ""),
+    };
     let cap = crate::safe_io::thread_cap();
-    let threads = if threads > cap {
-        eprintln!("note: --threads {threads} capped at {cap} (4 per core)");
+    let threads = if requested == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else if requested > cap {
+        warn!("note: {flag} {requested} capped at {cap} (4 per core)");
         cap
     } else {
-        threads
+        requested
     };
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build_global()
-        .map_err(|e| anyhow!("cannot set up {threads} worker threads: {e}"))
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().map_err(|e| {
+        ResourceError(format!(
+            "cannot start {threads} worker thread{}: {e}{}",
+            if threads == 1 { "" } else { "s" },
+            limits_hint()
+        ))
+        .into()
+    })
+}
+
+/// The process limits that stop threads from starting, as a clause for a message: the
+/// processes per user (`ulimit -u`) and the address space (`ulimit -v`) when they are set.
+pub(crate) fn limits_hint() -> String {
+    let Ok(limits) = std::fs::read_to_string("/proc/self/limits") else { return String::new() };
+    let soft = |name: &str| -> Option<String> {
+        let line = limits.lines().find(|l| l.starts_with(name))?;
+        let value = line[name.len()..].split_whitespace().next()?;
+        (value != "unlimited").then(|| value.to_owned())
+    };
+    let mut parts = Vec::new();
+    if let Some(v) = soft("Max processes") {
+        parts.push(format!("processes per user limited to {v} (ulimit -u)"));
+    }
+    if let Some(v) = soft("Max address space") {
+        let kib = v.parse::<u64>().map_or(v.clone(), |b| (b / 1024).to_string());
+        parts.push(format!("address space limited to {kib} KiB (ulimit -v)"));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({}); raise the limit, or give fewer --threads", parts.join(", "))
+    }
 }
 
 // ---------- settings from arguments (validated before any work) ----------
@@ -73,6 +131,16 @@ pub(crate) fn check_bytes(
 ) -> Result<()> {
     let budget = memory_budget(o);
     if need > u128::from(budget) {
+        // When the address-space limit is what bounds the budget, --max-memory cannot help.
+        if address_space_left().is_some_and(|left| left / 8 * 7 <= budget) {
+            return Err(ResourceError(format!(
+                "{stage} on {subject} needs about {need} bytes ({what}) but the address-space \
+                 limit (ulimit -v{}) leaves {budget} bytes: raise it with `ulimit -v`, or use \
+                 fewer frames (--every N when parsing, or a shorter clip)",
+                limit_kib().map(|k| format!(" {k}")).unwrap_or_default()
+            ))
+            .into());
+        }
         bail!(
             "{stage} on {subject} needs about {need} bytes ({what}) but the memory budget is \
              {budget} bytes: raise it with --max-memory (bytes, or 4G, 512M), or use fewer frames (--every N \
@@ -82,9 +150,21 @@ pub(crate) fn check_bytes(
     Ok(())
 }
 
-/// `--max-memory`, or the default budget.
+/// The soft address-space limit in KiB, as `ulimit -v` shows it; None without one.
+fn limit_kib() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    line.split_whitespace().nth(3)?.parse::<u64>().ok().map(|b| b / 1024)
+}
+
+/// `--max-memory`, or the default budget; never more than 7/8 of what an address-space
+/// limit (`ulimit -v`) leaves, since past it the allocator aborts the process (leaving its
+/// staging folder and lock) instead of failing a check.
 pub(crate) fn memory_budget(o: &MemoryOpts) -> u64 {
-    o.max_memory.unwrap_or_else(default_memory_budget)
+    match o.max_memory {
+        Some(m) => m.min(address_space_left().map_or(u64::MAX, |left| left / 8 * 7)),
+        None => default_memory_budget(),
+    }
 }
 
 /// The motion-graph planner on `motion` and `graph`, beside `held` bytes the caller keeps
@@ -217,6 +297,10 @@ pub(crate) fn check_run_memory(
         ),
     };
     check_bytes("`reseq run`", &format!("{frames} frames"), need, &what, memory).map_err(|e| {
+        // The address-space limit: no flag helps, and it stays a resource failure.
+        if e.downcast_ref::<ResourceError>().is_some() {
+            return e;
+        }
         let mut hint = String::new();
         if keep == Keep::All {
             hint.push_str(" Keep only each frame's nearest frames with --neighbours K.");

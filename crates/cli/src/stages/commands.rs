@@ -3,13 +3,18 @@
 
 use super::*;
 
+/// Refuses artifacts of different runs read together (see `consistency`).
+fn one_run(seen: &[crate::consistency::Seen]) -> Result<()> {
+    crate::consistency::check(seen)
+}
+
 pub fn cmd_parse(a: &ParseArgs) -> Result<()> {
     // The header depends on the source bytes, so parsing is cheap enough to always redo
     // the hashing; the reuse check compares the whole header.
     let read = read_settings(&a.motion)?;
     let motion = stage_parse(&Source::Files(a.clips.clone()), &read, a.motion.format)?;
     if a.reuse && reusable(&a.out, &motion.header) {
-        println!("reused {} <- {}", Motion::KIND, a.out.display());
+        say!("reused {} <- {}", Motion::KIND, a.out.display());
         return Ok(());
     }
     finish(&a.out, || Ok(motion))
@@ -30,12 +35,13 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     let keep = a.metric.neighbours.unwrap_or(Keep::All);
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let tangent = Loaded::<Tangent>::read(&a.tangent)?;
+    one_run(&[motion.seen(&a.motion), tangent.seen(&a.tangent)])?;
     let frames = motion.payload.frames;
     // Auto here knows no graph settings: the graph stage's defaults.
     let keep = resolve_keep(keep, frames, motion.payload.frame_time, None);
     let expected = metric_header(&s, keep, &motion, &tangent);
     if a.reuse && reusable(&a.out, &expected) {
-        println!("reused {} <- {}", expected.kind, a.out.display());
+        say!("reused {} <- {}", expected.kind, a.out.display());
         return Ok(());
     }
     check_metric_memory(frames, tangent.payload.dim, keep, &a.memory)?;
@@ -43,7 +49,7 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
         || format!("metric stage on {} and {}", a.motion.display(), a.tangent.display()),
     )?;
     with_spinner("writing", || made.write(&a.out))?;
-    println!("ran {} -> {}", made.kind(), a.out.display());
+    say!("ran {} -> {}", made.kind(), a.out.display());
     Ok(())
 }
 
@@ -98,6 +104,11 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     let g = Loaded::<Graph>::read(&a.graph)?;
     let e = Loaded::<Embedding>::read(&a.embedding)?;
     let motion = a.motion.as_deref().map(Loaded::<Motion>::read).transpose()?;
+    let mut seen = vec![g.seen(&a.graph), e.seen(&a.embedding)];
+    if let (Some(m), Some(p)) = (&motion, &a.motion) {
+        seen.push(m.seen(p));
+    }
+    one_run(&seen)?;
     let s = sequence_settings(&a.sequence, a.mode, Some(g.payload.frame_time))?;
     check_frames(&s, g.payload.total_frames)?;
     let mut expected = reseq_sequence::header(&s)
@@ -125,6 +136,7 @@ pub fn cmd_postprocess(a: &PostprocessArgs) -> Result<()> {
     post_settings(&a.post, a.mode, reseq_sequence::Playback::MotionGraph)?;
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let path = Loaded::<PathArt>::read(&a.path)?;
+    one_run(&[motion.seen(&a.motion), path.seen(&a.path)])?;
     let playback = match path.header.settings.get("playback").map(String::as_str) {
         Some("paper") => reseq_sequence::Playback::Paper,
         Some("forward") => reseq_sequence::Playback::Forward,
@@ -148,6 +160,7 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
     let (text, frames) = match &a.path {
         Some(p) => {
             let path = Loaded::<PathArt>::read(p)?;
+            one_run(&[motion.seen(&a.motion), path.seen(p)])?;
             let name = p.display().to_string();
             check_bvh_memory(&motion.payload, &path.payload.frames, &name, &a.memory)?;
             (bvh_text(&motion.payload, &path.payload)?, path.payload.frames.len())
@@ -160,7 +173,7 @@ pub fn cmd_write_bvh(a: &WriteBvhArgs) -> Result<()> {
         }
     };
     write_text(&a.out, &text)?;
-    println!("wrote {} ({frames} frames)", a.out.display());
+    say!("wrote {} ({frames} frames)", a.out.display());
     Ok(())
 }
 
@@ -178,9 +191,9 @@ pub fn cmd_min_k(a: &MinKArgs) -> Result<()> {
     if a.json {
         let name = a.connectivity.to_string();
         let json = serde_json::json!({ "k": k, "connectivity": name, "frames": d.frames });
-        println!("{}", serde_json::to_string_pretty(&json)?);
+        say!("{}", serde_json::to_string_pretty(&json)?);
     } else {
-        println!("{k}");
+        say!("{k}");
     }
     Ok(())
 }

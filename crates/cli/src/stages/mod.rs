@@ -29,7 +29,7 @@ use pipeline::*;
 use settings::*;
 use staging::*;
 
-pub use budget::set_threads;
+pub use budget::{set_threads, ResourceError};
 pub use commands::*;
 pub use pipeline::{demo, run_all};
 pub use settings::{flagged, RunSettings};
@@ -53,6 +53,11 @@ impl<P: Payload> Loaded<P> {
         let digest = artifacts::digest(&header, &payload)
             .map_err(|e| OutputError(format!("cannot encode {}: {e}", P::KIND)))?;
         Ok(Loaded { header, payload, digest })
+    }
+
+    /// What [`crate::consistency`] compares: the file, its header and digest.
+    pub(crate) fn seen(&self, path: &Path) -> crate::consistency::Seen {
+        crate::consistency::Seen::new(path, &self.header, self.digest)
     }
 
     pub(crate) fn write(&self, path: &Path) -> Result<()> {
@@ -121,7 +126,10 @@ pub(crate) fn parse_source(
                 // from --format or its content, a file's from its extension.
                 let read_one = || -> Result<(Vec<u8>, Kind, String)> {
                     if crate::stdin::is_stdin(p) {
-                        let bytes = crate::stdin::read(read.limits.max_file_bytes)?;
+                        let bytes = crate::stdin::read(
+                            read.limits.max_file_bytes,
+                            Some("--max-file-bytes"),
+                        )?;
                         let kind = crate::stdin::kind(&bytes, format, skeleton.is_some())?;
                         Ok((bytes, kind, crate::stdin::NAME.to_owned()))
                     } else {
@@ -388,7 +396,8 @@ pub(crate) fn stage_sequence(
                 &m.payload,
                 s,
                 table_bytes,
-            )?
+            )
+            .map_err(|e| with_vias(e, s, &g.payload.frames))?
         }
         (reseq_sequence::Playback::MotionGraph, None) => {
             bail!(
@@ -396,9 +405,67 @@ pub(crate) fn stage_sequence(
                  motion.art (or choose --playback forward or --paper)"
             )
         }
-        _ => reseq_sequence::resequence(&g.payload, &e.payload, s)?,
+        _ => reseq_sequence::resequence(&g.payload, &e.payload, s)
+            .map_err(|e| with_vias(e, s, &g.payload.frames))?,
     };
     Loaded::new(header, path)
+}
+
+/// A planner error, with the request's via frames when they may be why it failed (a short
+/// length cannot pass a far via frame; the planner's own sentence names start and end only).
+fn with_vias(
+    e: reseq_sequence::SequenceError,
+    s: &reseq_sequence::SequenceSettings,
+    kept: &[usize],
+) -> anyhow::Error {
+    use reseq_sequence::SequenceError as E;
+    let vias = s.via.iter().map(ToString::to_string).collect::<Vec<_>>().join(",");
+    match &e {
+        E::LengthUnreachable { .. } | E::TooLong { .. } | E::ForwardTooLong { .. }
+            if !s.via.is_empty() =>
+        {
+            anyhow!(
+                "{e} (the path must also pass --via {vias}: a request of {} frames may be too \
+                 short to reach {}; ask for more --frames, or fewer via frames)",
+                s.min_frames.map_or_else(|| "this many".to_owned(), |f| f.to_string()),
+                if s.via.len() == 1 { "it" } else { "them" }
+            )
+        }
+        E::ForwardUnreachable { .. } | E::Unreachable { .. } if !s.via.is_empty() => {
+            anyhow!("{e} (the path must also pass --via {vias})")
+        }
+        // Which frames the graph kept, as ranges: where a start, end or via frame may be.
+        E::NotKept { .. } => {
+            anyhow!("{e} (the kept frames: {}; choose frames there)", ranges(kept))
+        }
+        _ => e.into(),
+    }
+}
+
+/// Sorted frame numbers as ranges, `0-99, 200-359` (the first 8 ranges, then how many more).
+fn ranges(frames: &[usize]) -> String {
+    let mut sorted = frames.to_vec();
+    sorted.sort_unstable();
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < sorted.len() {
+        let mut j = i;
+        while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            sorted[i].to_string()
+        } else {
+            format!("{}-{}", sorted[i], sorted[j])
+        });
+        i = j + 1;
+    }
+    let more = parts.len().saturating_sub(8);
+    parts.truncate(8);
+    if more > 0 {
+        parts.push(format!("and {more} more ranges"));
+    }
+    parts.join(", ")
 }
 
 pub(crate) fn stage_postprocess(

@@ -46,7 +46,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         .map_err(|e| anyhow!("the demo's own settings do not parse: {e}"))?;
     let report = run_pipeline(&Source::Embedded { name: DEMO_NAME, bytes: DEMO_CLIP }, &run)?;
     print_summary(&report, &a.out);
-    println!(
+    say!(
         "Open {} in Blender (File > Import > Motion Capture (.bvh)) to watch it.",
         a.out.join("resequenced.bvh").display()
     );
@@ -54,7 +54,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
 }
 
 pub(crate) fn print_summary(r: &Report, out: &Path) {
-    println!(
+    say!(
         "{} frames ({} dropped as lead-in), k = {} (minimum {}), {} dims (elbow {}), path of {} \
          frames with {} jumps, cost {:.4}",
         r.frames,
@@ -68,7 +68,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
         r.path_cost
     );
     match (&r.quality, &r.source_quality) {
-        (Some(q), Some(src)) => println!(
+        (Some(q), Some(src)) => say!(
             "quality (source in brackets): backward steps {}, discontinuity mean {:.3} max {:.3} \
              [{:.3} {:.3}], root sliding {:.4} [{:.4}] body heights/s",
             q.backward_steps.unwrap_or(0),
@@ -81,7 +81,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
         ),
         _ => {
             if let Some(note) = &r.quality_note {
-                println!("quality figures not computed: {note}");
+                say!("quality figures not computed: {note}");
             }
         }
     }
@@ -90,8 +90,8 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
         let failed: Vec<&str> = applies.iter().filter(|c| !c.1).map(|c| c.0).collect();
         let passed = applies.len() - failed.len();
         match failed.is_empty() {
-            true => println!("verdict: {passed} of {} checks pass", applies.len()),
-            false => println!(
+            true => say!("verdict: {passed} of {} checks pass", applies.len()),
+            false => say!(
                 "verdict: {passed} of {} checks pass; failing: {}",
                 applies.len(),
                 failed.join(", ")
@@ -99,7 +99,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
         }
     }
     for note in &r.path_notes {
-        println!("note: {note}");
+        say!("note: {note}");
     }
     let mut files: Vec<&str> = crate::report::OUTPUT_FILES.to_vec();
     if r.settings.run.neighbours != Keep::All {
@@ -115,7 +115,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
     }
     // Above 5000 nodes the n x n artifacts are written only with --keep-artifacts.
     files.retain(|f| out.join(f).is_file());
-    println!("Wrote {}: {}", out.display(), files.join(", "));
+    say!("Wrote {}: {}", out.display(), files.join(", "));
     // All-pairs geodesics and full MDS grow as n^2 to n^3: past a few thousand nodes say
     // what the landmark method would save.
     if r.settings.run.geodesic.landmarks.is_none() && r.kept_frames > LANDMARK_HINT_NODES {
@@ -125,7 +125,7 @@ pub(crate) fn print_summary(r: &Report, out: &Path) {
             .filter(|s| s.stage == "geodesic" || s.stage == "mds")
             .map(|s| s.seconds)
             .sum();
-        println!(
+        say!(
             "note: all-pairs geodesics and full MDS on {} nodes took {seconds:.1} s; landmark \
              Isomap (--landmarks 500) needs memory and time linear in the nodes",
             r.kept_frames
@@ -218,7 +218,15 @@ pub(crate) fn run_pipeline(source: &Source, a: &RunArgs) -> Result<Report> {
     // The artifacts reach the disk (fsync) while the figures and the page are made: the
     // wait is for the device, not the processor. Both are done before the commit.
     let report = std::thread::scope(|scope| -> Result<Report> {
-        let syncing = scope.spawn(|| reseq_artifacts::sync_staged(staging.dir.path(), &artifacts));
+        // A thread that cannot start (`ulimit -u`) is a failure to report, not a panic.
+        let syncing = std::thread::Builder::new()
+            .spawn_scoped(scope, || reseq_artifacts::sync_staged(staging.dir.path(), &artifacts))
+            .map_err(|e| {
+                ResourceError(format!(
+                    "cannot start a thread to sync the run's files: {e}{}",
+                    limits_hint()
+                ))
+            })?;
         let made = (|| -> Result<Report> {
             let forward_tvwin = (settings.sequence.playback != reseq_sequence::Playback::Paper)
                 .then(|| reseq_sequence::forward_tvwin(&graph.payload));

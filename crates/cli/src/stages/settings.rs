@@ -15,9 +15,11 @@ pub fn flagged(e: reseq_artifacts::InvalidSetting) -> anyhow::Error {
         .flat_map(|c| c.get_arguments())
         .find(|arg| arg.get_id() == e.key)
         .and_then(|arg| arg.get_long());
+    // A number as a person reads it (`1e-300`, not 300 zeros).
+    let value = e.value.parse::<f64>().map_or_else(|_| e.value.clone(), crate::term::number);
     match long {
-        Some(long) => anyhow!("--{long} must be {}, not {}", e.rule, e.value),
-        None => e.into(),
+        Some(long) => anyhow!("--{long} must be {}, not {value}", e.rule),
+        None => anyhow!("{} must be {}, not {value}", e.key, e.rule),
     }
 }
 
@@ -75,23 +77,103 @@ pub(crate) fn sequence_settings(
     if let Some(seconds) = o.seconds {
         check_seconds(seconds)?;
         if let Some(dt) = frame_time {
-            s.min_frames = Some(frames_of(seconds, dt));
+            s.min_frames = Some(frames_of(seconds, dt)?);
         }
     }
     s.check().map_err(flagged)?;
+    check_edges(&s)?;
     Ok(s)
 }
 
-fn check_seconds(seconds: f64) -> Result<()> {
-    if !(seconds.is_finite() && seconds > 0.0) {
-        bail!("--seconds must be a finite number of seconds > 0, not {seconds}");
+/// The most frames a request may ask for (`--frames`, or `--seconds` at the clip's frame
+/// time): a billion frames is over 96 days at 120 Hz, and the plan's tables grow with it.
+pub(crate) const MAX_REQUEST_FRAMES: usize = 1_000_000_000;
+
+/// The largest `--penalty` and `--jump-cost`: a path adds one per transition, and past this
+/// the sums lose the path costs' own digits (at 1e308 they overflow to infinity).
+const MAX_COST: f64 = 1e12;
+
+/// The smallest `--threshold` above 0: window distances are in units of the clip's median
+/// window step, and below this no two different windows are closer than rounding.
+const MIN_THRESHOLD: f64 = 1e-6;
+
+/// Settings the stage crates accept as numbers but that cannot work: refused before any
+/// input is read, with the flag and the number as a person reads them.
+fn check_edges(s: &reseq_sequence::SequenceSettings) -> Result<()> {
+    use crate::term::number;
+    if s.threshold > 0.0 && s.threshold < MIN_THRESHOLD {
+        bail!(
+            "--threshold {} is too small to tell from 0 (window distances are in units of the \
+             clip's median step): give 0 for exact repeats only, or at least {}",
+            number(s.threshold),
+            number(MIN_THRESHOLD)
+        );
+    }
+    if s.threshold > 1e6 {
+        bail!(
+            "--threshold {} is past any window distance (units of the clip's median step): give \
+             at most 1e6",
+            number(s.threshold)
+        );
+    }
+    for (flag, v) in [("--penalty", s.penalty), ("--jump-cost", s.jump_cost)] {
+        if v > MAX_COST {
+            bail!(
+                "{flag} {} is too large: a path adds one per transition, and the sums would \
+                 overflow or drown the path's own costs; give at most {}",
+                number(v),
+                number(MAX_COST)
+            );
+        }
+    }
+    if s.dwell > 3600.0 {
+        bail!(
+            "--dwell {} s is longer than any clip reseq reads: give at most 3600",
+            number(s.dwell)
+        );
+    }
+    if let Some(frames) = s.min_frames {
+        if frames > MAX_REQUEST_FRAMES {
+            bail!(
+                "--frames {frames} is more than reseq plans (at most {MAX_REQUEST_FRAMES}, \
+                 over 96 days at 120 Hz)"
+            );
+        }
     }
     Ok(())
 }
 
-/// `--seconds` in frames at the clip's frame time (at least 1).
-fn frames_of(seconds: f64, frame_time: f64) -> usize {
-    ((seconds / frame_time).round() as usize).max(1)
+fn check_seconds(seconds: f64) -> Result<()> {
+    use crate::term::number;
+    if !(seconds.is_finite() && seconds > 0.0) {
+        bail!("--seconds must be a finite number of seconds > 0, not {}", number(seconds));
+    }
+    // The shortest frame time a clip may have is 1e-6 s: more seconds than this are more
+    // frames than any request may have at every frame time.
+    if seconds > 1e7 {
+        bail!(
+            "--seconds {} is more than reseq plans: give at most 1e7 s (about 116 days)",
+            number(seconds)
+        );
+    }
+    Ok(())
+}
+
+/// `--seconds` in frames at the clip's frame time (at least 1), refused past
+/// [`MAX_REQUEST_FRAMES`].
+fn frames_of(seconds: f64, frame_time: f64) -> Result<usize> {
+    use crate::term::number;
+    let frames = (seconds / frame_time).round();
+    if frames.is_nan() || frames > MAX_REQUEST_FRAMES as f64 {
+        bail!(
+            "--seconds {} is {} frames at the clip's {} s per frame: more than reseq plans (at \
+             most {MAX_REQUEST_FRAMES})",
+            number(seconds),
+            number(frames),
+            number(frame_time)
+        );
+    }
+    Ok((frames as usize).max(1))
 }
 
 pub(crate) fn post_settings(
@@ -175,7 +257,7 @@ impl RunSettings {
         check_frames(&self.sequence, motion.frames)?;
         self.clips = motion.sources.clone();
         if let Some(seconds) = self.seconds {
-            self.sequence.min_frames = Some(frames_of(seconds, motion.frame_time));
+            self.sequence.min_frames = Some(frames_of(seconds, motion.frame_time)?);
         }
         // The node count after --keep-largest is not known yet; the frame count bounds it.
         self.neighbours =
