@@ -133,13 +133,13 @@ pub(crate) fn check_bytes(
     if need > u128::from(budget) {
         // When the address-space limit is what bounds the budget, --max-memory cannot help.
         if address_space_left().is_some_and(|left| left / 8 * 7 <= budget) {
-            return Err(ResourceError(format!(
-                "{stage} on {subject} needs about {need} bytes ({what}) but the address-space \
-                 limit (ulimit -v{}) leaves {budget} bytes: raise it with `ulimit -v`, or use \
-                 fewer frames (--every N when parsing, or a shorter clip)",
+            bail!(
+                "{stage} on {subject} needs about {need} bytes ({what}) but the memory budget is \
+                 {budget} bytes, all that the address-space limit (ulimit -v{}) leaves: raise \
+                 that limit with `ulimit -v`, or use fewer frames (--every N when parsing, or a \
+                 shorter clip)",
                 limit_kib().map(|k| format!(" {k}")).unwrap_or_default()
-            ))
-            .into());
+            );
         }
         bail!(
             "{stage} on {subject} needs about {need} bytes ({what}) but the memory budget is \
@@ -297,10 +297,6 @@ pub(crate) fn check_run_memory(
         ),
     };
     check_bytes("`reseq run`", &format!("{frames} frames"), need, &what, memory).map_err(|e| {
-        // The address-space limit: no flag helps, and it stays a resource failure.
-        if e.downcast_ref::<ResourceError>().is_some() {
-            return e;
-        }
         let mut hint = String::new();
         if keep == Keep::All {
             hint.push_str(" Keep only each frame's nearest frames with --neighbours K.");

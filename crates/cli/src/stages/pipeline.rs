@@ -155,6 +155,12 @@ pub(crate) fn timed<T>(
 /// draws nothing when stderr is not a terminal, so scripts, tests and CI logs see no
 /// progress output.
 pub(crate) fn with_spinner<T>(stage: &str, f: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
+    // Its ticker is a thread of its own: not started where nothing would be drawn, so that a
+    // process that may start no thread (`ulimit -u`, `ulimit -v`) does not panic for it.
+    if !std::io::stderr().is_terminal() {
+        return f();
+    }
     let spinner = indicatif::ProgressBar::new_spinner().with_message(format!("{stage}..."));
     if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}") {
         spinner.set_style(style);
