@@ -22,6 +22,7 @@ mod alias;
 pub mod args;
 mod cleanup;
 mod consistency;
+pub mod edges;
 mod export;
 mod inspect;
 mod quality_cmd;

@@ -32,6 +32,7 @@ use staging::*;
 pub use budget::{set_threads, ResourceError};
 pub use commands::*;
 pub use pipeline::{demo, run_all};
+pub(crate) use settings::check_sequence_flags;
 pub use settings::{flagged, RunSettings};
 
 /// A payload with the header it was written with and its digest.

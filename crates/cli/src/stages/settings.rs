@@ -143,6 +143,11 @@ fn check_edges(s: &reseq_sequence::SequenceSettings) -> Result<()> {
     Ok(())
 }
 
+/// The sequence flags' own checks, before any artifact is read (for `reseq_cli::edges`).
+pub(crate) fn check_sequence_flags(o: &SequenceOpts, mode: ModeOpts) -> Result<()> {
+    sequence_settings(o, mode, None).map(|_| ())
+}
+
 fn check_seconds(seconds: f64) -> Result<()> {
     use crate::term::number;
     if !(seconds.is_finite() && seconds > 0.0) {

@@ -258,3 +258,92 @@ pub(crate) fn stage_cmd<P: Payload>(
     }
     finish(out, make)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn files(dir: &Path) -> Vec<(String, String)> {
+        let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap())
+            .filter(|e| e.file_type().unwrap().is_file())
+            .map(|e| {
+                let text = std::fs::read_to_string(e.path()).unwrap();
+                (e.file_name().to_string_lossy().into_owned(), text)
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// A previous run (with an output.art the new run does not write, and the user's own
+    /// file) and a staged new run.
+    fn previous_and_staged(root: &Path) -> (PathBuf, Staging) {
+        let target = root.join("out");
+        std::fs::create_dir(&target).unwrap();
+        for name in ["motion.art", "path.art", "output.art", "report.json", "notes.txt"] {
+            std::fs::write(target.join(name), format!("old {name}")).unwrap();
+        }
+        let staging = Staging::new(&target).unwrap();
+        for name in ["motion.art", "path.art", "report.json"] {
+            std::fs::write(staging.path(name), format!("new {name}")).unwrap();
+        }
+        (staging.target.clone(), staging)
+    }
+
+    #[test]
+    fn a_commit_installs_the_whole_new_run_and_drops_the_stale_files() {
+        let root = tempfile::tempdir().unwrap();
+        let (target, staging) = previous_and_staged(root.path());
+        staging.commit().unwrap();
+        let expected: Vec<(String, String)> = [
+            ("motion.art", "new motion.art"),
+            ("notes.txt", "old notes.txt"),
+            ("path.art", "new path.art"),
+            ("report.json", "new report.json"),
+        ]
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+        assert_eq!(files(&target), expected);
+        let left: Vec<_> =
+            std::fs::read_dir(root.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("out")]);
+    }
+
+    /// A rename that fails at any one step (moving a previous file aside, or a new one in)
+    /// leaves the previous run as it was, and names the file.
+    #[test]
+    fn a_commit_that_fails_at_any_step_leaves_the_previous_run_whole() {
+        for (step, name) in [
+            (0, "report.json"),
+            (2, "output.art"),
+            (4, "motion.art"),
+            (5, "path.art"),
+            (6, "report.json"),
+        ] {
+            let root = tempfile::tempdir().unwrap();
+            let (target, staging) = previous_and_staged(root.path());
+            let before = files(&target);
+            let calls = std::cell::Cell::new(0);
+            let rename = |from: &Path, to: &Path| {
+                let n = calls.get();
+                calls.set(n + 1);
+                if n == step {
+                    return Err(std::io::Error::from_raw_os_error(1));
+                }
+                std::fs::rename(from, to)
+            };
+            let e = staging.commit_with(&rename).unwrap_err();
+            let message = format!("{e:#}");
+            assert!(message.contains(name), "step {step}: {message}");
+            assert!(message.contains("the previous run there is as it was"), "{message}");
+            assert_eq!(files(&target), before, "step {step}");
+            let left: Vec<_> =
+                std::fs::read_dir(root.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+            assert_eq!(left, vec![std::ffi::OsString::from("out")], "step {step}");
+        }
+    }
+}
