@@ -19,7 +19,8 @@
 //!
 //! The seed corpus is written into `fuzz/corpus/TARGET/` (gitignored) before every run: for
 //! `bvh_reader` the files of `fixtures/bad/*.bvh` and the clips `fixtures/*.bvh` cut to a
-//! few frames; for `asf_amc_reader` CMU's 16.asf with the first frames of 16_15.amc and every
+//! few frames; for `cli_args` the byte strings of the cases of issue 25 (see `args_seeds`:
+//! an output that is the input, numbers at their limits); for `asf_amc_reader` CMU's 16.asf with the first frames of 16_15.amc and every
 //! malformed ASF/AMC of `fixtures/bad` with a valid partner; for `artifact_decoder`
 //! `fixtures/bad/*.art` and one small valid artifact of
 //! every kind; for `stage_chain` a few fixed setting and value bytes (see `chain_seeds`). What libFuzzer adds to the corpus stays for the next run.
@@ -36,7 +37,8 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TARGETS: [&str; 4] = ["bvh_reader", "artifact_decoder", "asf_amc_reader", "stage_chain"];
+const TARGETS: [&str; 5] =
+    ["bvh_reader", "artifact_decoder", "asf_amc_reader", "stage_chain", "cli_args"];
 
 /// libFuzzer flags besides the run time: inputs up to 16 KiB; an input that runs 10 s is a
 /// hang, an allocation over 512 MiB from inputs that small is a hostile-size bug.
@@ -203,6 +205,8 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
     let amc_dir = corpus.join("asf_amc_reader");
     let chain_dir = corpus.join("stage_chain");
     std::fs::create_dir_all(&chain_dir)?;
+    let args_dir = corpus.join("cli_args");
+    std::fs::create_dir_all(&args_dir)?;
     std::fs::create_dir_all(&bvh_dir)?;
     std::fs::create_dir_all(&art_dir)?;
     std::fs::create_dir_all(&amc_dir)?;
@@ -213,6 +217,9 @@ fn write_seeds(root: &Path, fuzz_dir: &Path) -> Result<()> {
 
     for (name, bytes) in chain_seeds() {
         write(&chain_dir, name, &bytes)?;
+    }
+    for (name, bytes) in args_seeds() {
+        write(&args_dir, name.to_owned(), &bytes)?;
     }
 
     let fixtures = root.join("fixtures");
@@ -276,6 +283,27 @@ fn chain_seeds() -> Vec<(String, Vec<u8>)> {
             (format!("chain-{i}"), s.iter().copied().chain(values).collect())
         })
         .collect()
+}
+
+/// Seeds of `cli_args` (`reseq_cli::edges::argv_from_bytes`: a command byte, then pairs of a
+/// kind byte, 0-1 flag, 2 number, 3 word, 4 sandbox path, and a pick byte): issue 25's cases.
+fn args_seeds() -> Vec<(&'static str, Vec<u8>)> {
+    vec![
+        // parse walk.bvh -o walk.bvh (through the link, the hard link, ./walk.bvh).
+        ("parse-onto-input", vec![1, 4, 0, 0, 21, 4, 0]),
+        ("parse-onto-link", vec![1, 4, 0, 0, 21, 4, 1]),
+        ("parse-onto-hard-link", vec![1, 4, 0, 0, 21, 4, 2]),
+        // run out/resequenced.bvh -o out/../out.
+        ("run-into-own-folder", vec![0, 4, 6, 0, 21, 4, 9, 0, 0, 2, 0, 0, 1, 2, 4]),
+        // render walk.bvh -o new.gif --sheet new.gif.
+        ("render-twice", vec![2, 4, 0, 0, 21, 4, 8, 0, 20, 4, 8]),
+        // run walk.bvh --start 0 --end 100 with --threshold 1e-300, --penalty 1e308,
+        // --seconds 1e300, --frames 18446744073709551616.
+        ("threshold-tiny", vec![0, 4, 0, 0, 0, 2, 0, 0, 1, 2, 4, 0, 5, 2, 6, 0, 21, 4, 7]),
+        ("penalty-huge", vec![0, 4, 0, 0, 0, 2, 0, 0, 1, 2, 4, 0, 6, 2, 7, 0, 21, 4, 7]),
+        ("seconds-huge", vec![0, 4, 0, 0, 0, 2, 0, 0, 1, 2, 4, 0, 3, 2, 18, 0, 21, 4, 7]),
+        ("frames-past-u64", vec![0, 4, 0, 0, 0, 2, 0, 0, 1, 2, 4, 0, 2, 2, 15, 0, 21, 4, 7]),
+    ]
 }
 
 /// The header of an AMC file and its first `keep` frames (frame records start with a line
@@ -465,6 +493,42 @@ mod tests {
                    written to fuzz/artifacts/t/crash-abc\nartifact_prefix='x/'; Test unit \
                    written to fuzz/artifacts/t/slow-unit-def\n";
         assert_eq!(crash_files(log, dir), vec!["/nonexistent/artifacts/t/crash-abc".to_owned()]);
+    }
+
+    #[test]
+    fn cli_args_seeds_are_the_issue_cases() {
+        use reseq_cli::edges::{argv_from_bytes, check_command_line, make_sandbox};
+        let dir = tempfile::tempdir().unwrap();
+        let clip =
+            std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/walk.bvh"))
+                .unwrap();
+        make_sandbox(dir.path(), &clip).unwrap();
+        let d = dir.path().display().to_string();
+        for (name, bytes) in args_seeds() {
+            let argv = argv_from_bytes(&bytes, dir.path());
+            let shown = argv.join(" ").replace(&d, "D");
+            let expected = match name {
+                "parse-onto-input" => "parse D/walk.bvh --out D/walk.bvh",
+                "parse-onto-link" => "parse D/walk.bvh --out D/link.bvh",
+                "parse-onto-hard-link" => "parse D/walk.bvh --out D/hard.bvh",
+                "run-into-own-folder" => {
+                    "run D/out/resequenced.bvh --out D/out/../out --start 0 --end 100"
+                }
+                "render-twice" => "render D/walk.bvh --out D/new.gif --sheet D/new.gif",
+                "threshold-tiny" => {
+                    "run D/walk.bvh --start 0 --end 100 --threshold 1e-300 --out D/new.art"
+                }
+                "penalty-huge" => "run D/walk.bvh --start 0 --end 100 --penalty 1e308 --out D/new.art",
+                "seconds-huge" => "run D/walk.bvh --start 0 --end 100 --seconds 1e300 --out D/new.art",
+                "frames-past-u64" => {
+                    "run D/walk.bvh --start 0 --end 100 --frames 18446744073709551616 --out D/new.art"
+                }
+                other => panic!("no expectation for seed {other}"),
+            };
+            assert_eq!(shown, expected, "seed {name}");
+            // Every one of them is refused before any work.
+            assert!(check_command_line(&argv).is_err(), "seed {name} is accepted");
+        }
     }
 
     #[test]
