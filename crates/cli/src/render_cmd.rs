@@ -91,8 +91,9 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     let run;
     let clip;
     let panels: Vec<Sequence> = if is_run {
-        crate::consistency::check_run_folder(&a.input)?;
         run = RunDir::load(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
+        // After the loader's own checks (frame counts), which say more when they fail.
+        crate::consistency::check_run_folder(&a.input)?;
         if a.compare {
             vec![run.source(), run.result()]
         } else {
@@ -132,8 +133,8 @@ pub fn render(a: &RenderArgs) -> Result<()> {
 }
 
 pub fn plot(a: &PlotArgs) -> Result<()> {
-    crate::consistency::check_run_folder(&a.run)?;
     let run = RunDir::load(&a.run).with_context(|| format!("reading {}", a.run.display()))?;
+    crate::consistency::check_run_folder(&a.run)?;
     let (Some(graph), Some(embedding)) = (&run.graph, &run.embedding) else {
         bail!("{} has no graph.art or no embedding.art to plot", a.run.display());
     };

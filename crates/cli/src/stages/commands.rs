@@ -35,7 +35,9 @@ pub fn cmd_metric(a: &MetricArgs) -> Result<()> {
     let keep = a.metric.neighbours.unwrap_or(Keep::All);
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let tangent = Loaded::<Tangent>::read(&a.tangent)?;
-    one_run(&[motion.seen(&a.motion), tangent.seen(&a.tangent)])?;
+    one_run(&[motion.seen(&a.motion), tangent.seen(&a.tangent)]).with_context(|| {
+        format!("metric stage on {} and {}", a.motion.display(), a.tangent.display())
+    })?;
     let frames = motion.payload.frames;
     // Auto here knows no graph settings: the graph stage's defaults.
     let keep = resolve_keep(keep, frames, motion.payload.frame_time, None);
@@ -108,7 +110,9 @@ pub fn cmd_sequence(a: &SequenceArgs) -> Result<()> {
     if let (Some(m), Some(p)) = (&motion, &a.motion) {
         seen.push(m.seen(p));
     }
-    one_run(&seen)?;
+    one_run(&seen).with_context(|| {
+        format!("sequence stage on {} and {}", a.graph.display(), a.embedding.display())
+    })?;
     let s = sequence_settings(&a.sequence, a.mode, Some(g.payload.frame_time))?;
     check_frames(&s, g.payload.total_frames)?;
     let mut expected = reseq_sequence::header(&s)
@@ -136,7 +140,9 @@ pub fn cmd_postprocess(a: &PostprocessArgs) -> Result<()> {
     post_settings(&a.post, a.mode, reseq_sequence::Playback::MotionGraph)?;
     let motion = Loaded::<Motion>::read(&a.motion)?;
     let path = Loaded::<PathArt>::read(&a.path)?;
-    one_run(&[motion.seen(&a.motion), path.seen(&a.path)])?;
+    one_run(&[motion.seen(&a.motion), path.seen(&a.path)]).with_context(|| {
+        format!("postprocess stage on {} and {}", a.motion.display(), a.path.display())
+    })?;
     let playback = match path.header.settings.get("playback").map(String::as_str) {
         Some("paper") => reseq_sequence::Playback::Paper,
         Some("forward") => reseq_sequence::Playback::Forward,

@@ -89,7 +89,7 @@ pub(crate) fn sequence_settings(
 /// time): a billion frames is over 96 days at 120 Hz, and the plan's tables grow with it.
 pub(crate) const MAX_REQUEST_FRAMES: usize = 1_000_000_000;
 
-/// The largest `--penalty` and `--jump-cost`: a path adds one per transition, and past this
+/// The largest `--penalty`: a path adds one per transition, and past this
 /// the sums lose the path costs' own digits (at 1e308 they overflow to infinity).
 const MAX_COST: f64 = 1e12;
 
@@ -116,15 +116,14 @@ fn check_edges(s: &reseq_sequence::SequenceSettings) -> Result<()> {
             number(s.threshold)
         );
     }
-    for (flag, v) in [("--penalty", s.penalty), ("--jump-cost", s.jump_cost)] {
-        if v > MAX_COST {
-            bail!(
-                "{flag} {} is too large: a path adds one per transition, and the sums would \
-                 overflow or drown the path's own costs; give at most {}",
-                number(v),
-                number(MAX_COST)
-            );
-        }
+    // (`--jump-cost` has the planner's own sentence when its sums overflow.)
+    if s.penalty > MAX_COST {
+        bail!(
+            "--penalty {} is too large: a path adds one per transition, and the sums would \
+             overflow or drown the path's own costs; give at most {}",
+            number(s.penalty),
+            number(MAX_COST)
+        );
     }
     if s.dwell > 3600.0 {
         bail!(
