@@ -32,8 +32,13 @@ pub fn check_once(paths: &[std::path::PathBuf]) -> Result<()> {
 /// All of standard input, refused as soon as more than `limit` bytes have come out of it.
 /// `flag`: the flag of the command that raises the limit (None: the command has none).
 pub fn read(limit: u64, flag: Option<&str>) -> Result<Vec<u8>> {
+    read_from(std::io::stdin().lock(), limit, flag)
+}
+
+/// [`read`] from any stream (the tests give it a slice).
+fn read_from(stream: impl std::io::Read, limit: u64, flag: Option<&str>) -> Result<Vec<u8>> {
     use reseq_artifacts::input::{read_limited_stream, InputError};
-    read_limited_stream(std::io::stdin().lock(), limit).map_err(|e| match e {
+    read_limited_stream(stream, limit).map_err(|e| match e {
         InputError::Io(e) => anyhow!("cannot read {NAME}: {e}"),
         e @ InputError::TooLarge { .. } => match flag {
             Some(flag) => anyhow!("{NAME}: {e} for an input file (raise the limit with {flag})"),
@@ -132,6 +137,16 @@ mod tests {
         // Random bytes that happen to hold digits are no .amc.
         assert_eq!(sniff(b"7\xf3\x91zq\n42x\n"), None);
         assert_eq!(sniff(b"#!OML:ASF\n12\nroot 0 0 0\n"), Some(Kind::Amc));
+    }
+
+    #[test]
+    fn the_limit_is_advised_only_where_a_flag_raises_it() {
+        let e = read_from(&b"HIERARCHY 12345"[..], 4, Some("--max-file-bytes")).unwrap_err();
+        assert!(e.to_string().contains("raise the limit with --max-file-bytes"), "{e}");
+        // `reseq quality -` has no such flag: it is not advised.
+        let e = read_from(&b"HIERARCHY 12345"[..], 4, None).unwrap_err().to_string();
+        assert!(!e.contains("--max-file-bytes") && e.contains("no flag to raise it"), "{e}");
+        assert_eq!(read_from(&b"abc"[..], 4, None).unwrap(), b"abc");
     }
 
     #[test]

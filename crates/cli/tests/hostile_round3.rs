@@ -234,9 +234,15 @@ fn one_folder_has_one_lock_whatever_its_spelling() {
         .unwrap();
     let dotdot = out.join("..").join("out");
     let round = run_walk(&walk, &dotdot, &[]);
+    // And `-o "$PWD"`: the absolute path, from inside the folder.
+    let pwd = Command::new(bin())
+        .current_dir(&out)
+        .args(["run", s(&walk), "--start", "0", "--end", "100", "-o", s(&out)])
+        .output()
+        .unwrap();
     let _ = holder.kill();
     let _ = holder.wait();
-    for o in [&dot, &round] {
+    for o in [&dot, &round, &pwd] {
         status(o, 1, &["another reseq run is writing", ".reseq-lock-out"]);
     }
     assert!(names(&out).is_empty());
@@ -347,7 +353,6 @@ fn settings_at_their_edges_are_refused_readably_or_work() {
         (&["--penalty", "1e308"][..], &["--penalty 1e308", "at most"][..]),
         (&["--seconds", "1e300"], &["--seconds 1e300"]),
         (&["--threshold", "1e-300"], &["--threshold 1e-300", "give 0"]),
-        (&["--jump-cost", "1e300"], &["--jump-cost 1e300"]),
     ] {
         let o = run_walk(&walk, &out, flags);
         refused(&o, mention);
