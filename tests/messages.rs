@@ -59,10 +59,6 @@ const UNREACHABLE: &[(&str, &str)] = &[
     ),
     ("no clip given", "clap requires one clip, and an .asf alone is refused before this line"),
     (
-        "worker threads",
-        "the global pool is built once, at start-up, before anything else could have built it",
-    ),
-    (
         "lists two rotation channels about one axis, so its computed rotation cannot be written \
          as Euler angles",
         "postprocess validates the source first, which refuses a channel listed twice, and \

@@ -270,6 +270,14 @@ mod exit_status_tests {
         assert_eq!(exit_status(&e), 1, "{e:#}");
         let e = anyhow::Error::new(super::OutputError("cannot write to stdout".into()));
         assert_eq!(exit_status(&e), 1);
+        // The process's limits: too many open files, threads that cannot start.
+        for code in [23, 24] {
+            let limit = std::io::Error::from_raw_os_error(code);
+            let e = Err::<(), _>(limit).context("cannot read walk.bvh").unwrap_err();
+            assert_eq!(exit_status(&e), 1, "{e:#}");
+        }
+        let threads = crate::stages::ResourceError("cannot start 2 worker threads".into());
+        assert_eq!(exit_status(&anyhow::Error::new(threads)), 1);
         let draw = reseq_render::RenderError::Draw("the font failed".into());
         assert_eq!(exit_status(&anyhow::Error::new(draw)), 1);
         let written = reseq_render::gif_info(b"GIF89a").unwrap_err();

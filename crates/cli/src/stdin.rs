@@ -145,7 +145,8 @@ mod tests {
         assert!(e.to_string().contains("raise the limit with --max-file-bytes"), "{e}");
         // `reseq quality -` has no such flag: it is not advised.
         let e = read_from(&b"HIERARCHY 12345"[..], 4, None).unwrap_err().to_string();
-        assert!(!e.contains("--max-file-bytes") && e.contains("no flag to raise it"), "{e}");
+        assert!(!e.contains("--max-file-bytes"), "{e}");
+        assert!(e.contains("for an input file (this command has no flag to raise it)"), "{e}");
         assert_eq!(read_from(&b"abc"[..], 4, None).unwrap(), b"abc");
     }
 

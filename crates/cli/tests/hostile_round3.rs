@@ -116,7 +116,13 @@ fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
     let d = dir.path();
     // parse and render onto the clip, directly and through a hard link.
     let o = reseq(&["parse", s(&walk), "-o", s(&walk)]);
-    refused(&o, &["walk.bvh is the input", "choose another output"]);
+    refused(
+        &o,
+        &[
+            "walk.bvh is the input",
+            "reseq would replace the file it reads (the input would be lost); choose another output",
+        ],
+    );
     let o = reseq(&["render", s(&walk), "-o", s(&walk)]);
     refused(&o, &["-o", "is the input"]);
     let link = d.join("linked.bvh");
@@ -162,7 +168,15 @@ fn two_outputs_of_one_file_are_refused() {
     let (dir, walk) = with_walk();
     let same = dir.path().join("same.gif");
     let o = reseq(&["render", s(&walk), "-o", s(&same), "--sheet", s(&same)]);
-    refused(&o, &["-o", "--sheet", "same.gif", "are the same file"]);
+    refused(
+        &o,
+        &[
+            "-o",
+            "--sheet",
+            "same.gif",
+            "are the same file: the second would replace the first; give two different names",
+        ],
+    );
     assert!(!same.exists());
 }
 
@@ -203,7 +217,11 @@ fn a_failed_commit_leaves_the_previous_run_whole_and_names_the_file() {
     }
     let o = run_walk(&walk, &out, &["--end", "50"]);
     let _ = Command::new("chattr").arg("-i").arg(&immutable).status();
-    status(&o, 1, &["path.art", "not installed", "previous run there is as it was"]);
+    status(
+        &o,
+        1,
+        &["path.art", "the new run was not installed; the previous run there is as it was"],
+    );
     assert_eq!(snapshot(&out), before, "the previous run was changed");
     assert!(reseq_entries(dir.path()).is_empty(), "{:?}", reseq_entries(dir.path()));
 }
@@ -266,7 +284,7 @@ fn a_fifo_or_a_link_at_the_lock_path_is_refused_not_opened() {
     assert!(Command::new("mkfifo").arg(&lock).status().unwrap().success());
     // It would block for ever in open(2) without O_NONBLOCK.
     let o = run_walk(&walk, &out, &[]);
-    refused(&o, &[".reseq-lock-out is a FIFO", "remove it"]);
+    refused(&o, &[".reseq-lock-out is a FIFO", "reseq does not open it: remove it and run again"]);
     assert!(!out.exists());
     std::fs::remove_file(&lock).unwrap();
     let elsewhere = dir.path().join("elsewhere");
@@ -323,7 +341,15 @@ fn artifacts_of_another_run_are_refused_by_render_and_plot() {
             "render" => reseq(&["render", s(&mixed), "-o", s(&d.join("x.gif"))]),
             _ => reseq(&["plot", s(&mixed)]),
         };
-        refused(&o, &["come from different runs", file, "path.art"]);
+        refused(
+            &o,
+            &[
+                "come from different runs",
+                file,
+                "path.art",
+                "give the files of one run (or run again)",
+            ],
+        );
         assert_eq!(names(&mixed), before, "{command} wrote something");
         assert!(!d.join("x.gif").exists());
     }
@@ -350,9 +376,38 @@ fn settings_at_their_edges_are_refused_readably_or_work() {
     let out = dir.path().join("out");
     // Refused up front, the flag named, the number as typed.
     for (flags, mention) in [
-        (&["--penalty", "1e308"][..], &["--penalty 1e308", "at most"][..]),
-        (&["--seconds", "1e300"], &["--seconds 1e300"]),
-        (&["--threshold", "1e-300"], &["--threshold 1e-300", "give 0"]),
+        (
+            &["--penalty", "1e308"][..],
+            &["--penalty 1e308 is too large: a path adds one per transition, and the sums would \
+               overflow or drown the path's own costs; give at most 1e12"][..],
+        ),
+        (
+            &["--seconds", "1e300"],
+            &["--seconds 1e300 is more than reseq plans: give at most 1e7 s (about 116 days)"],
+        ),
+        (
+            &["--threshold", "1e-300"],
+            &["--threshold 1e-300 is too small to tell from 0 (window distances are in units of \
+               the clip's median step): give 0 for exact repeats only, or at least 1e-6"],
+        ),
+        (
+            &["--threshold", "1e300"],
+            &["--threshold 1e300 is past any window distance (units of the clip's median step): \
+               give at most 1e6"],
+        ),
+        (
+            &["--dwell", "1e9"],
+            &["--dwell 1e9 s is longer than any clip reseq reads: give at most 3600"],
+        ),
+        (
+            &["--frames", "2000000000"],
+            &["--frames 2000000000 is more than reseq plans (at most 1000000000"],
+        ),
+        (
+            &["--frame-time", "0.000001", "--seconds", "1e7"],
+            &["--seconds 10000000 is 1e13 frames at the clip's 1e-6 s per frame: more than reseq \
+               plans (at most 1000000000)"],
+        ),
     ] {
         let o = run_walk(&walk, &out, flags);
         refused(&o, mention);
@@ -365,11 +420,19 @@ fn settings_at_their_edges_are_refused_readably_or_work() {
     let t0 = Instant::now();
     let o = run_walk(&walk, &out, &["--threshold", "0", "--frames", "1000"]);
     refused(&o, &["--threshold"]);
+    assert!(!text(&o).contains("0.000"), "{}", text(&o));
     assert!(t0.elapsed() < Duration::from_secs(60), "took {:?}", t0.elapsed());
     // A length too short for a via frame names it.
     let o = run_walk(&walk, &out, &["--frames", "10", "--via", "300"]);
-    refused(&o, &["--via 300", "--frames"]);
+    refused(&o, &["--via 300", "ask for more --frames, or fewer via frames"]);
     assert!(!out.exists());
+}
+
+#[test]
+fn the_root_cannot_be_a_run_folder() {
+    let (_dir, walk) = with_walk();
+    let o = run_walk(&walk, Path::new("/"), &[]);
+    refused(&o, &["/ cannot be a run folder (it has no parent to stage beside)"]);
 }
 
 #[test]
@@ -409,7 +472,15 @@ fn a_small_address_space_is_a_failure_with_the_real_limit() {
     let mut args = run.to_vec();
     args.extend(["--max-memory", "1G"]);
     let o = limited(dir.path(), "-v 40000", &args);
-    refused(&o, &["memory budget", "ulimit -v 40000", "raise that limit with `ulimit -v`"]);
+    refused(
+        &o,
+        &[
+            "memory budget",
+            "ulimit -v 40000",
+            "leaves: raise that limit with `ulimit -v`, or use fewer frames (--every N when \
+             parsing, or a shorter clip)",
+        ],
+    );
     assert!(!text(&o).contains("raise it with --max-memory"), "{}", text(&o));
     assert!(reseq_entries(dir.path()).is_empty(), "left: {:?}", reseq_entries(dir.path()));
     assert!(!dir.path().join("out").exists());
@@ -477,7 +548,13 @@ fn rayon_num_threads_is_capped_like_threads() {
         .args(["parse", s(&walk), "-o", s(&dir.path().join("m.art"))])
         .output()
         .unwrap();
-    refused(&o, &["RAYON_NUM_THREADS=many"]);
+    refused(
+        &o,
+        &[
+            "RAYON_NUM_THREADS=many",
+            "is not a thread count: give a whole number of at least 1, or unset it",
+        ],
+    );
 }
 
 /// `reseq ARGS` with its standard output closed by the reader before it writes.
@@ -591,7 +668,14 @@ fn standard_input_that_is_empty_garbage_or_unreadable_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("m.art");
     let o = with_stdin(&["parse", "-", "-o", s(&out)], b"");
-    refused(&o, &["<stdin> is empty"]);
+    refused(
+        &o,
+        &[
+            "<stdin> is empty",
+            "nothing came on standard input (pipe a clip into it, or give a file name instead \
+             of `-`)",
+        ],
+    );
     let o = with_stdin(&["parse", "-", "-o", s(&out)], b" \n\n");
     refused(&o, &["<stdin> is empty"]);
     // Fixed pseudo-random bytes (digits among them): not an .amc.
@@ -603,16 +687,24 @@ fn standard_input_that_is_empty_garbage_or_unreadable_is_named() {
         })
         .collect();
     let o = with_stdin(&["parse", "-", "-o", s(&out)], &garbage);
-    refused(&o, &["<stdin> is not a clip"]);
+    refused(
+        &o,
+        &["<stdin> is not a clip: its first bytes are binary (a BVH, .asf or .amc is text); \
+           give a clip, or --format bvh|asf-amc"],
+    );
     assert!(!text(&o).contains(".asf skeleton"), "taken for an .amc: {}", text(&o));
     let o = with_stdin(&["parse", "-", "-o", s(&out)], b"12 ab\nxyz 4\n");
     refused(&o, &["cannot tell its format"]);
     assert!(!out.exists());
     let o = with_stdin(&["quality", "-"], b"");
-    refused(&o, &["<stdin> is empty"]);
+    refused(&o, &["<stdin> is empty: nothing came on standard input"]);
     assert!(!text(&o).contains("--max-file-bytes"));
     let o = with_stdin(&["render", "-", "-o", s(&dir.path().join("x.gif"))], &walk_bytes());
-    refused(&o, &["not from standard input"]);
+    refused(
+        &o,
+        &["render reads a clip or a run folder by its name, not from standard input (`-`): \
+           save the clip to a file and give its name"],
+    );
     assert!(!text(&o).contains("No such file"), "{}", text(&o));
 }
 
@@ -645,7 +737,14 @@ fn quality_takes_a_joint_map() {
     let clip = dir.path().join("odd.bvh");
     std::fs::write(&clip, odd).unwrap();
     let o = reseq(&["quality", s(&clip)]);
-    refused(&o, &["matches none of the joint naming profiles", "--joint-map"]);
+    refused(
+        &o,
+        &[
+            "matches none of the joint naming profiles",
+            "name its weighted joints with --joint-map 'hips=L,R knees=L,R shoulders=L,R \
+             elbows=L,R'",
+        ],
+    );
     let joint_map = format!(
         "hips={},{} knees={},{} shoulders={},{} elbows={},{}",
         map[0], map[1], map[2], map[3], map[4], map[5], map[6], map[7]
@@ -661,7 +760,20 @@ fn quality_takes_a_joint_map() {
     }
     let o =
         reseq(&["quality", "--joint-map", "hips=a,b knees=c,d shoulders=e,f elbows=g,h", s(&clip)]);
-    refused(&o, &["--joint-map names `a`", "not a joint of"]);
+    refused(&o, &["--joint-map names `a`", "which is not a joint of"]);
+    // Joints that are not mapped use a name of every profile: none can be borrowed.
+    let crowded = text
+        .replace("JOINT lShldr\n", "JOINT LeftUpLeg\n")
+        .replace("JOINT rShldr\n", "JOINT LeftHip\n")
+        .replace("JOINT lForeArm\n", "JOINT lfemur\n");
+    let clip = dir.path().join("crowded.bvh");
+    std::fs::write(&clip, crowded).unwrap();
+    let map = "hips=abdomen,chest knees=neck,head shoulders=lCollar,rCollar elbows=lHand,rHand";
+    let o = reseq(&["quality", "--joint-map", map, s(&clip)]);
+    refused(
+        &o,
+        &["crowded.bvh", "already uses names of every built-in naming profile for other joints"],
+    );
 }
 
 #[test]
@@ -729,7 +841,14 @@ fn keep_largest_says_which_frames_are_kept() {
         "-o",
         s(&out),
     ]);
-    refused(&o, &["start frame 15", "not in the kept component", "the kept frames: 0-11"]);
+    refused(
+        &o,
+        &[
+            "start frame 15",
+            "not in the kept component",
+            "the kept frames: 0-11; choose frames there",
+        ],
+    );
     assert!(!out.exists());
 }
 

@@ -432,9 +432,6 @@ fn with_vias(
                 if s.via.len() == 1 { "it" } else { "them" }
             )
         }
-        E::ForwardUnreachable { .. } | E::Unreachable { .. } if !s.via.is_empty() => {
-            anyhow!("{e} (the path must also pass --via {vias})")
-        }
         // Which frames the graph kept, as ranges: where a start, end or via frame may be.
         E::NotKept { .. } => {
             anyhow!("{e} (the kept frames: {}; choose frames there)", ranges(kept))

@@ -346,4 +346,28 @@ mod tests {
             assert_eq!(left, vec![std::ffi::OsString::from("out")], "step {step}");
         }
     }
+
+    /// When even moving back fails (every rename from the failing one on), the message says
+    /// where the previous run's files are, and that folder is kept.
+    #[test]
+    fn a_commit_that_cannot_move_back_says_where_the_previous_run_is() {
+        let root = tempfile::tempdir().unwrap();
+        let (target, staging) = previous_and_staged(root.path());
+        let calls = std::cell::Cell::new(0);
+        let rename = |from: &Path, to: &Path| {
+            calls.set(calls.get() + 1);
+            if calls.get() > 2 {
+                return Err(std::io::Error::from_raw_os_error(5));
+            }
+            std::fs::rename(from, to)
+        };
+        let e = format!("{:#}", staging.commit_with(&rename).unwrap_err());
+        assert!(e.contains("could not be moved back: the previous run's files are in"), "{e}");
+        let kept = e.split("files are in ").nth(1).unwrap().split(": ").next().unwrap();
+        let kept = Path::new(kept);
+        // report.json and motion.art were moved aside before the failure, and are there.
+        assert_eq!(std::fs::read_to_string(kept.join("report.json")).unwrap(), "old report.json");
+        assert_eq!(std::fs::read_to_string(kept.join("motion.art")).unwrap(), "old motion.art");
+        assert!(!target.join("report.json").exists());
+    }
 }
