@@ -21,8 +21,9 @@
 //!    after `j + 1 + dwell` (or to a `via` frame on the way). It also plays a dwell from the
 //!    start before its first transition, and from its last landing to the end. An end that no
 //!    landing a dwell before it can reach (an end near its clip's start) allows a last segment
-//!    of three quarters, half, a quarter of the dwell, then any length, in that order, and the
-//!    path's notes say so; only then is the dwell itself shortened.
+//!    of three quarters, half, a quarter of the dwell; then the end moves later by at most a
+//!    quarter dwell, to a quarter dwell after a landing; then any length, in that order, and
+//!    the path's notes say so; only then is the dwell itself shortened.
 //! 5. **Pruning.** The decision frames (transition sources, start, end, via) and the arcs between
 //!    them form a directed graph; it is pruned to its largest strongly connected component, so
 //!    that playback never reaches a dead end. A start that cannot reach it, or an end it cannot
@@ -1568,6 +1569,7 @@ fn search_and_route(
     let attempt = |threshold: f64,
                    dwell: usize,
                    last_hold: usize,
+                   end: usize,
                    extra: &[usize]|
      -> Result<_, SequenceError> {
         let reuse = threshold == span_threshold && dwell == dwell_frames;
@@ -1587,8 +1589,8 @@ fn search_and_route(
             Ok::<_, SequenceError>(arcs.map(|arcs| (d, arcs)))
         };
         let asked: Vec<usize> = s.via.iter().chain(extra).copied().collect();
-        if let Some((d, arcs)) = route_for(s.start, s.end, &asked)? {
-            return Ok(Some((d, arcs, s.start, s.end, asked, Vec::new(), base, scc)));
+        if let Some((d, arcs)) = route_for(s.start, end, &asked)? {
+            return Ok(Some((d, arcs, s.start, end, asked, Vec::new(), base, scc)));
         }
         if no_cycle {
             return Ok(None);
@@ -1605,7 +1607,7 @@ fn search_and_route(
             ));
             Some(moved)
         };
-        let (Some(start), Some(end)) = (place("start", s.start, true), place("end", s.end, false))
+        let (Some(start), Some(end)) = (place("start", s.start, true), place("end", end, false))
         else {
             return Ok(None);
         };
@@ -1626,24 +1628,29 @@ fn search_and_route(
     };
     // The dwell: the setting; then the last segment may be shorter (an end close to a clip's
     // start, which no landing a whole dwell before it can reach), three quarters, half, a
-    // quarter of the dwell and then any length: a cut a few frames before the end is the
-    // most visible of all, so it is the last resort; then the dwell halved, down to none. At
-    // each level the threshold is raised (up to MAX_RAISE_FOR_REQUEST times the setting)
-    // before the next: a looser transition is less visible than a cut every few frames.
-    let mut levels: Vec<(usize, usize)> =
-        [4, 3, 2, 1, 0].iter().map(|&q| (dwell_frames, dwell_frames * q / 4)).collect();
+    // quarter of the dwell; then the end moved later by at most a quarter dwell so that the
+    // last segment plays that long after a landing before it; then any length: a cut a few
+    // frames before the end is the most visible of all, so it is the last resort; then the
+    // dwell halved, down to none. At each level the threshold is raised (up to
+    // MAX_RAISE_FOR_REQUEST times the setting) before the next: a looser transition is less
+    // visible than a cut every few frames. A level is (dwell, last hold, end).
+    let quarter = dwell_frames / 4;
+    let mut levels: Vec<(usize, usize, usize)> =
+        [4, 3, 2, 1].iter().map(|&q| (dwell_frames, dwell_frames * q / 4, s.end)).collect();
+    levels.extend(moved_ends(motion, &all, s.end, quarter).map(|e| (dwell_frames, quarter, e)));
+    levels.push((dwell_frames, 0, s.end));
     levels.dedup();
     let mut dw = dwell_frames;
     while dw > 0 {
         dw /= 2;
-        levels.push((dw, 0));
+        levels.push((dw, 0, s.end));
     }
     let mut result = None;
-    'levels: for (dwell, last_hold) in levels {
+    'levels: for (dwell, last_hold, end) in levels {
         let mut threshold = span_threshold;
         for raise in 0..=MAX_RAISES {
-            if let Some(found) = attempt(threshold, dwell, last_hold, &[])? {
-                result = Some((found, threshold, dwell, last_hold));
+            if let Some(found) = attempt(threshold, dwell, last_hold, end, &[])? {
+                result = Some((found, threshold, dwell, last_hold, end));
                 break 'levels;
             }
             if threshold * RAISE_STEP > s.threshold * MAX_RAISE_FOR_REQUEST + 1e-9
@@ -1654,7 +1661,7 @@ fn search_and_route(
             threshold *= RAISE_STEP;
         }
     }
-    let Some((mut found, threshold, dwell, last_hold)) = result else {
+    let Some((mut found, threshold, dwell, last_hold, asked_end)) = result else {
         let threshold = s.threshold * MAX_RAISE_FOR_REQUEST;
         let (_, _, scc) = component_of(threshold, 0);
         return Err(if !scc.iter().any(|&x| x) {
@@ -1694,7 +1701,7 @@ fn search_and_route(
         }
         extra.push(f);
         // A visit that cannot be planned (or would exceed the state limit) is skipped.
-        match attempt(threshold, dwell, last_hold, &extra) {
+        match attempt(threshold, dwell, last_hold, asked_end, &extra) {
             Ok(Some(next)) if path_frames(&next.0, &next.1, next.2).1 <= cost + budget(d, arcs) => {
                 found = next;
             }
@@ -1705,6 +1712,14 @@ fn search_and_route(
         }
     }
     let (d, arcs_of_path, start, end, via, moves, base, scc) = found;
+    if asked_end != s.end {
+        notes.push(format!(
+            "end frame {} moved to {asked_end} so that the last copied segment plays at least \
+             {quarter} frames after its transition (none the request can take lands that long \
+             before frame {})",
+            s.end, s.end
+        ));
+    }
     notes.extend(moves);
     if !extra.is_empty() {
         notes.push(format!(
@@ -1734,7 +1749,7 @@ fn search_and_route(
         .rev()
         .take_while(|w| w[0] + 1 == w[1] && motion.clip_starts.binary_search(&w[1]).is_err())
         .count();
-    if last_run < frames.len() && last_run <= dwell && last_hold < dwell {
+    if last_run < frames.len() && last_run <= dwell && last_hold < dwell && asked_end == s.end {
         notes.push(format!(
             "the last copied segment plays {last_run} frames, less than the dwell ({dwell} \
              frames): no transition the request can take lands a dwell before the end frame \
@@ -1752,6 +1767,26 @@ fn search_and_route(
         total_frames: n,
         notes,
     })
+}
+
+/// Ends for a request whose end no landing precedes by `hold` frames: each landing `l` of a
+/// transition at or before `end` in its clip, but fewer than `hold` frames before it, gives the
+/// end `l + hold` (inside the clip, at most `hold` frames after `end`); the nearest three, in
+/// order.
+fn moved_ends(
+    motion: &Motion,
+    trans: &[Transition],
+    end: usize,
+    hold: usize,
+) -> impl Iterator<Item = usize> {
+    let (first, last) = clips::bounds(&motion.clip_starts, motion.frames, end);
+    let ends: BTreeSet<usize> = trans
+        .iter()
+        .map(|t| t.to)
+        .filter(|&l| l >= first && l <= end && l + hold > end && l + hold < last)
+        .map(|l| l + hold)
+        .collect();
+    ends.into_iter().take(3)
 }
 
 /// The frames a path of `arcs` over `d` plays from `start`, and its cost.

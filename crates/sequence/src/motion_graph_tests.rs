@@ -183,6 +183,30 @@ fn an_end_before_the_start_is_reached_playing_forward() {
 }
 
 #[test]
+fn an_end_just_after_its_clip_start_moves_a_few_frames_rather_than_end_on_a_cut() {
+    // At 30 Hz the dwell is 12 frames and its quarter 3: an end 1 or 2 frames after the clip's
+    // first frame can follow a landing by at most 2 frames. The end moves at most 3 frames
+    // later so that the last copied segment plays 3 frames after its landing, and says so.
+    let m = clip();
+    let (g, e) = chain(m.frames);
+    let quarter = (DEFAULT_DWELL_SECONDS * 30.0).round() as usize / 4;
+    let mut moved = 0;
+    for end in [1, 2] {
+        let p = plan(&g, &e, &m, &settings(100, end, None)).unwrap();
+        let last = *p.frames.last().unwrap();
+        assert!(last >= end && last <= end + quarter, "end {end}: ends at {last}");
+        assert!(*segments(&p.frames).last().unwrap() > quarter, "end {end}: {:?}", p.frames);
+        if last != end {
+            moved += 1;
+            let note = format!("end frame {end} moved to {last} so that the last copied segment");
+            assert!(p.notes.iter().any(|n| n.starts_with(&note)), "{:?}", p.notes);
+            assert_eq!(p.waypoints.last(), Some(&last));
+        }
+    }
+    assert!(moved > 0, "no end moved: the test does not reach the case");
+}
+
+#[test]
 fn seeds_give_variations_deterministically() {
     let m = clip();
     let (g, e) = chain(m.frames);
