@@ -19,11 +19,11 @@ impl Seen {
         Seen { path: path.to_path_buf(), header: header.clone(), digest }
     }
 
-    /// A motion made by the postprocess stage (output.art) is an output, never the motion
-    /// another artifact was made from; a parsed motion records no inputs.
-    fn is_source_of(&self, kind: ArtifactKind) -> bool {
-        let output = kind == ArtifactKind::Motion && !self.header.inputs.is_empty();
-        self.header.kind == kind && !output
+    /// Whether other artifacts may be made from this one: a motion made by the postprocess
+    /// stage (output.art) is an output, never the motion another artifact was made from (a
+    /// parsed motion records no inputs).
+    fn is_a_source(&self) -> bool {
+        self.header.kind != ArtifactKind::Motion || self.header.inputs.is_empty()
     }
 }
 
@@ -32,7 +32,7 @@ impl Seen {
 pub fn check(seen: &[Seen]) -> Result<()> {
     for a in seen {
         for b in seen {
-            if std::ptr::eq(a, b) || !b.is_source_of(b.header.kind) {
+            if std::ptr::eq(a, b) || !b.is_a_source() {
                 continue;
             }
             let named: Vec<&str> = a
@@ -62,18 +62,9 @@ pub fn check(seen: &[Seen]) -> Result<()> {
     Ok(())
 }
 
-/// The artifacts of a run folder that render and plot read, checked against each other.
-pub fn check_run_folder(dir: &Path) -> Result<()> {
-    let mut seen = Vec::new();
-    for name in ["motion.art", "path.art", "output.art", "graph.art", "embedding.art"] {
-        let path = dir.join(name);
-        if !path.is_file() {
-            continue;
-        }
-        // A file that does not read is the loader's to report, with its own message.
-        if let Ok((header, digest)) = reseq_artifacts::read_any_header(&path) {
-            seen.push(Seen { path, header, digest });
-        }
-    }
+/// The artifacts a loaded run folder was read from (render and plot), checked against each
+/// other.
+pub fn check_run(run: &reseq_render::RunDir) -> Result<()> {
+    let seen: Vec<Seen> = run.read.iter().map(|(path, h, d)| Seen::new(path, h, *d)).collect();
     check(&seen)
 }

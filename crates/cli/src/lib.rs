@@ -42,16 +42,9 @@ use clap::Parser;
 use std::process::ExitCode;
 
 /// An error in writing an output (disk full, permission): exit status 1, not 2.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct OutputError(pub String);
-
-impl std::fmt::Display for OutputError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for OutputError {}
 
 /// The whole command: parse, run, print the error, return the exit status.
 pub fn main() -> ExitCode {

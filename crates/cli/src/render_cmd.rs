@@ -93,7 +93,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     let panels: Vec<Sequence> = if is_run {
         run = RunDir::load(&a.input).with_context(|| format!("reading {}", a.input.display()))?;
         // After the loader's own checks (frame counts), which say more when they fail.
-        crate::consistency::check_run_folder(&a.input)?;
+        crate::consistency::check_run(&run)?;
         if a.compare {
             vec![run.source(), run.result()]
         } else {
@@ -134,7 +134,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
 
 pub fn plot(a: &PlotArgs) -> Result<()> {
     let run = RunDir::load(&a.run).with_context(|| format!("reading {}", a.run.display()))?;
-    crate::consistency::check_run_folder(&a.run)?;
+    crate::consistency::check_run(&run)?;
     let (Some(graph), Some(embedding)) = (&run.graph, &run.embedding) else {
         bail!("{} has no graph.art or no embedding.art to plot", a.run.display());
     };

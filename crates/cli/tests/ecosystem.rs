@@ -6,25 +6,8 @@
 mod common;
 use common::*;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-/// `reseq ARGS` with `input` on its standard input.
-fn reseq_stdin(args: &[&str], input: &[u8]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_reseq"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    // A refused input may close the pipe early: a broken pipe here is the test's subject.
-    let _ = stdin.write_all(input);
-    drop(stdin);
-    child.wait_with_output().unwrap()
-}
+use std::process::Command;
 
 /// A small run of run.bvh (frames 0 -> 200) into `dir/NAME`, with extra flags.
 fn small_run(dir: &Path, name: &str, clip: &str, extra: &[&str]) -> PathBuf {
@@ -358,7 +341,7 @@ fn a_clip_on_standard_input_gives_the_files_output_byte_for_byte() {
     // run: the same resequenced.bvh and path.
     let file_run = small_run(dir.path(), "file", &clip, &[]);
     let pipe_run = dir.path().join("pipe");
-    let o = reseq_stdin(&["run", "-", "-s", "0", "-e", "200", "-o", s(&pipe_run)], &bytes);
+    let o = reseq_with_stdin(&["run", "-", "-s", "0", "-e", "200", "-o", s(&pipe_run)], &bytes);
     assert_ok(&o);
     let bvh = |run: &Path| std::fs::read(run.join("resequenced.bvh")).unwrap();
     assert!(bvh(&file_run) == bvh(&pipe_run), "resequenced.bvh differs");
@@ -372,17 +355,17 @@ fn a_clip_on_standard_input_gives_the_files_output_byte_for_byte() {
     // parse: the same motion (its channels, exported), with --format or sniffed.
     let (a, b) = (dir.path().join("a.art"), dir.path().join("b.art"));
     assert_ok(&reseq(&["parse", &clip, "-o", s(&a)]));
-    assert_ok(&reseq_stdin(&["parse", "-", "-o", s(&b)], &bytes));
+    assert_ok(&reseq_with_stdin(&["parse", "-", "-o", s(&b)], &bytes));
     let csv_a = export_csv(&a, &dir.path().join("a.csv"));
     assert_eq!(csv_a, export_csv(&b, &dir.path().join("b.csv")));
     let c = dir.path().join("c.art");
-    assert_ok(&reseq_stdin(&["parse", "-", "--format", "bvh", "-o", s(&c)], &bytes));
+    assert_ok(&reseq_with_stdin(&["parse", "-", "--format", "bvh", "-o", s(&c)], &bytes));
     assert_eq!(csv_a, export_csv(&c, &dir.path().join("c.csv")));
 
     // quality: the same figures.
     let file_q = reseq(&["quality", &clip, "--json"]);
     assert_ok(&file_q);
-    let pipe_q = reseq_stdin(&["quality", "-", "--json"], &bytes);
+    let pipe_q = reseq_with_stdin(&["quality", "-", "--json"], &bytes);
     assert_ok(&pipe_q);
     assert_eq!(file_q.stdout, pipe_q.stdout);
 }
@@ -392,16 +375,17 @@ fn standard_input_is_bounded_and_its_format_must_be_known() {
     let dir = tempfile::tempdir().unwrap();
     let bytes = std::fs::read(fixture("run.bvh")).unwrap();
     let out = dir.path().join("m.art");
-    let o = reseq_stdin(&["parse", "-", "--max-file-bytes", "64K", "-o", s(&out)], &bytes);
+    let o = reseq_with_stdin(&["parse", "-", "--max-file-bytes", "64K", "-o", s(&out)], &bytes);
     assert_bad_input(&o, &out, &["<stdin>", "65536-byte limit", "--max-file-bytes"]);
-    let o = reseq_stdin(&["parse", "-", "-o", s(&out)], b"Frames: 3\nFrame Time: 0.1\n");
+    let o = reseq_with_stdin(&["parse", "-", "-o", s(&out)], b"Frames: 3\nFrame Time: 0.1\n");
     assert_bad_input(&o, &out, &["<stdin>", "--format bvh|asf-amc"]);
     // Told it is a BVH, the parser's own message names <stdin> and the line.
-    let o = reseq_stdin(&["parse", "-", "--format", "bvh", "-o", s(&out)], b"HIERARCHY\nROOT\n");
+    let o =
+        reseq_with_stdin(&["parse", "-", "--format", "bvh", "-o", s(&out)], b"HIERARCHY\nROOT\n");
     assert_bad_input(&o, &out, &["<stdin>"]);
-    let o = reseq_stdin(&["parse", "-", "-", "-o", s(&out)], &bytes);
+    let o = reseq_with_stdin(&["parse", "-", "-", "-o", s(&out)], &bytes);
     assert_bad_input(&o, &out, &["more than once"]);
-    let o = reseq_stdin(&["quality", "-"], b":bonedata\n");
+    let o = reseq_with_stdin(&["quality", "-"], b":bonedata\n");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("not a BVH"), "{}", text(&o));
 }

@@ -283,8 +283,8 @@ fn start_equal_to_end_is_one_frame() {
 /// Two clusters of poses far apart, each a chain of growing steps (so with k = 1 every frame's
 /// nearest neighbour is its predecessor and each cluster is one component): frames 0..12 and
 /// 12..20. Without --keep-largest a disconnected graph is an error giving the k that connects
-/// it; with it, a frame in the dropped cluster is an error that says so, and a path inside the
-/// kept cluster works.
+/// it; with it, a frame in the dropped cluster is an error that says so and names the kept
+/// frames, and a path inside the kept cluster works.
 #[test]
 fn frames_in_different_components() {
     let dir = tempfile::tempdir().unwrap();
@@ -302,7 +302,15 @@ fn frames_in_different_components() {
     let (o, out) = run(dir.path(), &clip, 0, 15, &kl);
     assert_bad_input(&o, &out, &["end frame 15", "not in the kept component", "12 of 20"]);
     let (o, out) = run(dir.path(), &clip, 15, 3, &kl);
-    assert_bad_input(&o, &out, &["start frame 15", "not in the kept component"]);
+    assert_bad_input(
+        &o,
+        &out,
+        &[
+            "start frame 15",
+            "not in the kept component",
+            "the kept frames: 0-11; choose frames there",
+        ],
+    );
 
     let (o, out) = run(dir.path(), &clip, 0, 11, &kl);
     assert_ok(&o);

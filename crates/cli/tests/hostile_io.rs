@@ -14,9 +14,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// Long enough for any command here on a loaded machine; only a hang reaches it.
-const HANG: Duration = Duration::from_secs(300);
-
 fn spawn(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_reseq"))
         .args(args)
@@ -25,19 +22,6 @@ fn spawn(args: &[&str]) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-/// Waits for `child`, killing it and failing the test if it has not ended within [`HANG`].
-fn finish(mut child: Child, what: &str) -> Output {
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > HANG {
-            let _ = child.kill();
-            panic!("{what}: still running after {HANG:?}: it hangs");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
 }
 
 fn run_bounded(args: &[&str]) -> Output {

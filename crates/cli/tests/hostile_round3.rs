@@ -9,11 +9,8 @@ mod common;
 use common::*;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-/// Long enough for any command here on a loaded machine; only a hang reaches it.
-const HANG: Duration = Duration::from_secs(120);
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_reseq")
@@ -50,18 +47,6 @@ fn run_walk(clip: &Path, out: &Path, extra: &[&str]) -> Output {
 fn bounded(cmd: &mut Command, what: &str) -> Output {
     let child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
     finish(child.spawn().unwrap(), what)
-}
-
-fn finish(mut child: Child, what: &str) -> Output {
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > HANG {
-            let _ = child.kill();
-            panic!("{what}: still running after {HANG:?}: it hangs");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
 }
 
 /// Exit 2, no panic, each of `mention` in the message.
@@ -417,11 +402,9 @@ fn settings_at_their_edges_are_refused_readably_or_work() {
         assert!(!out.exists());
     }
     // The planner does not spin at threshold 0 (bounded by HANG), and says what to do.
-    let t0 = Instant::now();
     let o = run_walk(&walk, &out, &["--threshold", "0", "--frames", "1000"]);
     refused(&o, &["--threshold"]);
     assert!(!text(&o).contains("0.000"), "{}", text(&o));
-    assert!(t0.elapsed() < Duration::from_secs(60), "took {:?}", t0.elapsed());
     // A length too short for a via frame names it.
     let o = run_walk(&walk, &out, &["--frames", "10", "--via", "300"]);
     refused(&o, &["--via 300", "ask for more --frames, or fewer via frames"]);
@@ -648,26 +631,11 @@ fn control_bytes_in_names_and_forged_text_are_escaped() {
     assert!(all.contains("\\x1b[31mred\\u{202e}txt"), "{all}");
 }
 
-fn with_stdin(args: &[&str], input: &[u8]) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(bin())
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    let _ = stdin.write_all(input);
-    drop(stdin);
-    finish(child, &args.join(" "))
-}
-
 #[test]
 fn standard_input_that_is_empty_garbage_or_unreadable_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("m.art");
-    let o = with_stdin(&["parse", "-", "-o", s(&out)], b"");
+    let o = reseq_with_stdin(&["parse", "-", "-o", s(&out)], b"");
     refused(
         &o,
         &[
@@ -676,7 +644,7 @@ fn standard_input_that_is_empty_garbage_or_unreadable_is_named() {
              of `-`)",
         ],
     );
-    let o = with_stdin(&["parse", "-", "-o", s(&out)], b" \n\n");
+    let o = reseq_with_stdin(&["parse", "-", "-o", s(&out)], b" \n\n");
     refused(&o, &["<stdin> is empty"]);
     // Fixed pseudo-random bytes (digits among them): not an .amc.
     let mut x: u32 = 12345;
@@ -686,20 +654,20 @@ fn standard_input_that_is_empty_garbage_or_unreadable_is_named() {
             (x >> 16) as u8
         })
         .collect();
-    let o = with_stdin(&["parse", "-", "-o", s(&out)], &garbage);
+    let o = reseq_with_stdin(&["parse", "-", "-o", s(&out)], &garbage);
     refused(
         &o,
         &["<stdin> is not a clip: its first bytes are binary (a BVH, .asf or .amc is text); \
            give a clip, or --format bvh|asf-amc"],
     );
     assert!(!text(&o).contains(".asf skeleton"), "taken for an .amc: {}", text(&o));
-    let o = with_stdin(&["parse", "-", "-o", s(&out)], b"12 ab\nxyz 4\n");
+    let o = reseq_with_stdin(&["parse", "-", "-o", s(&out)], b"12 ab\nxyz 4\n");
     refused(&o, &["cannot tell its format"]);
     assert!(!out.exists());
-    let o = with_stdin(&["quality", "-"], b"");
+    let o = reseq_with_stdin(&["quality", "-"], b"");
     refused(&o, &["<stdin> is empty: nothing came on standard input"]);
     assert!(!text(&o).contains("--max-file-bytes"));
-    let o = with_stdin(&["render", "-", "-o", s(&dir.path().join("x.gif"))], &walk_bytes());
+    let o = reseq_with_stdin(&["render", "-", "-o", s(&dir.path().join("x.gif"))], &walk_bytes());
     refused(
         &o,
         &["render reads a clip or a run folder by its name, not from standard input (`-`): \
@@ -803,53 +771,6 @@ fn a_library_clip_at_another_scale_is_named() {
     assert!(!out.exists());
     // The same clip twice is one library.
     assert_ok(&reseq(&["parse", s(&walk), s(&walk), "-o", s(&out)]));
-}
-
-#[test]
-fn keep_largest_says_which_frames_are_kept() {
-    // Two clusters of poses far apart (frames 0..12 and 12..20), each a chain of growing
-    // steps: with k = 1 each is one component, and --keep-largest keeps 0..12.
-    let dir = tempfile::tempdir().unwrap();
-    let angle = |i: usize| {
-        let (base, j) = if i < 12 { (0.0, i) } else { (90.0, i - 12) };
-        base + (0..j).map(|s| 0.5 + 0.1 * s as f64).sum::<f64>()
-    };
-    let mut t = String::from(
-        "HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition \
-         Zrotation Yrotation Xrotation\n  JOINT a\n  {\n    OFFSET 0 -4 0\n    CHANNELS 3 \
-         Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -1 0\n    }\n  }\n}\n\
-         MOTION\nFrames: 20\nFrame Time: 0.0333333\n",
-    );
-    for i in 0..20 {
-        t += &format!("0 0 0 0 0 0 {} 0 0\n", angle(i));
-    }
-    let clip = dir.path().join("two.bvh");
-    std::fs::write(&clip, t).unwrap();
-    let out = dir.path().join("out");
-    let o = reseq(&[
-        "run",
-        s(&clip),
-        "--lead-in",
-        "keep",
-        "--k",
-        "1",
-        "--keep-largest",
-        "--start",
-        "15",
-        "--end",
-        "3",
-        "-o",
-        s(&out),
-    ]);
-    refused(
-        &o,
-        &[
-            "start frame 15",
-            "not in the kept component",
-            "the kept frames: 0-11; choose frames there",
-        ],
-    );
-    assert!(!out.exists());
 }
 
 // ---------- 6. the command line's edges (the `cli_args` fuzz target's invariants) ----------

@@ -689,22 +689,20 @@ pub fn quality(
         let floors = local_floors(&positions, &clip_ranges(reference), reference.frame_time);
         (positions, floors)
     });
-    let output_feet = match feet_found {
-        None => None,
-        Some(_) if same => reference_feet.clone(),
-        Some(f) => {
-            let positions = foot_positions(output, f);
-            let floors = match (played_frames, &reference_feet) {
-                (Some(s), Some((_, reference_floors))) => {
-                    s.iter().map(|&f| reference_floors[f]).collect()
-                }
-                // Frames of unknown origin stand on their own floor.
-                _ => local_floors(&positions, &clip_ranges(output), output.frame_time),
-            };
-            Some((positions, floors))
-        }
-    };
-    let (foot_skate, foot_skate_note) = match &output_feet {
+    // A clip scored against itself has its feet already.
+    let own_feet = feet_found.filter(|_| !same).map(|f| {
+        let positions = foot_positions(output, f);
+        let floors = match (played_frames, &reference_feet) {
+            (Some(s), Some((_, reference_floors))) => {
+                s.iter().map(|&f| reference_floors[f]).collect()
+            }
+            // Frames of unknown origin stand on their own floor.
+            _ => local_floors(&positions, &clip_ranges(output), output.frame_time),
+        };
+        (positions, floors)
+    });
+    let output_feet = if same { reference_feet.as_ref() } else { own_feet.as_ref() };
+    let (foot_skate, foot_skate_note) = match output_feet {
         None => (
             None,
             Some(format!(

@@ -2,7 +2,9 @@
 
 use crate::preview::{jumps_of, Sequence};
 use crate::RenderError;
-use reseq_artifacts::{self as artifacts, Embedding, Graph, Motion, Path as ReseqPath, Payload};
+use reseq_artifacts::{
+    self as artifacts, Digest, Embedding, Graph, Header, Motion, Path as ReseqPath, Payload,
+};
 use std::path::{Path, PathBuf};
 
 /// What a run folder holds. motion.art and path.art are required; the rest is optional so a
@@ -18,14 +20,25 @@ pub struct RunDir {
     pub embedding: Option<Embedding>,
     /// The text of report.json.
     pub report_json: Option<String>,
+    /// Each artifact read (motion, path, and those of output, graph and embedding that exist):
+    /// its file, header and digest, for checking that they come from one run.
+    pub read: Vec<(PathBuf, Header, Digest)>,
 }
 
-fn optional<P: Payload>(dir: &Path, name: &str) -> Result<Option<P>, RenderError> {
+/// The payload of artifact `name` in `dir` (None when there is no such file); its header and
+/// digest are added to `read`.
+fn optional<P: Payload>(
+    dir: &Path,
+    name: &str,
+    read: &mut Vec<(PathBuf, Header, Digest)>,
+) -> Result<Option<P>, RenderError> {
     let file = dir.join(name);
     if !file.is_file() {
         return Ok(None);
     }
-    Ok(Some(artifacts::read::<P>(&file)?.1))
+    let (header, payload, digest) = artifacts::read::<P>(&file)?;
+    read.push((file, header, digest));
+    Ok(Some(payload))
 }
 
 impl RunDir {
@@ -41,8 +54,13 @@ impl RunDir {
                 error: std::io::Error::new(std::io::ErrorKind::NotFound, "not a folder"),
             });
         }
-        let motion = artifacts::read::<Motion>(&dir.join("motion.art"))?.1;
-        let path = artifacts::read::<ReseqPath>(&dir.join("path.art"))?.1;
+        let mut read = Vec::new();
+        let file = dir.join("motion.art");
+        let (header, motion, digest) = artifacts::read::<Motion>(&file)?;
+        read.push((file, header, digest));
+        let file = dir.join("path.art");
+        let (header, path, digest) = artifacts::read::<ReseqPath>(&file)?;
+        read.push((file, header, digest));
         if path.total_frames != motion.frames {
             return Err(RenderError::Inconsistent(format!(
                 "path.art indexes {} frames but motion.art has {}",
@@ -66,12 +84,13 @@ impl RunDir {
         };
         Ok(RunDir {
             dir: dir.to_path_buf(),
-            output: optional(dir, "output.art")?,
-            graph: optional(dir, "graph.art")?,
-            embedding: optional(dir, "embedding.art")?,
+            output: optional(dir, "output.art", &mut read)?,
+            graph: optional(dir, "graph.art", &mut read)?,
+            embedding: optional(dir, "embedding.art", &mut read)?,
             motion,
             path,
             report_json,
+            read,
         })
     }
 

@@ -5,16 +5,9 @@ use super::*;
 
 /// A limit of the process or the machine (threads that cannot start, address space that
 /// cannot be had): exit 1, not a bad input.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct ResourceError(pub String);
-
-impl std::fmt::Display for ResourceError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for ResourceError {}
 
 /// Builds the worker pool every parallel stage runs on, once, before any of them: with
 /// `--threads`, else `RAYON_NUM_THREADS`, else one per core; either request capped at 4 per

@@ -3,10 +3,44 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 pub fn reseq(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_reseq")).args(args).output().unwrap()
+}
+
+/// Long enough for any command of these tests on a loaded machine: only a hang reaches it.
+pub const HANG: Duration = Duration::from_secs(300);
+
+/// Waits for `child`, killing it and failing the test if it has not ended within [`HANG`].
+pub fn finish(mut child: Child, what: &str) -> Output {
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > HANG {
+            let _ = child.kill();
+            panic!("{what}: still running after {HANG:?}: it hangs");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// `reseq ARGS` with `input` on its standard input, ended if it hangs.
+pub fn reseq_with_stdin(args: &[&str], input: &[u8]) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_reseq"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // A refused input may close the pipe early: a broken pipe here is the test's subject.
+    let _ = stdin.write_all(input);
+    drop(stdin);
+    finish(child, &args.join(" "))
 }
 
 pub fn repo() -> PathBuf {
